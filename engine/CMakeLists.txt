@@ -1,0 +1,27 @@
+# Numerical core: header-only templates, no I/O and no MPI.
+add_library(engine_core INTERFACE)
+add_library(sph::core ALIAS engine_core)
+target_include_directories(engine_core INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(engine_core INTERFACE Eigen3::Eigen OpenMP::OpenMP_CXX)
+
+# Scene files: parsing, validation, --set overrides, resolved.toml.
+add_library(engine_scene STATIC scene/scene.cpp)
+add_library(sph::scene ALIAS engine_scene)
+target_include_directories(engine_scene PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(engine_scene PUBLIC tomlplusplus::tomlplusplus fmt::fmt PRIVATE project_warnings)
+
+# I/O layer: the only code that touches HDF5.
+add_library(engine_io STATIC io/output.cpp)
+add_library(sph::io ALIAS engine_io)
+target_include_directories(engine_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(engine_io PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
+target_link_libraries(engine_io PUBLIC fmt::fmt PRIVATE ${HDF5_C_LIBRARIES} ${HDF5_LIBRARIES} MPI::MPI_CXX project_warnings)
+
+# Simulation driver: scene -> particles and boundaries, time loop, probes.
+add_library(engine_sim STATIC sim/simulation.cpp)
+add_library(sph::sim ALIAS engine_sim)
+target_include_directories(engine_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(engine_sim PUBLIC engine_core engine_scene engine_io fmt::fmt PRIVATE project_warnings)
+
+add_executable(sph app/main.cpp)
+target_link_libraries(sph PRIVATE engine_sim CLI11::CLI11 project_warnings)

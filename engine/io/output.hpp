@@ -1,0 +1,72 @@
+#pragma once
+// The I/O layer: the only code that touches HDF5 or writes run files. The numerical core
+// hands it plain arrays. Throws std::runtime_error with the file name on any I/O failure.
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <variant>
+#include <vector>
+
+namespace sph::io {
+
+// series.h5: 1-D datasets that grow by one sample per output (DESIGN.md, "series.h5").
+// Paths may contain groups ("gauges/g1/depth"); groups are created on first use.
+class SeriesWriter {
+ public:
+  explicit SeriesWriter(const std::string& path);  // truncates
+  ~SeriesWriter();
+  SeriesWriter(const SeriesWriter&) = delete;
+  SeriesWriter& operator=(const SeriesWriter&) = delete;
+
+  void append(const std::string& dataset, double value);
+  // 2-D dataset (samples x row.size()); every row of one dataset has the same length.
+  void append_row(const std::string& dataset, std::span<const double> row);
+  // A double-array attribute on a dataset or group (created if missing).
+  void set_attribute(const std::string& object, const std::string& name,
+                     std::span<const double> values);
+  void flush();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// particles.h5 + particles.xdmf: one group per snapshot (/step_000123), XDMF 3 Polyvertex
+// grids in a temporal collection, which ParaView opens. The XDMF file is rewritten after
+// every snapshot so that it is valid even if the run stops early.
+struct ParticleFields {
+  std::span<const double> position;     // n x 3, interleaved (x, y, z)
+  std::span<const double> velocity;     // n x 3
+  std::span<const double> density;      // n
+  std::span<const double> pressure;     // n
+  std::span<const double> strain_rate;  // n, |gamma_dot| = sqrt(1/2 gamma:gamma)
+};
+
+class SnapshotWriter {
+ public:
+  explicit SnapshotWriter(const std::string& dir);  // writes DIR/particles.h5, DIR/particles.xdmf
+  ~SnapshotWriter();
+  SnapshotWriter(const SnapshotWriter&) = delete;
+  SnapshotWriter& operator=(const SnapshotWriter&) = delete;
+
+  void write(double time, std::int64_t step, const ParticleFields& fields);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// summary.toml: one bare dotted key per line, in insertion order
+// (gauge.g1.max_depth_m = 0.081). Strings are quoted; doubles keep 17 significant digits.
+using SummaryValue = std::variant<std::int64_t, double, std::string, bool>;
+struct SummaryEntry {
+  std::string key;
+  SummaryValue value;
+};
+void write_summary(const std::string& path, const std::vector<SummaryEntry>& entries);
+
+// Writes text to a file atomically (tmp + rename), for resolved.toml and summary.toml.
+void write_text_file(const std::string& path, const std::string& text);
+
+}  // namespace sph::io

@@ -1,0 +1,106 @@
+#pragma once
+// Scene description: the parsed, validated and defaulted contents of a scene TOML file
+// (DESIGN.md, "Scene files"). Parsing lives in scene.cpp; nothing here does I/O.
+#include <array>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace sph {
+
+// Bad input of any kind: the message is one line naming the key, the value and what was
+// expected. main() turns it into exit code 2.
+struct InputError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+enum class MaterialModel { granular, newtonian };
+enum class WallKind { no_slip, free_slip, coulomb, open };
+enum class ModelChoice { automatic, full };
+
+struct RunConfig {
+  int dimension = 2;              // 2 (plane strain, x-z) or 3
+  ModelChoice model = ModelChoice::automatic;
+  double end_time = 1.0;          // s
+  double output_interval = 0.01;  // s, series.h5 sampling
+  double snapshot_interval = 0.1; // s, particles.h5 snapshots; 0 = none but the last
+  bool stop_at_rest = false;
+  double rest_fraction = 0.01;    // E_K below this fraction of its peak ...
+  double rest_hold = 0.2;         // ... for this long, s
+};
+
+struct ResolutionConfig {
+  double dx = 0.01;        // m, initial particle spacing
+  double h_factor = 1.75;  // h = h_factor * dx
+};
+
+struct MaterialConfig {
+  MaterialModel model = MaterialModel::granular;
+  double density = 1680.0;        // kg/m3, rho0
+  double friction_angle = 27.5;   // deg, phi (granular)
+  double cohesion = 0.0;          // Pa (granular)
+  double viscosity = 0.0;         // Pa s, eta0 (granular) or the Newtonian viscosity
+};
+
+struct NumericsConfig {
+  double sound_speed = 35.0;          // m/s, c in Eq. 15
+  double cfl = 0.2;                   // C_CFL in Eq. 27
+  double artificial_viscosity = 0.04; // alpha_pi in Eq. 10
+  double density_diffusion = 0.1;     // delta in Eq. 9
+  bool shifting = true;               // Eqs. 28-33
+  double shifting_threshold = 0.8;    // W~ threshold of Eq. 33
+  double shifting_coefficient = 1.0;  // scales Eq. 28 (2.0 gives Sun et al.'s V_j form)
+  double strain_rate_floor = 1e-9;    // 1/s, guard of gamma/|gamma| in Eq. 20
+  int boundary_layers = 0;            // virtual-particle layers; 0 = enough to cover 2h
+  double density_bound = 0.5;         // watchdog: rho must stay in [(1-b) rho0, (1+b) rho0]
+};
+
+struct GravityConfig {
+  double g = 9.81;     // m/s2
+  double angle = 0.0;  // deg, tilt in the x-z plane: g = g (sin a, 0, -cos a)
+};
+
+struct TankConfig {
+  double length = 1.0;  // m, x
+  double width = 0.1;   // m, y (3D only)
+  double height = 1.0;  // m, z
+  WallKind floor = WallKind::no_slip;      // no_slip | free_slip | coulomb
+  double floor_friction_angle = 21.8;      // deg, coulomb floor only
+  WallKind walls = WallKind::free_slip;    // no_slip | free_slip | open
+  bool periodic_x = false;
+};
+
+struct BlockConfig {
+  std::array<double, 3> min{};  // m, (x, y, z); y is ignored in 2D
+  std::array<double, 3> max{};
+  std::array<double, 3> velocity{};  // m/s, initial velocity of the block
+};
+
+struct GaugeConfig {
+  std::string name;
+  double x = 0.0;  // m
+};
+
+struct Scene {
+  RunConfig run;
+  ResolutionConfig resolution;
+  MaterialConfig material;
+  NumericsConfig numerics;
+  GravityConfig gravity;
+  TankConfig tank;
+  std::vector<BlockConfig> blocks;
+  std::vector<GaugeConfig> gauges;
+  std::string name;  // scene file stem
+};
+
+// Parses TOML text; `overrides` are "dotted.key=value" strings from --set, applied before
+// validation. Throws InputError on any unknown key, wrong type or out-of-range value.
+Scene parse_scene(const std::string& toml_text, const std::vector<std::string>& overrides,
+                  const std::string& source_name);
+Scene load_scene(const std::string& path, const std::vector<std::string>& overrides);
+
+// The resolved scene as TOML text: every key, defaults included (written as resolved.toml).
+std::string to_toml(const Scene& scene);
+
+}  // namespace sph

@@ -1,0 +1,22 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Unit tests of the numerical core and of the scene/I-O layers.
+file(GLOB UNIT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*.cpp)
+add_executable(unit_tests ${UNIT_SOURCES})
+target_link_libraries(unit_tests PRIVATE engine_sim GTest::gtest_main project_warnings)
+target_include_directories(unit_tests PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
+target_link_libraries(unit_tests PRIVATE ${HDF5_C_LIBRARIES} ${HDF5_LIBRARIES})
+target_compile_definitions(unit_tests PRIVATE SPH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                           SPH_BINARY="$<TARGET_FILE:sph>")
+add_dependencies(unit_tests sph)
+gtest_discover_tests(unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
+
+# Physical validation: small real scenes run in-process through the simulation library.
+file(GLOB INTEGRATION_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/integration/*.cpp)
+add_executable(integration_tests ${INTEGRATION_SOURCES})
+target_link_libraries(integration_tests PRIVATE engine_sim GTest::gtest_main project_warnings)
+target_compile_definitions(integration_tests PRIVATE SPH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                           SPH_BINARY="$<TARGET_FILE:sph>")
+add_dependencies(integration_tests sph)
+gtest_discover_tests(integration_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS integration TIMEOUT 900)
