@@ -28,11 +28,15 @@ struct RunConfig {
   bool stop_at_rest = false;
   double rest_fraction = 0.01;    // E_K below this fraction of its peak ...
   double rest_hold = 0.2;         // ... for this long, s
+
+  bool operator==(const RunConfig&) const = default;
 };
 
 struct ResolutionConfig {
   double dx = 0.01;        // m, initial particle spacing
   double h_factor = 1.75;  // h = h_factor * dx
+
+  bool operator==(const ResolutionConfig&) const = default;
 };
 
 struct MaterialConfig {
@@ -41,6 +45,8 @@ struct MaterialConfig {
   double friction_angle = 27.5;   // deg, phi (granular)
   double cohesion = 0.0;          // Pa (granular)
   double viscosity = 0.0;         // Pa s, eta0 (granular) or the Newtonian viscosity
+
+  bool operator==(const MaterialConfig&) const = default;
 };
 
 struct NumericsConfig {
@@ -54,11 +60,15 @@ struct NumericsConfig {
   double strain_rate_floor = 1e-9;    // 1/s, guard of gamma/|gamma| in Eq. 20
   int boundary_layers = 0;            // virtual-particle layers; 0 = enough to cover 2h
   double density_bound = 0.5;         // watchdog: rho must stay in [(1-b) rho0, (1+b) rho0]
+
+  bool operator==(const NumericsConfig&) const = default;
 };
 
 struct GravityConfig {
   double g = 9.81;     // m/s2
   double angle = 0.0;  // deg, tilt in the x-z plane: g = g (sin a, 0, -cos a)
+
+  bool operator==(const GravityConfig&) const = default;
 };
 
 struct TankConfig {
@@ -69,17 +79,23 @@ struct TankConfig {
   double floor_friction_angle = 21.8;      // deg, coulomb floor only
   WallKind walls = WallKind::free_slip;    // no_slip | free_slip | open
   bool periodic_x = false;
+
+  bool operator==(const TankConfig&) const = default;
 };
 
 struct BlockConfig {
   std::array<double, 3> min{};  // m, (x, y, z); y is ignored in 2D
   std::array<double, 3> max{};
   std::array<double, 3> velocity{};  // m/s, initial velocity of the block
+
+  bool operator==(const BlockConfig&) const = default;
 };
 
 struct GaugeConfig {
   std::string name;
   double x = 0.0;  // m
+
+  bool operator==(const GaugeConfig&) const = default;
 };
 
 struct Scene {
@@ -92,12 +108,19 @@ struct Scene {
   std::vector<BlockConfig> blocks;
   std::vector<GaugeConfig> gauges;
   std::string name;  // scene file stem
+
+  bool operator==(const Scene&) const = default;
 };
 
 // Parses TOML text; `overrides` are "dotted.key=value" strings from --set, applied before
 // validation. Throws InputError on any unknown key, wrong type or out-of-range value.
+// `source_name` starts every error message; the returned scene's `name` is left empty.
+// An override value is read as a TOML value (30, 2.5e-3, true, "free-slip", [0, 0, 0]); a bare
+// word that is not TOML (free-slip) is taken as a string. Keys may index arrays of tables
+// (blocks[0].max); the index one past the last entry appends a new entry.
 Scene parse_scene(const std::string& toml_text, const std::vector<std::string>& overrides,
                   const std::string& source_name);
+// Reads the file at `path` and parses it with `path` as the source name; `name` = file stem.
 Scene load_scene(const std::string& path, const std::vector<std::string>& overrides);
 
 // The resolved scene as TOML text: every key, defaults included (written as resolved.toml).
