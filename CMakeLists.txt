@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(sph_debris LANGUAGES CXX VERSION 0.1.0)
+project(sph_debris LANGUAGES C CXX VERSION 0.1.0)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)

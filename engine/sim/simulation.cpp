@@ -1,1 +1,310 @@
-// Simulation driver (being written).
+#include "sim/simulation.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <optional>
+
+#include <fmt/format.h>
+#include <omp.h>
+
+#include "core/solver.hpp"
+#include "geometry/tank.hpp"
+#include "probes/probes.hpp"
+
+namespace sph {
+
+double RunResult::number(const std::string& key) const {
+  for (const auto& e : summary)
+    if (e.key == key) {
+      if (auto d = std::get_if<double>(&e.value)) return *d;
+      if (auto i = std::get_if<std::int64_t>(&e.value)) return static_cast<double>(*i);
+    }
+  throw std::out_of_range("summary has no numeric key " + key);
+}
+
+bool RunResult::has(const std::string& key) const {
+  for (const auto& e : summary)
+    if (e.key == key) return true;
+  return false;
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+std::string format_duration(double s) {
+  if (!(s >= 0.0) || s > 1e7) return "--:--";
+  const long t = std::lround(s);
+  if (t >= 3600) return fmt::format("{}:{:02}:{:02}", t / 3600, (t / 60) % 60, t % 60);
+  return fmt::format("{}:{:02}", t / 60, t % 60);
+}
+
+// Tracks one gauge: depth series, the front's arrival and its speed there.
+struct GaugeTrack {
+  std::string name;
+  double x = 0.0;
+  double max_depth = 0.0;
+  std::optional<double> arrival_time, front_velocity;
+};
+
+template <int D, class Rheology>
+RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
+  namespace fs = std::filesystem;
+  const auto wall_start = Clock::now();
+  if (o.threads > 0) omp_set_num_threads(o.threads);
+  const int threads = o.threads > 0 ? o.threads : omp_get_max_threads();
+
+  Domain<D> dom = build_tank<D>(s);
+  const double dx = s.resolution.dx;
+  Solver<D, Rheology> solver(std::move(dom.particles), dom.params, rheology, dom.gravity);
+  for (const auto& g : dom.images) solver.add_image_generator(g);
+  for (const auto& p : dom.planes) solver.add_plane(p);
+  solver.set_period(dom.period);
+  const auto& P = solver.P;
+
+  const bool write = !o.out_dir.empty();
+  std::unique_ptr<io::SeriesWriter> series_out;
+  std::unique_ptr<io::SnapshotWriter> snapshots;
+  std::ofstream log;
+  if (write) {
+    fs::create_directories(o.out_dir);
+    io::write_text_file(o.out_dir + "/resolved.toml", to_toml(s));
+    log.open(o.out_dir + "/log.txt");
+    series_out = std::make_unique<io::SeriesWriter>(o.out_dir + "/series.h5");
+    snapshots = std::make_unique<io::SnapshotWriter>(o.out_dir);
+  }
+  auto say = [&](const std::string& line) {
+    if (log) log << line << '\n' << std::flush;
+  };
+  const std::size_t n_material0 = P.n_material, n_wall = P.n_wall;
+  say(fmt::format("scene {}: {}D, {} material and {} boundary particles, h = {} m, dt = {} s, "
+                  "{} threads", s.name, D, n_material0, n_wall, dom.params.h, solver.dt(), threads));
+
+  solver.evaluate();
+  const double mass0 = total_mass(P);
+  const Energies<D> e0 = energies(P, dom.gravity, dom.datum);
+  const double energy0 = e0.kinetic + e0.potential;
+  double ek_peak = e0.kinetic;
+  std::optional<double> rest_since, time_to_rest;
+
+  RunResult result;
+  Series& S = result.series;
+  std::vector<GaugeTrack> gauges;
+  for (const auto& g : s.gauges) {
+    gauges.push_back(GaugeTrack{g.name, g.x, 0.0, std::nullopt, std::nullopt});
+    S.gauge_names.push_back(g.name);
+  }
+  S.gauge_depth.resize(gauges.size());
+  S.gauge_front_velocity.resize(gauges.size());
+
+  // Snapshot: positions and velocities in 3D (x, y, z) for ParaView.
+  auto snapshot = [&]() {
+    if (!snapshots) return;
+    const std::size_t n = P.n_material;
+    std::vector<double> pos(3 * n), vel(3 * n), rho(n), p(n), gam(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      for (int a = 0; a < 3; ++a) {
+        const int src = D == 2 ? (a == 0 ? 0 : a == 2 ? 1 : -1) : a;
+        pos[3 * i + a] = src < 0 ? 0.0 : P.x_n[i][src];
+        vel[3 * i + a] = src < 0 ? 0.0 : P.v_n[i][src];
+      }
+      rho[i] = P.rho_n[i];
+      p[i] = solver.eos().pressure(P.rho_n[i]);
+      gam[i] = P.strain_rate[i];
+    }
+    snapshots->write(solver.time(), solver.steps(), {pos, vel, rho, p, gam});
+  };
+
+  auto sample = [&]() {
+    const double t = solver.time();
+    const Energies<D> e = energies(P, dom.gravity, dom.datum);
+    const double front = front_position(P, dx);
+    S.time.push_back(t);
+    S.front_position.push_back(front);
+    S.kinetic_energy.push_back(e.kinetic);
+    S.potential_energy.push_back(e.potential);
+    // Eq. 38, with the initial kinetic energy included for scenes that start moving.
+    S.dissipated_energy.push_back(energy0 - e.kinetic - e.potential);
+    S.max_speed.push_back(max_speed(P));
+    ek_peak = std::max(ek_peak, e.kinetic);
+    const std::size_t k = S.time.size() - 1;
+    for (std::size_t g = 0; g < gauges.size(); ++g) {
+      GaugeTrack& G = gauges[g];
+      const double depth = gauge_depth(P, G.x, dx);
+      G.max_depth = std::max(G.max_depth, depth);
+      // Mean downslope velocity of the material at the gauge (0 when dry).
+      double vsum = 0.0;
+      int cnt = 0;
+      for (std::size_t i = 0; i < P.n_material; ++i)
+        if (P.kernel_sum[i] >= continuum_kernel_sum && std::abs(P.x_n[i][0] - G.x) < dx) {
+          vsum += P.v_n[i][0];
+          ++cnt;
+        }
+      S.gauge_depth[g].push_back(depth);
+      S.gauge_front_velocity[g].push_back(cnt ? vsum / cnt : 0.0);
+      if (!G.arrival_time && k > 0 && S.front_position[k - 1] < G.x && front >= G.x) {
+        const double t0 = S.time[k - 1], f0 = S.front_position[k - 1];
+        const double speed = (front - f0) / (t - t0);
+        G.front_velocity = speed;
+        G.arrival_time = t0 + (G.x - f0) / speed;
+      }
+    }
+    if (series_out) {
+      series_out->append("time", t);
+      series_out->append("front_position", front);
+      series_out->append("kinetic_energy", e.kinetic);
+      series_out->append("potential_energy", e.potential);
+      series_out->append("dissipated_energy", S.dissipated_energy.back());
+      series_out->append("max_speed", S.max_speed.back());
+      for (std::size_t g = 0; g < gauges.size(); ++g) {
+        series_out->append("gauges/" + gauges[g].name + "/depth", S.gauge_depth[g].back());
+        series_out->append("gauges/" + gauges[g].name + "/front_velocity",
+                           S.gauge_front_velocity[g].back());
+      }
+    }
+    // Rest: E_K below rest_fraction of its peak for rest_hold seconds.
+    if (ek_peak > 0.0 && e.kinetic < s.run.rest_fraction * ek_peak) {
+      if (!rest_since) rest_since = t;
+    } else {
+      rest_since.reset();
+    }
+    if (rest_since && t - *rest_since >= s.run.rest_hold - 1e-12) time_to_rest = *rest_since;
+  };
+
+  sample();
+  snapshot();
+  const double end = s.run.end_time;
+  const long n_out = std::max(1L, std::lround(s.run.output_interval / solver.dt()));
+  const long n_snap = s.run.snapshot_interval > 0
+                          ? std::max(1L, std::lround(s.run.snapshot_interval / solver.dt())) : 0;
+  const long n_steps = std::lround(std::ceil(end / solver.dt() - 1e-9));
+  std::optional<Failure> failure;
+  std::string end_reason = "end_time";
+  auto last_progress = Clock::now();
+  const bool progress = o.progress && !o.quiet;
+  while (solver.steps() < n_steps) {
+    failure = solver.step();
+    if (failure) break;
+    const long k = solver.steps();
+    const bool last = k == n_steps;
+    if (k % n_out == 0 || last) {
+      sample();
+      if (s.run.stop_at_rest && time_to_rest) { end_reason = "at_rest"; break; }
+    }
+    if (n_snap && k % n_snap == 0 && !last) snapshot();
+    if (progress && Clock::now() - last_progress > std::chrono::milliseconds(500)) {
+      last_progress = Clock::now();
+      const double elapsed = std::chrono::duration<double>(last_progress - wall_start).count();
+      const double rate = k / elapsed;
+      std::fprintf(stderr, "\r  t = %.3f / %.3f s   %.0f steps/s   ETA %s   ", solver.time(), end,
+                   rate, format_duration((n_steps - k) / rate).c_str());
+      std::fflush(stderr);
+    }
+  }
+  if (progress) std::fprintf(stderr, "\r%80s\r", "");
+  const double wall = std::chrono::duration<double>(Clock::now() - wall_start).count();
+
+  auto& out = result.summary;
+  auto put = [&](std::string key, io::SummaryValue v) { out.push_back({std::move(key), std::move(v)}); };
+  put("particles", static_cast<std::int64_t>(n_material0));
+  put("boundary_particles", static_cast<std::int64_t>(n_wall));
+  put("steps", static_cast<std::int64_t>(solver.steps()));
+  put("sim_time_s", solver.time());
+  put("wall_time_s", wall);
+  put("ranks", std::int64_t{1});
+  put("threads", static_cast<std::int64_t>(threads));
+  if (failure) {
+    // A blown-up run reports why and where, and no metrics that could pass for results.
+    result.end_reason = "unstable";
+    result.message = fmt::format("particle {} at step {} (t = {:.6g} s): {}", failure->particle,
+                                 failure->step, solver.time(), failure->cause);
+    result.exit_code = 3;
+    put("end_reason", std::string("unstable"));
+    put("failure.message", result.message);
+    put("failure.particle", failure->particle);
+    put("failure.step", failure->step);
+    say("unstable: " + result.message);
+  } else {
+    snapshot();
+    result.end_reason = end_reason;
+    put("end_reason", end_reason);
+    put("mass_initial_kg", mass0);
+    put("mass_final_kg", total_mass(P));
+    put("particles_removed", solver.removed());
+    put("mass_removed_kg", solver.removed_mass());
+    put("front_position_m", S.front_position.back());
+    for (const GaugeTrack& G : gauges) {
+      put("gauge." + G.name + ".max_depth_m", G.max_depth);
+      // Present only when the front reached the gauge.
+      if (G.front_velocity) {
+        put("gauge." + G.name + ".arrival_time_s", *G.arrival_time);
+        put("gauge." + G.name + ".front_velocity_mps", *G.front_velocity);
+        if (G.max_depth > 0.0)
+          put("gauge." + G.name + ".froude",
+              *G.front_velocity / std::sqrt(-dom.gravity[D - 1] * G.max_depth));
+      }
+    }
+    put("model.kind", std::string(D == 2 ? "2d" : "full"));
+    put("model.width_fraction", 1.0);
+    put("energy.potential_initial_j", e0.potential);
+    put("energy.kinetic_initial_j", e0.kinetic);
+    put("energy.kinetic_peak_j", ek_peak);
+    put("energy.kinetic_final_j", S.kinetic_energy.back());
+    put("energy.dissipated_final_j", S.dissipated_energy.back());
+    put("energy.potential_final_j", S.potential_energy.back());
+    if (time_to_rest) put("time_to_rest_s", *time_to_rest);
+    say(fmt::format("finished: {} after {} steps, {:.1f} s wall", end_reason, solver.steps(), wall));
+  }
+  if (write) io::write_summary(o.out_dir + "/summary.toml", out);
+  return result;
+}
+
+template <int D>
+RunResult run_dim(const Scene& s, const RunOptions& o) {
+  if (s.material.model == MaterialModel::newtonian)
+    return run_impl<D>(s, o, Newtonian{s.material.viscosity});
+  const double tan_phi = std::tan(s.material.friction_angle * M_PI / 180.0);
+  return run_impl<D>(s, o, BinghamMohrCoulomb{tan_phi, s.material.cohesion, s.material.viscosity,
+                                              s.numerics.strain_rate_floor});
+}
+
+}  // namespace
+
+RunResult run_scene(const Scene& scene, const RunOptions& options) {
+  return scene.run.dimension == 2 ? run_dim<2>(scene, options) : run_dim<3>(scene, options);
+}
+
+namespace {
+template <int D>
+std::string check_dim(const Scene& s) {
+  const Domain<D> d = build_tank<D>(s);
+  const auto& P = d.particles;
+  const double steps = std::ceil(s.run.end_time / d.params.dt);
+  // Bytes per particle of the solver's arrays, and a measured rate (README, Performance).
+  const double bytes = (D == 2 ? 420.0 : 900.0) * (P.n_material + P.n_wall) +
+                       4.0 * (D == 2 ? 40 : 190) * (P.n_material + P.n_wall);
+  const double rate = D == 2 ? 1.0e6 : 0.3e6;  // material particle-steps per second, 2 cores
+  const double seconds = P.n_material * steps / rate;
+  std::string out;
+  out += fmt::format("scene            {}\n", s.name);
+  out += fmt::format("model            {} ({}D)\n", D == 2 ? "2d" : "full", D);
+  out += fmt::format("particles        {} material, {} boundary\n", P.n_material, P.n_wall);
+  out += fmt::format("mass             {:.6g} kg\n", total_mass(P));
+  out += fmt::format("dx, h            {} m, {} m\n", s.resolution.dx, d.params.h);
+  out += fmt::format("dt               {:.6g} s (Eq. 27, c = {} m/s)\n", d.params.dt, d.params.sound_speed);
+  out += fmt::format("steps            {:.0f} to t = {} s\n", steps, s.run.end_time);
+  out += fmt::format("memory           ~{:.0f} MB\n", bytes / 1e6);
+  out += fmt::format("run time         ~{} on 2 cores (at {:.1f} M particle-steps/s)\n",
+                     format_duration(seconds), rate / 1e6);
+  return out;
+}
+}  // namespace
+
+std::string check_scene(const Scene& scene) {
+  return scene.run.dimension == 2 ? check_dim<2>(scene) : check_dim<3>(scene);
+}
+
+}  // namespace sph

@@ -1,0 +1,96 @@
+#pragma once
+// Generic boundary pieces (Sec. 2.3). Geometry builders (tank, flume) describe a domain with
+//   - fixed virtual particles for no-slip walls (placed by the builder, extrapolated here);
+//   - image generators: mirror planes for free-slip walls and periodic shifts;
+//   - domain planes, which the watchdog, the open-wall removal and the wall forces use.
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "core/types.hpp"
+
+namespace sph {
+
+// x' = R x + offset; vectors map by R and tensors by R T R^T.
+template <int D>
+struct Isometry {
+  Mat<D> R = Mat<D>::Identity();
+  Vec<D> offset = Vec<D>::Zero();
+  Vec<D> apply(const Vec<D>& x) const { return R * x + offset; }
+  Isometry then(const Isometry& next) const { return {next.R * R, next.R * offset + next.offset}; }
+};
+
+// An image generator: material particles with (x - point).normal < reach get an image
+// under `map`. Generators of the same group never combine (e.g. the two periodic ends).
+template <int D>
+struct ImageGenerator {
+  Vec<D> point;
+  Vec<D> normal;  // unit, pointing into the material
+  Isometry<D> map;
+  int group = 0;
+
+  static ImageGenerator mirror(const Vec<D>& point, const Vec<D>& normal, int group) {
+    ImageGenerator g{point, normal, {}, group};
+    g.map.R = Mat<D>::Identity() - 2.0 * normal * normal.transpose();
+    g.map.offset = 2.0 * point.dot(normal) * normal;
+    return g;
+  }
+  // Material within reach of `point` (inside, along `normal`) is copied by `shift`.
+  static ImageGenerator periodic(const Vec<D>& point, const Vec<D>& normal, const Vec<D>& shift,
+                                 int group) {
+    ImageGenerator g{point, normal, {}, group};
+    g.map.offset = shift;
+    return g;
+  }
+  bool near(const Vec<D>& x, double reach) const { return (x - point).dot(normal) < reach; }
+};
+
+enum class PlaneKind : std::uint8_t { wall, open, periodic };
+
+// A planar side of the domain. Material must stay on the +normal side.
+template <int D>
+struct DomainPlane {
+  Vec<D> point;
+  Vec<D> normal;  // unit, into the material
+  PlaneKind kind = PlaneKind::wall;
+  bool repulsive = false;   // Eq. 21 acts on this plane (free-slip walls)
+  double friction = 0.0;    // Coulomb coefficient mu of a friction floor (0: none)
+  double distance(const Vec<D>& x) const { return (x - point).dot(normal); }
+};
+
+// Eq. 21: repulsive force per unit mass from a free-slip wall at normal distance d (< r0),
+//   f = D ((r0/d)^4 - (r0/d)^2) n / d,  D = c^2, r0 = dx/4.
+struct RepulsiveWall {
+  double strength;  // D
+  double r0;
+  double magnitude(double d) const {
+    if (d >= r0) return 0.0;
+    const double dd = std::max(d, 1e-3 * r0);
+    const double s = r0 / dd;
+    const double s2 = s * s;
+    return strength * (s2 * s2 - s2) / dd;
+  }
+};
+
+// Coulomb friction of a sliding floor on the first particle layer: the tangential
+// acceleration is limited by mu sigma_n A / m and never reverses the tangential velocity
+// within one step (static friction holds a particle whose predicted slip it can cancel).
+template <int D>
+struct CoulombFloor {
+  double mu;
+  double area;  // dx^(D-1), the floor area one particle of the first layer covers
+
+  Vec<D> acceleration(const Vec<D>& normal, const Mat<D>& sigma, double mass, const Vec<D>& v,
+                      const Vec<D>& a_other, double dt) const {
+    const double sigma_n = std::max(0.0, -normal.dot(sigma * normal));
+    const Vec<D> vt = v + dt * a_other;
+    const Vec<D> slip = vt - vt.dot(normal) * normal;
+    const double s = slip.norm();
+    if (s == 0.0) return Vec<D>::Zero();
+    const double a_max = mu * sigma_n * area / mass;
+    return -std::min(a_max, s / dt) * slip / s;
+  }
+};
+
+}  // namespace sph

@@ -1,0 +1,153 @@
+#pragma once
+// Cell-linked-list neighbour search, O(N). Cells have the kernel support 2h as their edge,
+// so the neighbours of a particle lie in its own cell and the 3^D around it. The search
+// fills a fixed-stride neighbour list (j indices with r_ij < 2h, j != i) for a range of
+// particles, which every pass then reads: the pair loop exists once (pair_loop.hpp).
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <stdexcept>
+#include <vector>
+
+#include "core/types.hpp"
+
+namespace sph {
+
+template <int D>
+class CellGrid {
+ public:
+  // Bins all points; `cell_size` >= the interaction radius.
+  void build(const std::vector<Vec<D>>& x, double cell_size) {
+    cell_size_ = cell_size;
+    const std::size_t n = x.size();
+    lo_ = Vec<D>::Constant(1e300);
+    Vec<D> hi = Vec<D>::Constant(-1e300);
+    for (std::size_t i = 0; i < n; ++i) {
+      lo_ = lo_.cwiseMin(x[i]);
+      hi = hi.cwiseMax(x[i]);
+    }
+    if (n == 0) { lo_.setZero(); hi.setZero(); }
+    std::size_t ncell = 1;
+    for (int a = 0; a < D; ++a) {
+      const double extent = hi[a] - lo_[a];
+      if (!(extent < 1e6 * cell_size)) throw std::runtime_error("cell grid: domain too large or not finite");
+      dims_[a] = static_cast<int>(extent / cell_size) + 1;
+      ncell *= static_cast<std::size_t>(dims_[a]);
+    }
+    cell_of_.resize(n);
+    cell_start_.assign(ncell + 1, 0);
+    for (std::size_t i = 0; i < n; ++i) {
+      cell_of_[i] = static_cast<std::uint32_t>(cell_index(x[i]));
+      ++cell_start_[cell_of_[i] + 1];
+    }
+    for (std::size_t c = 0; c < ncell; ++c) cell_start_[c + 1] += cell_start_[c];
+    sorted_.resize(n);
+    std::vector<std::uint32_t> fill(cell_start_.begin(), cell_start_.end() - 1);
+    for (std::size_t i = 0; i < n; ++i) sorted_[fill[cell_of_[i]]++] = static_cast<std::uint32_t>(i);
+  }
+
+  std::size_t cell_index(const Vec<D>& xi) const {
+    std::size_t c = 0;
+    for (int a = D - 1; a >= 0; --a) {
+      int k = static_cast<int>((xi[a] - lo_[a]) / cell_size_);
+      k = std::clamp(k, 0, dims_[a] - 1);
+      c = c * static_cast<std::size_t>(dims_[a]) + static_cast<std::size_t>(k);
+    }
+    return c;
+  }
+
+  // Calls f(j) for every point j in the 3^D cells around point xi.
+  template <class F>
+  void for_each_candidate(const Vec<D>& xi, F&& f) const {
+    std::array<int, D> k;
+    for (int a = 0; a < D; ++a)
+      k[a] = std::clamp(static_cast<int>((xi[a] - lo_[a]) / cell_size_), 0, dims_[a] - 1);
+    if constexpr (D == 2) {
+      for (int b = std::max(k[1] - 1, 0); b <= std::min(k[1] + 1, dims_[1] - 1); ++b) {
+        // The three cells of a row are contiguous in memory: one range.
+        const std::size_t row = static_cast<std::size_t>(b) * dims_[0];
+        const std::size_t c0 = row + std::max(k[0] - 1, 0);
+        const std::size_t c1 = row + std::min(k[0] + 1, dims_[0] - 1);
+        for (std::uint32_t s = cell_start_[c0]; s < cell_start_[c1 + 1]; ++s) f(sorted_[s]);
+      }
+    } else {
+      for (int c = std::max(k[2] - 1, 0); c <= std::min(k[2] + 1, dims_[2] - 1); ++c)
+        for (int b = std::max(k[1] - 1, 0); b <= std::min(k[1] + 1, dims_[1] - 1); ++b) {
+          const std::size_t row = (static_cast<std::size_t>(c) * dims_[1] + b) * dims_[0];
+          const std::size_t c0 = row + std::max(k[0] - 1, 0);
+          const std::size_t c1 = row + std::min(k[0] + 1, dims_[0] - 1);
+          for (std::uint32_t s = cell_start_[c0]; s < cell_start_[c1 + 1]; ++s) f(sorted_[s]);
+        }
+    }
+  }
+
+  // Points in cell order: a permutation that makes memory access local.
+  const std::vector<std::uint32_t>& cell_order() const { return sorted_; }
+
+ private:
+  double cell_size_ = 1.0;
+  Vec<D> lo_ = Vec<D>::Zero();
+  std::array<int, D> dims_{};
+  std::vector<std::uint32_t> cell_of_;
+  std::vector<std::uint32_t> cell_start_;
+  std::vector<std::uint32_t> sorted_;
+};
+
+// Neighbour lists of the particles i in [first, last): j indices (any j) with
+// |x_i - x_j| < radius, j != i, for which accept(i, j) holds.
+class NeighbourList {
+ public:
+  std::size_t count(std::size_t i) const { return count_[i - first_]; }
+  const std::uint32_t* begin(std::size_t i) const { return &list_[(i - first_) * stride_]; }
+  const std::uint32_t* end(std::size_t i) const { return begin(i) + count_[i - first_]; }
+  std::size_t size() const { return count_.size(); }
+  std::size_t total() const {
+    std::size_t s = 0;
+    for (auto c : count_) s += c;
+    return s;
+  }
+
+  template <int D, class Accept>
+  void build(const CellGrid<D>& grid, const std::vector<Vec<D>>& x, std::size_t first,
+             std::size_t last, double radius, Accept&& accept) {
+    const double r2max = radius * radius;
+    first_ = first;
+    const std::size_t n_query = last - first;
+    count_.assign(n_query, 0);
+    for (;;) {
+      list_.resize(n_query * stride_);
+      bool overflow = false;
+#pragma omp parallel for schedule(dynamic, 256) reduction(|| : overflow)
+      for (std::size_t q = 0; q < n_query; ++q) {
+        const std::size_t i = first + q;
+        std::uint32_t c = 0;
+        std::uint32_t* out = &list_[q * stride_];
+        const Vec<D> xi = x[i];
+        const std::uint32_t cap = static_cast<std::uint32_t>(stride_);
+        grid.for_each_candidate(xi, [&](std::uint32_t j) {
+          if (j == i) return;
+          const double r2 = (xi - x[j]).squaredNorm();
+          if (r2 < r2max && accept(i, j)) {
+            if (c < cap) out[c] = j;
+            ++c;
+          }
+        });
+        if (c > cap) overflow = true;
+        count_[q] = std::min(c, cap);
+      }
+      if (!overflow) return;
+      stride_ *= 2;  // a dense clump: grow the lists and search again
+    }
+  }
+
+  void set_initial_stride(std::size_t s) { stride_ = s; }
+
+ private:
+  std::size_t stride_ = 64;
+  std::size_t first_ = 0;
+  std::vector<std::uint32_t> count_;
+  std::vector<std::uint32_t> list_;
+};
+
+}  // namespace sph

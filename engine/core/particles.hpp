@@ -1,0 +1,65 @@
+#pragma once
+// Particles as a struct of arrays. Index ranges:
+//   [0, n_material)                      material particles (integrated)
+//   [n_material, n_material + n_wall)    fixed virtual particles of no-slip walls
+//   [n_owned(), size())                  ghosts: mirror / periodic images of material
+// The arrays read by the pair loops (the evaluation state) are kept apart from the
+// integrator state (step-start values and derivatives), which exists for material only.
+#include <cstdint>
+#include <vector>
+
+#include "core/types.hpp"
+
+namespace sph {
+
+template <int D>
+struct Particles {
+  // Evaluation state, all particles.
+  std::vector<Vec<D>> x;       // position (at the mid-increment during a step)
+  std::vector<Vec<D>> v;       // velocity; for walls the extrapolated no-slip velocity
+  std::vector<double> rho;     // density
+  std::vector<double> p;       // pressure (Eq. 15, or extrapolated on walls)
+  std::vector<double> mass;
+  std::vector<Mat<D>> sigma;   // Cauchy stress (Eq. 14)
+  std::vector<Vec<D>> grad_rho;  // renormalised density gradient (Eq. 12)
+
+  // Computed in the first pass, material only.
+  std::vector<Mat<D>> grad_v;       // renormalised velocity gradient
+  std::vector<double> kernel_sum;   // W~ (Eq. 33)
+  std::vector<double> strain_rate;  // ||gamma_dot||
+
+  // Integrator state, material only.
+  std::vector<Vec<D>> x_n, v_n;
+  std::vector<double> rho_n;
+  std::vector<Vec<D>> dv;      // Dv/Dt of the last force pass
+  std::vector<double> drho;    // Drho/Dt of the last force pass
+  std::vector<Vec<D>> shift;   // delta r of Eq. 28
+  std::vector<std::int64_t> id;  // stable particle id (for messages and output)
+
+  // Ghost bookkeeping: ghost k = size()-n_ghost+k images material particle ghost_source[k].
+  std::vector<std::uint32_t> ghost_source;
+  std::vector<std::uint16_t> ghost_transform;
+
+  std::size_t n_material = 0;
+  std::size_t n_wall = 0;
+
+  std::size_t n_owned() const { return n_material + n_wall; }
+  std::size_t size() const { return x.size(); }
+  std::size_t n_ghost() const { return size() - n_owned(); }
+  bool is_wall(std::size_t j) const { return j >= n_material && j < n_owned(); }
+
+  // Resize the evaluation arrays to `n` (ghosts are appended or dropped at the end).
+  void resize_all(std::size_t n) {
+    x.resize(n); v.resize(n); rho.resize(n); p.resize(n); mass.resize(n);
+    sigma.resize(n, Mat<D>::Zero()); grad_rho.resize(n, Vec<D>::Zero());
+  }
+  void resize_material_state() {
+    const std::size_t n = n_material;
+    grad_v.resize(n, Mat<D>::Zero()); kernel_sum.resize(n, 0.0); strain_rate.resize(n, 0.0);
+    x_n.resize(n); v_n.resize(n); rho_n.resize(n);
+    dv.resize(n, Vec<D>::Zero()); drho.resize(n, 0.0); shift.resize(n, Vec<D>::Zero());
+    id.resize(n);
+  }
+};
+
+}  // namespace sph

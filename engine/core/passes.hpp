@@ -1,0 +1,159 @@
+#pragma once
+// The physics passes of one time step. Each is a functor for pair_loop (pair_loop.hpp).
+#include <algorithm>
+#include <cmath>
+
+#include "core/eos.hpp"
+#include "core/pair_loop.hpp"
+#include "core/rheology.hpp"
+#include "core/particles.hpp"
+
+namespace sph {
+
+// Eqs. 12-13 renormalisation matrix. M = sum_b V_b x_ba (x) grad_a W_ab is symmetric for a
+// radial kernel. Near a free surface it loses rank; we fall back to the identity (plain SPH
+// gradients) when its smallest eigenvalue drops below `min_eigenvalue`, i.e. the particle has
+// lost more than that share of its support in some direction.
+template <int D>
+Mat<D> renormalisation(const Mat<D>& M, double min_eigenvalue = 0.25) {
+  const Mat<D> S = 0.5 * (M + M.transpose());
+  Eigen::SelfAdjointEigenSolver<Mat<D>> es;
+  es.computeDirect(S);
+  if (!(es.eigenvalues().minCoeff() > min_eigenvalue)) return Mat<D>::Identity();
+  return es.eigenvectors() * es.eigenvalues().cwiseInverse().asDiagonal() *
+         es.eigenvectors().transpose();
+}
+
+// Pass 1 (material i, all neighbours): renormalised density and velocity gradients, the
+// kernel sum W~ (Eq. 33), then the pressure (Eq. 15) and stress (Eqs. 14, 20).
+template <int D, class Rheology>
+struct GradientPass {
+  Particles<D>& P;
+  LinearEos eos;
+  Rheology rheology;
+  double w0;  // W(0), the self term of W~
+
+  struct Acc {
+    Mat<D> M = Mat<D>::Zero();
+    Vec<D> g_rho = Vec<D>::Zero();
+    Mat<D> g_v = Mat<D>::Zero();
+    double wsum = 0.0;
+  };
+  Acc init(std::size_t) const { return {}; }
+  void interact(Acc& a, std::size_t i, std::size_t j, const Pair<D>& pr) const {
+    const double Vj = P.mass[j] / P.rho[j];
+    const Vec<D> gw = Vj * pr.grad_w;
+    a.M.noalias() -= pr.xij * gw.transpose();          // x_ji (x) grad W
+    a.g_rho += (P.rho[j] - P.rho[i]) * gw;             // Eq. 12, before L
+    a.g_v.noalias() += (P.v[j] - P.v[i]) * gw.transpose();
+    a.wsum += Vj * pr.w;
+  }
+  void finish(std::size_t i, Acc& a) const {
+    const Mat<D> L = renormalisation<D>(a.M);
+    P.grad_rho[i] = L * a.g_rho;  // L symmetric: L g = L^T g
+    P.grad_v[i] = a.g_v * L;      // exact for linear v: (sum V dv (x) gradW) M^-1
+    P.kernel_sum[i] = a.wsum + w0 * P.mass[i] / P.rho[i];
+    const double p = eos.pressure(P.rho[i]);
+    P.p[i] = p;
+    const Mat<D> tau = rheology.template stress<D>(P.grad_v[i], p);
+    P.sigma[i] = tau - p * Mat<D>::Identity();
+    P.strain_rate[i] = strain_rate_norm<D>(deviatoric_strain_rate<D>(P.grad_v[i]));
+  }
+};
+
+// Fixed virtual particles (wall w, material and ghost neighbours only): Adami et al. 2012
+// extrapolation with gravity, p_w = (sum p_f W + g . sum rho_f (x_w - x_f) W) / sum W,
+// clamped at zero so that a wall pushes but never pulls; the no-slip velocity
+// v_w = -sum v_f W / sum W; the shear stress as the Shepard average of the material's.
+template <int D>
+struct WallPass {
+  Particles<D>& P;
+  LinearEos eos;
+  Vec<D> gravity;
+
+  struct Acc {
+    double wsum = 0.0, psum = 0.0;
+    Vec<D> rho_r = Vec<D>::Zero();
+    Vec<D> vsum = Vec<D>::Zero();
+    Mat<D> tau = Mat<D>::Zero();
+  };
+  Acc init(std::size_t) const { return {}; }
+  void interact(Acc& a, std::size_t, std::size_t j, const Pair<D>& pr) const {
+    a.wsum += pr.w;
+    a.psum += P.p[j] * pr.w;
+    a.rho_r += P.rho[j] * pr.w * pr.xij;
+    a.vsum += P.v[j] * pr.w;
+    a.tau += (P.sigma[j] + P.p[j] * Mat<D>::Identity()) * pr.w;
+  }
+  void finish(std::size_t w, Acc& a) const {
+    if (a.wsum <= 0.0) {
+      P.p[w] = 0.0; P.rho[w] = eos.rho0; P.v[w].setZero(); P.sigma[w].setZero();
+      return;
+    }
+    const double inv = 1.0 / a.wsum;
+    const double p = std::max(0.0, (a.psum + gravity.dot(a.rho_r)) * inv);
+    P.p[w] = p;
+    P.rho[w] = eos.density(p);
+    P.v[w] = -a.vsum * inv;
+    P.sigma[w] = a.tau * inv - p * Mat<D>::Identity();
+  }
+};
+
+struct ForceParameters {
+  double h;
+  double sound_speed;
+  double rho0;
+  double alpha;            // artificial viscosity, Eq. 10
+  double delta;            // density diffusion, Eq. 9
+  double w_dx;             // W(dx), Eq. 28
+};
+
+// Pass 2 (material i, all neighbours): Eq. 9 continuity with delta-SPH diffusion, Eq. 8
+// momentum with the full stress, Eq. 10 artificial viscosity (ERRATA form), and the sum of
+// the shifting vector of Eq. 28.
+template <int D>
+struct ForcePass {
+  Particles<D>& P;
+  ForceParameters k;
+  Vec<D> gravity;
+
+  struct Acc {
+    double drho = 0.0;
+    Vec<D> dv = Vec<D>::Zero();
+    Vec<D> shift = Vec<D>::Zero();
+  };
+  Acc init(std::size_t) const { return {}; }
+  void interact(Acc& a, std::size_t i, std::size_t j, const Pair<D>& pr) const {
+    const bool wall = P.is_wall(j);
+    const double mj = P.mass[j], rhoi = P.rho[i], rhoj = P.rho[j];
+    const Vec<D> vij = P.v[i] - P.v[j];
+    // Eq. 7: walls are fixed, so the continuity term sees their true (zero) velocity.
+    const Vec<D>& v_rel = wall ? P.v[i] : vij;
+    a.drho += rhoi * (mj / rhoj) * v_rel.dot(pr.grad_w);
+    // Eqs. 9, 11: delta-SPH between material particles (and their images).
+    if (!wall) {
+      const Vec<D> psi = (-2.0 * (rhoj - rhoi) / pr.r2) * pr.xij - (P.grad_rho[i] + P.grad_rho[j]);
+      a.drho += k.delta * k.h * k.sound_speed * (mj / rhoj) * psi.dot(pr.grad_w);
+    }
+    // Eq. 8: sum m_j (sigma_i/rho_i^2 + sigma_j/rho_j^2) . grad W.
+    const Mat<D> s = P.sigma[i] / (rhoi * rhoi) + P.sigma[j] / (rhoj * rhoj);
+    a.dv.noalias() += mj * (s * pr.grad_w);
+    // Eq. 10 (ERRATA): acts on approaching pairs only.
+    const double vx = vij.dot(pr.xij);
+    if (vx < 0.0) {
+      const double pi_ij = vx / (pr.r2 + 0.01 * k.h * k.h);
+      a.dv += (k.alpha * k.h * k.sound_speed * k.rho0 * mj / (rhoi * rhoj) * pi_ij) * pr.grad_w;
+    }
+    // Eq. 28 sum (ERRATA form).
+    const double ratio = pr.w / k.w_dx;
+    const double r2 = ratio * ratio;
+    a.shift += ((1.0 + 0.2 * r2 * r2) * mj / (rhoi + rhoj)) * pr.grad_w;
+  }
+  void finish(std::size_t i, Acc& a) const {
+    P.drho[i] = a.drho;
+    P.dv[i] = a.dv + gravity;
+    P.shift[i] = a.shift;
+  }
+};
+
+}  // namespace sph

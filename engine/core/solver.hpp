@@ -1,0 +1,388 @@
+#pragma once
+// The time step of Fig. 3 (Sec. 2.4-2.6), serial with threads. No I/O, no MPI: images of
+// boundary planes play the part that halo particles play across ranks.
+#include <cmath>
+#include <cstdint>
+#include <numeric>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <omp.h>
+
+#include "core/boundary.hpp"
+#include "core/eos.hpp"
+#include "core/kernel.hpp"
+#include "core/neighbours.hpp"
+#include "core/pair_loop.hpp"
+#include "core/particles.hpp"
+#include "core/passes.hpp"
+#include "core/rheology.hpp"
+
+namespace sph {
+
+struct SolverParameters {
+  double dx = 0.01;
+  double h = 0.0175;
+  double dt = 1e-4;
+  double rho0 = 1000.0;
+  double sound_speed = 35.0;
+  double alpha = 0.04;
+  double delta = 0.1;
+  bool shifting = true;
+  double shifting_threshold = 0.8;
+  double shifting_coefficient = 1.0;
+  double density_bound = 0.5;
+  int reorder_interval = 25;  // steps between sorts of the material by cell
+};
+
+// Why a run had to stop (the watchdog).
+struct Failure {
+  std::int64_t particle = -1;
+  std::int64_t step = 0;
+  std::string cause;
+};
+
+// Wall time of each stage, accumulated (for `make bench`).
+struct StageTimes {
+  double neighbours = 0, gradients = 0, walls = 0, forces = 0, update = 0;
+};
+
+template <int D, class Rheology>
+class Solver {
+ public:
+  Solver(Particles<D> particles, SolverParameters params, Rheology rheology, Vec<D> gravity)
+      : P(std::move(particles)), par_(params), kernel_(params.h), eos_{params.sound_speed, params.rho0},
+        rheology_(rheology), gravity_(gravity),
+        repulsion_{params.sound_speed * params.sound_speed, 0.25 * params.dx} {
+    P.resize_material_state();
+    for (std::size_t i = 0; i < P.n_material; ++i) {
+      P.x_n[i] = P.x[i]; P.v_n[i] = P.v[i]; P.rho_n[i] = P.rho[i];
+    }
+    nl_.set_initial_stride(D == 2 ? 64 : 256);
+    wall_nl_.set_initial_stride(D == 2 ? 64 : 256);
+  }
+
+  Particles<D> P;
+
+  void add_image_generator(const ImageGenerator<D>& g) { images_.push_back(g); }
+  void add_plane(const DomainPlane<D>& p) { planes_.push_back(p); }
+
+  double time() const { return time_; }
+  std::int64_t steps() const { return step_; }
+  double dt() const { return par_.dt; }
+  double max_speed() const { return v_max_; }
+  std::int64_t removed() const { return removed_; }
+  double removed_mass() const { return removed_mass_; }
+  const WendlandC2<D>& kernel() const { return kernel_; }
+  const LinearEos& eos() const { return eos_; }
+  const Vec<D>& gravity() const { return gravity_; }
+  const SolverParameters& parameters() const { return par_; }
+  const StageTimes& stage_times() const { return times_; }
+  std::size_t neighbour_pairs() const { return nl_.total(); }
+
+  // One leap-frog step. Returns the failure if the watchdog fired.
+  std::optional<Failure> step() {
+    if (par_.reorder_interval > 0 && step_ % par_.reorder_interval == 0) sort_material_by_cell();
+    predict_half_step();          // Eqs. 22-23, and x at the mid-increment
+    make_images();                // ghosts of free-slip and periodic planes (the "halo")
+    find_neighbours();            // cell-linked list
+    compute_gradients_stress();   // Eqs. 12-13, 15, 20 (first pass)
+    extrapolate_walls();          // virtual particles from the material (Adami 2012)
+    refresh_images();             // second exchange: stress and density gradient
+    compute_rates();              // Eqs. 9-10 (second pass) and the Eq. 28 sum
+    apply_boundary_forces();      // Eq. 21, Coulomb floor
+    update_full_step();           // Eqs. 24-26 (ERRATA)
+    shift_particles();            // Eqs. 28-33
+    ++step_;
+    time_ += par_.dt;
+    return enforce_domain();      // periodic wrap, open walls, watchdog
+  }
+
+  // Evaluates the first pass at the current state without stepping (for probes at t = 0).
+  void evaluate() {
+    for (std::size_t i = 0; i < P.n_material; ++i) { P.x[i] = P.x_n[i]; P.v[i] = P.v_n[i]; P.rho[i] = P.rho_n[i]; }
+    make_images();
+    find_neighbours();
+    compute_gradients_stress();
+    extrapolate_walls();
+    refresh_images();
+  }
+
+ private:
+  template <class F>
+  static double timed(F&& f) {
+    const auto t0 = omp_get_wtime();
+    f();
+    return omp_get_wtime() - t0;
+  }
+
+  // Eqs. 22-23 bring rho and v to the mid-increment with the last rates. Positions go to the
+  // mid-increment with v_n as well: with forces evaluated at x_n (the paper's order), the
+  // scheme is only first order in v; at x_{n+1/2} it is second order (tests/unit).
+  void predict_half_step() {
+    const double h2 = 0.5 * par_.dt;
+    times_.update += timed([&] {
+#pragma omp parallel for schedule(static)
+      for (std::size_t i = 0; i < P.n_material; ++i) {
+        P.x[i] = P.x_n[i] + h2 * P.v_n[i];
+        P.v[i] = P.v_n[i] + h2 * P.dv[i];
+        P.rho[i] = P.rho_n[i] + h2 * P.drho[i];
+      }
+    });
+  }
+
+  void make_images() {
+    const std::size_t n_owned = P.n_owned();
+    P.resize_all(n_owned);
+    P.ghost_source.clear();
+    P.ghost_transform.clear();
+    if (images_.empty()) return;
+    const double reach = kernel_.support();
+    const std::size_t G = images_.size();
+    if (composite_.empty()) build_composites();
+    for (std::size_t i = 0; i < P.n_material; ++i) {
+      unsigned near = 0;
+      for (std::size_t g = 0; g < G; ++g)
+        if (images_[g].near(P.x[i], reach)) near |= 1u << g;
+      if (!near) continue;
+      // Every non-empty subset of the nearby generators, one per group at most.
+      for (unsigned s = near; s; s = (s - 1) & near) {
+        if (!valid_subset_[s]) continue;
+        const Vec<D> xg = composite_[s].apply(P.x[i]);
+        P.ghost_source.push_back(static_cast<std::uint32_t>(i));
+        P.ghost_transform.push_back(static_cast<std::uint16_t>(s));
+        P.x.push_back(xg);
+      }
+    }
+    const std::size_t n = P.x.size();
+    P.v.resize(n); P.rho.resize(n); P.p.resize(n); P.mass.resize(n);
+    P.sigma.resize(n); P.grad_rho.resize(n);
+    copy_image_fields(/*with_stress=*/false);
+  }
+
+  void build_composites() {
+    const std::size_t G = images_.size();
+    composite_.assign(std::size_t(1) << G, Isometry<D>{});
+    valid_subset_.assign(std::size_t(1) << G, true);
+    for (unsigned s = 1; s < (1u << G); ++s) {
+      Isometry<D> m;
+      unsigned groups = 0;
+      for (std::size_t g = 0; g < G; ++g)
+        if (s & (1u << g)) {
+          const unsigned bit = 1u << images_[g].group;
+          if (groups & bit) valid_subset_[s] = false;
+          groups |= bit;
+          m = m.then(images_[g].map);
+        }
+      composite_[s] = m;
+    }
+  }
+
+  void copy_image_fields(bool with_stress) {
+    const std::size_t base = P.n_owned();
+    const std::size_t ng = P.ghost_source.size();
+#pragma omp parallel for schedule(static)
+    for (std::size_t k = 0; k < ng; ++k) {
+      const std::size_t g = base + k, s = P.ghost_source[k];
+      const Mat<D>& R = composite_[P.ghost_transform[k]].R;
+      if (!with_stress) {
+        P.v[g] = R * P.v[s];
+        P.rho[g] = P.rho[s];
+        P.p[g] = P.p[s];
+        P.mass[g] = P.mass[s];
+      } else {
+        P.sigma[g] = R * P.sigma[s] * R.transpose();
+        P.grad_rho[g] = R * P.grad_rho[s];
+        P.p[g] = P.p[s];
+      }
+    }
+  }
+
+  void refresh_images() { copy_image_fields(/*with_stress=*/true); }
+
+  void find_neighbours() {
+    times_.neighbours += timed([&] {
+      grid_.build(P.x, kernel_.support());
+      const std::size_t nm = P.n_material, no = P.n_owned();
+      nl_.build(grid_, P.x, 0, nm, kernel_.support(), [](std::size_t, std::size_t) { return true; });
+      // Walls list material and image neighbours only: [0, nm) and [n_owned, n).
+      if (P.n_wall)
+        wall_nl_.build(grid_, P.x, nm, no, kernel_.support(),
+                       [nm, no](std::size_t, std::size_t j) { return j < nm || j >= no; });
+    });
+  }
+
+  void sort_material_by_cell() {
+    CellGrid<D> g;
+    g.build(P.x_n, kernel_.support());
+    reorder_material(g.cell_order(), P.n_material);
+  }
+
+ public:
+  // Keeps material particles order[0..n_keep) in that order, drops the rest; walls follow.
+  void reorder_material(const std::vector<std::uint32_t>& order, std::size_t n_keep) {
+    auto permute = [&](auto& a) {
+      using T = typename std::decay_t<decltype(a)>::value_type;
+      std::vector<T> out;
+      out.reserve(n_keep + (a.size() > P.n_material ? P.n_wall : 0));
+      for (std::size_t k = 0; k < n_keep; ++k) out.push_back(a[order[k]]);
+      if (a.size() > P.n_material)  // evaluation arrays: walls follow the material
+        for (std::size_t w = P.n_material; w < P.n_owned(); ++w) out.push_back(a[w]);
+      a.swap(out);
+    };
+    P.resize_all(P.n_owned());
+    permute(P.x); permute(P.v); permute(P.rho); permute(P.p); permute(P.mass);
+    permute(P.sigma); permute(P.grad_rho);
+    permute(P.grad_v); permute(P.kernel_sum); permute(P.strain_rate);
+    permute(P.x_n); permute(P.v_n); permute(P.rho_n); permute(P.dv); permute(P.drho);
+    permute(P.shift); permute(P.id);
+    P.n_material = n_keep;
+    P.ghost_source.clear();
+    P.ghost_transform.clear();
+  }
+
+ private:
+  void compute_gradients_stress() {
+    times_.gradients += timed([&] {
+      GradientPass<D, Rheology> pass{P, eos_, rheology_, kernel_.W(0.0)};
+      pair_loop<D>(P.x, nl_, kernel_, 0, P.n_material, pass);
+    });
+  }
+
+  void extrapolate_walls() {
+    if (!P.n_wall) return;
+    times_.walls += timed([&] {
+      WallPass<D> pass{P, eos_, gravity_};
+      pair_loop<D>(P.x, wall_nl_, kernel_, P.n_material, P.n_owned(), pass);
+    });
+  }
+
+  void compute_rates() {
+    times_.forces += timed([&] {
+      ForceParameters k{par_.h, par_.sound_speed, par_.rho0, par_.alpha, par_.delta,
+                        kernel_.W(par_.dx)};
+      ForcePass<D> pass{P, k, gravity_};
+      pair_loop<D>(P.x, nl_, kernel_, 0, P.n_material, pass);
+    });
+  }
+
+  void apply_boundary_forces() {
+    if (planes_.empty()) return;
+    const double dt = par_.dt;
+    const double area = std::pow(par_.dx, D - 1);
+#pragma omp parallel for schedule(static)
+    for (std::size_t i = 0; i < P.n_material; ++i) {
+      for (const auto& pl : planes_) {
+        const double d = pl.distance(P.x[i]);
+        if (pl.repulsive && d < repulsion_.r0) P.dv[i] += repulsion_.magnitude(d) * pl.normal;
+        if (pl.friction > 0.0 && d < par_.dx) {
+          const CoulombFloor<D> floor{pl.friction, area};
+          P.dv[i] += floor.acceleration(pl.normal, P.sigma[i], P.mass[i], P.v[i], P.dv[i], dt);
+        }
+      }
+    }
+  }
+
+  // Eqs. 24-25, and x_{n+1} = x_n + dt v_{n+1/2} (ERRATA for Eq. 26).
+  void update_full_step() {
+    const double dt = par_.dt;
+    times_.update += timed([&] {
+#pragma omp parallel for schedule(static)
+      for (std::size_t i = 0; i < P.n_material; ++i) {
+        P.rho_n[i] += dt * P.drho[i];
+        P.v_n[i] += dt * P.dv[i];
+        P.x_n[i] += dt * P.v[i];
+      }
+    });
+  }
+
+  // Eq. 28 magnitude and Eq. 33 threshold; Eq. 29 corrections with the gradients of pass 1.
+  void shift_particles() {
+    double vmax2 = 0.0;
+#pragma omp parallel for reduction(max : vmax2) schedule(static)
+    for (std::size_t i = 0; i < P.n_material; ++i) vmax2 = std::max(vmax2, P.v_n[i].squaredNorm());
+    const double vmax_old = v_max_;
+    v_max_ = std::sqrt(vmax2);
+    if (!par_.shifting) return;
+    const double h = par_.h;
+    const double scale = -par_.shifting_coefficient * (par_.dt * vmax_old / h) * (4.0 * h * h);
+    times_.update += timed([&] {
+#pragma omp parallel for schedule(static)
+      for (std::size_t i = 0; i < P.n_material; ++i) {
+        if (P.kernel_sum[i] < par_.shifting_threshold) continue;
+        const Vec<D> dr = scale * P.shift[i];
+        P.x_n[i] += dr;                             // Eq. 30
+        P.rho_n[i] += dr.dot(P.grad_rho[i]);        // Eqs. 29, 31
+        P.v_n[i] += P.grad_v[i] * dr;               // Eqs. 29, 32
+      }
+    });
+  }
+
+  std::optional<Failure> enforce_domain() {
+    std::vector<char> remove;
+    std::optional<Failure> failure;
+    const double lo = (1.0 - par_.density_bound) * par_.rho0, hi = (1.0 + par_.density_bound) * par_.rho0;
+    for (std::size_t i = 0; i < P.n_material && !failure; ++i) {
+      auto fail = [&](const std::string& cause) { failure = Failure{P.id[i], step_, cause}; };
+      if (!P.x_n[i].allFinite() || !P.v_n[i].allFinite() || !std::isfinite(P.rho_n[i])) {
+        fail("NaN or infinite position, velocity or density");
+        break;
+      }
+      if (P.rho_n[i] < lo || P.rho_n[i] > hi) {
+        fail("density " + std::to_string(P.rho_n[i]) + " kg/m3 left [" + std::to_string(lo) + ", " +
+             std::to_string(hi) + "]");
+        break;
+      }
+      for (const auto& pl : planes_) {
+        const double d = pl.distance(P.x_n[i]);
+        if (d >= 0.0) continue;
+        if (pl.kind == PlaneKind::open) {
+          if (remove.empty()) remove.assign(P.n_material, 0);
+          remove[i] = 1;
+        } else if (pl.kind == PlaneKind::periodic) {
+          // The partner plane lies `period` away along the normal.
+          P.x_n[i] += period_ * pl.normal;
+        } else if (d < -0.5 * par_.dx) {
+          fail("passed through a wall (" + std::to_string(-d) + " m beyond it)");
+          break;
+        }
+      }
+    }
+    if (failure) return failure;
+    if (!remove.empty()) {
+      std::vector<std::uint32_t> order;
+      for (std::uint32_t i = 0; i < P.n_material; ++i)
+        if (!remove[i]) order.push_back(i);
+        else { ++removed_; removed_mass_ += P.mass[i]; }
+      reorder_material(order, order.size());
+    }
+    return std::nullopt;
+  }
+
+ public:
+  void set_period(double period) { period_ = period; }
+
+ private:
+  SolverParameters par_;
+  WendlandC2<D> kernel_;
+  LinearEos eos_;
+  Rheology rheology_;
+  Vec<D> gravity_;
+  RepulsiveWall repulsion_;
+  std::vector<ImageGenerator<D>> images_;
+  std::vector<Isometry<D>> composite_;
+  std::vector<bool> valid_subset_;
+  std::vector<DomainPlane<D>> planes_;
+  CellGrid<D> grid_;
+  NeighbourList nl_, wall_nl_;
+  StageTimes times_;
+  double time_ = 0.0;
+  std::int64_t step_ = 0;
+  double v_max_ = 0.0;
+  double period_ = 0.0;
+  std::int64_t removed_ = 0;
+  double removed_mass_ = 0.0;
+};
+
+}  // namespace sph

@@ -1,0 +1,16 @@
+#pragma once
+// Small fixed-size vectors and tensors of the numerical core (Eigen).
+#include <Eigen/Dense>
+
+namespace sph {
+
+template <int D>
+using Vec = Eigen::Matrix<double, D, 1>;
+template <int D>
+using Mat = Eigen::Matrix<double, D, D>;
+
+// Dimension-generic helpers: 2D is plane strain in the x-z plane, so component 1 is z.
+template <int D>
+constexpr int vertical_axis() { return D - 1; }
+
+}  // namespace sph

@@ -1,0 +1,45 @@
+#pragma once
+// The simulation driver: a scene in, a run folder out (summary.toml, series.h5,
+// particles.h5/.xdmf, resolved.toml, log.txt). It owns the time loop around Solver::step,
+// the probes and the outputs. Exit codes follow DESIGN.md: 0 ok, 2 bad input, 3 unstable.
+#include <string>
+#include <vector>
+
+#include "io/output.hpp"
+#include "scene/scene.hpp"
+
+namespace sph {
+
+struct RunOptions {
+  std::string out_dir;
+  int threads = 0;        // 0: OpenMP's default
+  bool quiet = false;
+  bool progress = false;  // a progress line on stderr (the CLI turns it on for terminals)
+};
+
+// Time series sampled at run.output_interval (the contents of series.h5).
+struct Series {
+  std::vector<double> time, front_position, kinetic_energy, potential_energy, dissipated_energy,
+      max_speed;
+  std::vector<std::string> gauge_names;
+  std::vector<std::vector<double>> gauge_depth, gauge_front_velocity;
+};
+
+struct RunResult {
+  std::string end_reason;  // "end_time", "at_rest" or "unstable"
+  std::string message;     // the watchdog's reason when unstable
+  int exit_code = 0;
+  std::vector<io::SummaryEntry> summary;
+  Series series;
+
+  // Convenience for tests: the value of a numeric summary key (throws if missing).
+  double number(const std::string& key) const;
+  bool has(const std::string& key) const;
+};
+
+RunResult run_scene(const Scene& scene, const RunOptions& options);
+
+// Derived quantities of a scene without running it (sph check).
+std::string check_scene(const Scene& scene);
+
+}  // namespace sph
