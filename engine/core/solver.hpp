@@ -12,6 +12,7 @@
 
 #include "core/boundary.hpp"
 #include "core/eos.hpp"
+#include "core/integrator.hpp"
 #include "core/kernel.hpp"
 #include "core/neighbours.hpp"
 #include "core/pair_loop.hpp"
@@ -121,13 +122,13 @@ class Solver {
   // mid-increment with v_n as well: with forces evaluated at x_n (the paper's order), the
   // scheme is only first order in v; at x_{n+1/2} it is second order (tests/unit).
   void predict_half_step() {
-    const double h2 = 0.5 * par_.dt;
+    const double dt = par_.dt;
     times_.update += timed([&] {
 #pragma omp parallel for schedule(static)
       for (std::size_t i = 0; i < P.n_material; ++i) {
-        P.x[i] = P.x_n[i] + h2 * P.v_n[i];
-        P.v[i] = P.v_n[i] + h2 * P.dv[i];
-        P.rho[i] = P.rho_n[i] + h2 * P.drho[i];
+        P.x[i] = LeapFrog::half(P.x_n[i], P.v_n[i], dt);
+        P.v[i] = LeapFrog::half(P.v_n[i], P.dv[i], dt);
+        P.rho[i] = LeapFrog::half(P.rho_n[i], P.drho[i], dt);
       }
     });
   }
@@ -290,9 +291,9 @@ class Solver {
     times_.update += timed([&] {
 #pragma omp parallel for schedule(static)
       for (std::size_t i = 0; i < P.n_material; ++i) {
-        P.rho_n[i] += dt * P.drho[i];
-        P.v_n[i] += dt * P.dv[i];
-        P.x_n[i] += dt * P.v[i];
+        LeapFrog::full(P.rho_n[i], P.drho[i], dt);
+        LeapFrog::full(P.v_n[i], P.dv[i], dt);
+        LeapFrog::full(P.x_n[i], P.v[i], dt);
       }
     });
   }
