@@ -1,1 +1,626 @@
 #include "io/output.hpp"
+
+#include <hdf5.h>
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <initializer_list>
+#include <map>
+#include <set>
+#include <string>
+#include <stdexcept>
+#include <string_view>
+#include <system_error>
+#include <type_traits>
+#include <utility>
+#include <vector>
+
+#include <unistd.h>
+
+namespace sph::io {
+namespace {
+
+// ---------------------------------------------------------------------------------------------
+// HDF5 plumbing: quiet error stack, error messages, RAII handles, property lists.
+
+// Turn off HDF5's own printing of the error stack; failures become exceptions instead.
+void silence_hdf5() { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); }
+
+herr_t collect_error(unsigned n, const H5E_error2_t* err, void* data) {
+  auto* out = static_cast<std::string*>(data);
+  if (n > 0) out->append(": ");
+  std::string_view desc = err->desc != nullptr && err->desc[0] != '\0' ? err->desc : err->func_name;
+  for (const char c : desc) out->push_back(c == '\n' || c == '\r' ? ' ' : c);  // one line
+  return 0;
+}
+
+// The current HDF5 error stack as one line, outermost call first; clears the stack.
+std::string hdf5_error_stack() {
+  std::string text;
+  H5Ewalk2(H5E_DEFAULT, H5E_WALK_DOWNWARD, collect_error, &text);
+  H5Eclear2(H5E_DEFAULT);
+  return text;
+}
+
+[[noreturn]] void throw_hdf5(std::string_view file, std::string_view object,
+                             std::string_view call) {
+  const std::string stack = hdf5_error_stack();
+  throw std::runtime_error(fmt::format("HDF5 error in file '{}', object '{}': {} failed{}{}",
+                                       file, object, call, stack.empty() ? "" : ": ", stack));
+}
+
+// Which file and object an HDF5 call works on, for the error message.
+struct Where {
+  std::string_view file;
+  std::string_view object;
+};
+
+void check(herr_t status, const Where& where, std::string_view call) {
+  if (status < 0) throw_hdf5(where.file, where.object, call);
+}
+
+class Handle {
+ public:
+  using Closer = herr_t (*)(hid_t);
+  Handle() = default;
+  Handle(hid_t id, Closer close) : id_(id), close_(close) {}
+  Handle(Handle&& other) noexcept
+      : id_(std::exchange(other.id_, H5I_INVALID_HID)), close_(other.close_) {}
+  Handle& operator=(Handle&& other) noexcept {
+    if (this != &other) {
+      reset();
+      id_ = std::exchange(other.id_, H5I_INVALID_HID);
+      close_ = other.close_;
+    }
+    return *this;
+  }
+  Handle(const Handle&) = delete;
+  Handle& operator=(const Handle&) = delete;
+  ~Handle() { reset(); }
+
+  // Closes quietly: used on the destructor and unwinding paths, which must not throw.
+  void reset() noexcept {
+    if (id_ >= 0 && close_ != nullptr && close_(id_) < 0) H5Eclear2(H5E_DEFAULT);
+    id_ = H5I_INVALID_HID;
+  }
+  // Closes and reports failure (a failed H5Fclose can mean data did not reach the disk).
+  void close(const Where& where, std::string_view call) {
+    const hid_t id = std::exchange(id_, H5I_INVALID_HID);
+    if (id >= 0 && close_ != nullptr) check(close_(id), where, call);
+  }
+  hid_t get() const { return id_; }
+
+ private:
+  hid_t id_ = H5I_INVALID_HID;
+  Closer close_ = nullptr;
+};
+
+Handle checked(hid_t id, Handle::Closer close, const Where& where, std::string_view call) {
+  if (id < 0) throw_hdf5(where.file, where.object, call);
+  return Handle(id, close);
+}
+
+// File access properties. Serial (sec2) access for now; the MPI-IO driver
+// (H5Pset_fapl_mpio) goes here when the writers become collective.
+Handle file_access(const Where& where) {
+  Handle fapl = checked(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, where, "H5Pcreate(file access)");
+  // 1.8 object headers: allows attributes larger than 64 KiB (dense attribute storage).
+  check(H5Pset_libver_bounds(fapl.get(), H5F_LIBVER_V18, H5F_LIBVER_V110), where,
+        "H5Pset_libver_bounds");
+  return fapl;
+}
+
+Handle create_file(const std::string& path, hid_t fapl) {
+  const Where where{path, "/"};
+  return checked(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl), H5Fclose, where,
+                 "H5Fcreate");
+}
+
+// Link creation properties that create missing intermediate groups ("gauges/g1/depth").
+Handle intermediate_groups(const Where& where) {
+  Handle lcpl = checked(H5Pcreate(H5P_LINK_CREATE), H5Pclose, where, "H5Pcreate(link create)");
+  check(H5Pset_create_intermediate_group(lcpl.get(), 1), where,
+        "H5Pset_create_intermediate_group");
+  return lcpl;
+}
+
+Handle simple_space(std::initializer_list<hsize_t> dims, const Where& where) {
+  const std::vector<hsize_t> d(dims);
+  return checked(H5Screate_simple(static_cast<int>(d.size()), d.data(), nullptr), H5Sclose, where,
+                 "H5Screate_simple");
+}
+
+// Writes a dataset of doubles with the given shape (contiguous, not extendible).
+void write_fixed(hid_t parent, const std::string& name, std::initializer_list<hsize_t> dims,
+                 const double* data, hid_t dxpl, const Where& where) {
+  Handle space = simple_space(dims, where);
+  Handle dset = checked(H5Dcreate2(parent, name.c_str(), H5T_IEEE_F64LE, space.get(),
+                                   H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+                        H5Dclose, where, "H5Dcreate2");
+  hsize_t count = 1;
+  for (hsize_t d : dims) count *= d;
+  if (count > 0) {
+    check(H5Dwrite(dset.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, dxpl, data), where,
+          "H5Dwrite");
+  }
+  dset.close(where, "H5Dclose");
+}
+
+// Creates or replaces an attribute: `count` values in a 1-D dataspace, or one scalar.
+void write_attribute(hid_t object, const std::string& name, hid_t file_type, hid_t mem_type,
+                     const void* data, hsize_t count, bool scalar, const Where& where) {
+  const htri_t exists = H5Aexists(object, name.c_str());
+  if (exists < 0) throw_hdf5(where.file, where.object, fmt::format("H5Aexists('{}')", name));
+  if (exists > 0) {
+    check(H5Adelete(object, name.c_str()), where, fmt::format("H5Adelete('{}')", name));
+  }
+  Handle space = scalar ? checked(H5Screate(H5S_SCALAR), H5Sclose, where, "H5Screate")
+                        : simple_space({count}, where);
+  Handle attr = checked(H5Acreate2(object, name.c_str(), file_type, space.get(), H5P_DEFAULT,
+                                   H5P_DEFAULT),
+                        H5Aclose, where, fmt::format("H5Acreate2('{}')", name));
+  if (scalar || count > 0) {
+    check(H5Awrite(attr.get(), mem_type, data), where, fmt::format("H5Awrite('{}')", name));
+  }
+  attr.close(where, "H5Aclose");
+}
+
+// "/a/b" and "a/b" name the same object; the key in our tables is the form without '/'.
+std::string normalise(const std::string& path) {
+  std::size_t start = 0;
+  while (start < path.size() && path[start] == '/') ++start;
+  return path.substr(start);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Text output helpers.
+
+std::string toml_string(std::string_view s) {
+  std::string out = "\"";
+  for (const char c : s) {
+    const auto u = static_cast<unsigned char>(c);
+    switch (c) {
+      case '"': out += "\\\""; break;
+      case '\\': out += "\\\\"; break;
+      case '\b': out += "\\b"; break;
+      case '\t': out += "\\t"; break;
+      case '\n': out += "\\n"; break;
+      case '\f': out += "\\f"; break;
+      case '\r': out += "\\r"; break;
+      default:
+        if (u < 0x20 || u == 0x7f) {
+          out += fmt::format("\\u{:04X}", static_cast<unsigned>(u));
+        } else {
+          out += c;  // UTF-8 passes through unchanged
+        }
+    }
+  }
+  out += '"';
+  return out;
+}
+
+// Shortest round-trip form; a value that prints like an integer ("100") gets ".0" so that TOML
+// still reads it as a float.
+std::string toml_double(double v) {
+  std::string s = fmt::format("{}", v);
+  if (s.find_first_of(".eE") == std::string::npos) s += ".0";
+  return s;
+}
+
+bool bare_key_char(char c) {
+  return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_' ||
+         c == '-';
+}
+
+// A dotted key of bare parts: "gauge.g1.max_depth_m".
+bool valid_dotted_key(std::string_view key) {
+  if (key.empty() || key.front() == '.' || key.back() == '.') return false;
+  char prev = '\0';
+  for (const char c : key) {
+    if (c == '.') {
+      if (prev == '.') return false;
+    } else if (!bare_key_char(c)) {
+      return false;
+    }
+    prev = c;
+  }
+  return true;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// SeriesWriter
+
+struct SeriesWriter::Impl {
+  struct Series {
+    Handle dset;
+    hsize_t rows = 0;
+    hsize_t cols = 0;  // 0 for a 1-D dataset
+  };
+
+  std::string path;
+  Handle file;
+  Handle lcpl;                  // creates intermediate groups
+  hid_t dxpl = H5P_DEFAULT;     // data transfer properties (collective I/O later)
+  std::map<std::string, Series> series;
+
+  Series& open(const std::string& name, hsize_t cols) {
+    const auto it = series.find(name);
+    const Where where{path, name};
+    if (it != series.end()) {
+      if (it->second.cols != cols) {
+        throw std::invalid_argument(
+            it->second.cols == 0
+                ? fmt::format("file '{}', dataset '{}': is 1-D, cannot append a row of {}", path,
+                              name, cols)
+                : fmt::format("file '{}', dataset '{}': rows have length {}, got {}", path, name,
+                              it->second.cols, cols));
+      }
+      return it->second;
+    }
+    constexpr hsize_t chunk_rows = 256;
+    const int rank = cols == 0 ? 1 : 2;
+    const hsize_t dims[2] = {0, cols};
+    const hsize_t maxdims[2] = {H5S_UNLIMITED, cols};
+    // A 2-D chunk keeps about chunk_rows * 8 bytes per lattice point, capped at ~1 MiB.
+    const hsize_t rows_per_chunk =
+        cols == 0 ? chunk_rows : std::max<hsize_t>(1, std::min<hsize_t>(chunk_rows, 131072 / cols));
+    const hsize_t chunk[2] = {rows_per_chunk, cols};
+    Handle space = checked(H5Screate_simple(rank, dims, maxdims), H5Sclose, where,
+                           "H5Screate_simple");
+    Handle dcpl = checked(H5Pcreate(H5P_DATASET_CREATE), H5Pclose, where, "H5Pcreate");
+    check(H5Pset_chunk(dcpl.get(), rank, chunk), where, "H5Pset_chunk");
+    Handle dset = checked(H5Dcreate2(file.get(), name.c_str(), H5T_IEEE_F64LE, space.get(),
+                                     lcpl.get(), dcpl.get(), H5P_DEFAULT),
+                          H5Dclose, where, "H5Dcreate2");
+    return series.emplace(name, Series{std::move(dset), 0, cols}).first->second;
+  }
+
+  // Grows the dataset by one row (one value for a 1-D dataset) and writes it.
+  void append(const std::string& name, const double* values, hsize_t cols) {
+    Series& s = open(name, cols);
+    const Where where{path, name};
+    const hsize_t new_dims[2] = {s.rows + 1, cols};
+    check(H5Dset_extent(s.dset.get(), new_dims), where, "H5Dset_extent");
+    Handle file_space = checked(H5Dget_space(s.dset.get()), H5Sclose, where, "H5Dget_space");
+    const hsize_t start[2] = {s.rows, 0};
+    const hsize_t count[2] = {1, cols};
+    check(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start, nullptr, count, nullptr),
+          where, "H5Sselect_hyperslab");
+    const hsize_t mem_dims[1] = {cols == 0 ? 1 : cols};
+    Handle mem_space = checked(H5Screate_simple(1, mem_dims, nullptr), H5Sclose, where,
+                               "H5Screate_simple");
+    check(H5Dwrite(s.dset.get(), H5T_NATIVE_DOUBLE, mem_space.get(), file_space.get(), dxpl,
+                   values),
+          where, "H5Dwrite");
+    ++s.rows;
+  }
+};
+
+SeriesWriter::SeriesWriter(const std::string& path) : impl_(std::make_unique<Impl>()) {
+  silence_hdf5();
+  impl_->path = path;
+  const Where where{path, "/"};
+  Handle fapl = file_access(where);
+  impl_->file = create_file(path, fapl.get());
+  impl_->lcpl = intermediate_groups(where);
+}
+
+SeriesWriter::~SeriesWriter() {
+  // Datasets first, then the file; Handle::reset never throws.
+  impl_->series.clear();
+  impl_->lcpl.reset();
+  impl_->file.reset();
+}
+
+void SeriesWriter::append(const std::string& dataset, double value) {
+  impl_->append(normalise(dataset), &value, 0);
+}
+
+void SeriesWriter::append_row(const std::string& dataset, std::span<const double> row) {
+  const std::string name = normalise(dataset);
+  if (row.empty()) {
+    throw std::invalid_argument(
+        fmt::format("file '{}', dataset '{}': cannot append an empty row", impl_->path, name));
+  }
+  impl_->append(name, row.data(), row.size());
+}
+
+void SeriesWriter::set_attribute(const std::string& object, const std::string& name,
+                                 std::span<const double> values) {
+  const std::string obj = object.empty() ? "/" : object;
+  const Where where{impl_->path, obj};
+  Handle h = checked(H5Oopen(impl_->file.get(), obj.c_str(), H5P_DEFAULT), H5Oclose, where,
+                     "H5Oopen");
+  write_attribute(h.get(), name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, values.data(), values.size(),
+                  false, where);
+}
+
+void SeriesWriter::flush() {
+  check(H5Fflush(impl_->file.get(), H5F_SCOPE_GLOBAL), Where{impl_->path, "/"}, "H5Fflush");
+}
+
+// ---------------------------------------------------------------------------------------------
+// SnapshotWriter
+
+// Besides one group per snapshot, particles.h5 holds /connectivity = 0, 1, ..., N-1 (int64,
+// N the most particles of any snapshot so far). Each grid's Polyvertex topology takes its first
+// n entries: without explicit connectivity ParaView's Xdmf3 readers build points but no cells,
+// so nothing is drawn.
+struct SnapshotWriter::Impl {
+  struct Snapshot {
+    double time;
+    std::string group;
+    std::size_t n;
+  };
+  std::string h5_path;
+  std::string xdmf_path;
+  Handle file;
+  Handle connectivity;
+  hsize_t connectivity_size = 0;
+  hid_t dxpl = H5P_DEFAULT;  // data transfer properties (collective I/O later)
+  std::vector<Snapshot> snapshots;
+  std::set<std::int64_t> steps;
+
+  void grow_connectivity(hsize_t n);
+  std::string xdmf() const;
+};
+
+// Creates /connectivity on the first call; extends it to at least n entries.
+void SnapshotWriter::Impl::grow_connectivity(hsize_t n) {
+  const std::string object = "/connectivity";
+  const Where where{h5_path, object};
+  if (connectivity.get() < 0) {
+    const hsize_t dims[1] = {0};
+    const hsize_t maxdims[1] = {H5S_UNLIMITED};
+    const hsize_t chunk[1] = {65536};
+    Handle space =
+        checked(H5Screate_simple(1, dims, maxdims), H5Sclose, where, "H5Screate_simple");
+    Handle dcpl = checked(H5Pcreate(H5P_DATASET_CREATE), H5Pclose, where, "H5Pcreate");
+    check(H5Pset_chunk(dcpl.get(), 1, chunk), where, "H5Pset_chunk");
+    connectivity = checked(H5Dcreate2(file.get(), object.c_str(), H5T_STD_I64LE, space.get(),
+                                      H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
+                           H5Dclose, where, "H5Dcreate2");
+  }
+  if (n <= connectivity_size) return;
+  const hsize_t new_dims[1] = {n};
+  check(H5Dset_extent(connectivity.get(), new_dims), where, "H5Dset_extent");
+  std::vector<std::int64_t> ids(n - connectivity_size);
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    ids[i] = static_cast<std::int64_t>(connectivity_size + i);
+  }
+  Handle file_space = checked(H5Dget_space(connectivity.get()), H5Sclose, where, "H5Dget_space");
+  const hsize_t start[1] = {connectivity_size};
+  const hsize_t count[1] = {ids.size()};
+  check(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start, nullptr, count, nullptr),
+        where, "H5Sselect_hyperslab");
+  Handle mem_space = checked(H5Screate_simple(1, count, nullptr), H5Sclose, where,
+                             "H5Screate_simple");
+  check(H5Dwrite(connectivity.get(), H5T_NATIVE_INT64, mem_space.get(), file_space.get(), dxpl,
+                 ids.data()),
+        where, "H5Dwrite");
+  connectivity_size = n;
+}
+
+std::string SnapshotWriter::Impl::xdmf() const {
+  static constexpr std::string_view h5_name = "particles.h5";  // relative: the run folder moves
+  std::string out;
+  out += "<?xml version=\"1.0\" ?>\n";
+  out += "<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n";
+  out += "<Xdmf Version=\"3.0\" xmlns:xi=\"http://www.w3.org/2001/XInclude\">\n";
+  out += "  <Domain>\n";
+  out += "    <Grid Name=\"particles\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
+  const auto data_item = [&](const std::string& group, std::string_view field, std::size_t n,
+                             int components) {
+    const std::string dims =
+        components == 1 ? fmt::format("{}", n) : fmt::format("{} {}", n, components);
+    return fmt::format(
+        "          <DataItem Dimensions=\"{}\" NumberType=\"Float\" Precision=\"8\" "
+        "Format=\"HDF\">{}:/{}/{}</DataItem>\n",
+        dims, h5_name, group, field);
+  };
+  for (const Snapshot& s : snapshots) {
+    out += fmt::format("      <Grid Name=\"{}\" GridType=\"Uniform\">\n", s.group);
+    out += fmt::format("        <Time Value=\"{}\"/>\n", s.time);
+    const std::string topology = fmt::format(
+        "        <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"{}\" "
+        "NodesPerElement=\"1\"",
+        s.n);
+    if (s.n == 0) {
+      out += topology + "/>\n";
+    } else {
+      out += topology + ">\n";
+      out += fmt::format(
+          "          <DataItem ItemType=\"HyperSlab\" Dimensions=\"{0}\" Type=\"HyperSlab\">\n"
+          "            <DataItem Dimensions=\"3 1\" Format=\"XML\">0 1 {0}</DataItem>\n"
+          "            <DataItem Dimensions=\"{1}\" NumberType=\"Int\" Precision=\"8\" "
+          "Format=\"HDF\">{2}:/connectivity</DataItem>\n"
+          "          </DataItem>\n",
+          s.n, connectivity_size, h5_name);
+      out += "        </Topology>\n";
+    }
+    out += "        <Geometry GeometryType=\"XYZ\">\n";
+    out += data_item(s.group, "position", s.n, 3);
+    out += "        </Geometry>\n";
+    const std::pair<std::string_view, int> fields[] = {
+        {"velocity", 3}, {"density", 1}, {"pressure", 1}, {"strain_rate", 1}};
+    for (const auto& [field, components] : fields) {
+      out += fmt::format(
+          "        <Attribute Name=\"{}\" AttributeType=\"{}\" Center=\"Node\">\n", field,
+          components == 3 ? "Vector" : "Scalar");
+      out += data_item(s.group, field, s.n, components);
+      out += "        </Attribute>\n";
+    }
+    out += "      </Grid>\n";
+  }
+  out += "    </Grid>\n";
+  out += "  </Domain>\n";
+  out += "</Xdmf>\n";
+  return out;
+}
+
+SnapshotWriter::SnapshotWriter(const std::string& dir) : impl_(std::make_unique<Impl>()) {
+  silence_hdf5();
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) {
+    throw std::runtime_error(
+        fmt::format("cannot create snapshot directory '{}': {}", dir, ec.message()));
+  }
+  impl_->h5_path = (std::filesystem::path(dir) / "particles.h5").string();
+  impl_->xdmf_path = (std::filesystem::path(dir) / "particles.xdmf").string();
+  // particles.xdmf appears with the first snapshot (ParaView 5.11's XDMF reader crashes on an
+  // empty collection); one left by an earlier run would point into the truncated h5 file.
+  std::filesystem::remove(impl_->xdmf_path, ec);
+  if (ec) {
+    throw std::runtime_error(
+        fmt::format("cannot remove old '{}': {}", impl_->xdmf_path, ec.message()));
+  }
+  Handle fapl = file_access(Where{impl_->h5_path, "/"});
+  impl_->file = create_file(impl_->h5_path, fapl.get());
+  impl_->grow_connectivity(0);
+}
+
+SnapshotWriter::~SnapshotWriter() {
+  impl_->connectivity.reset();
+  impl_->file.reset();
+}
+
+void SnapshotWriter::write(double time, std::int64_t step, const ParticleFields& fields) {
+  const std::string& path = impl_->h5_path;
+  if (step < 0) {
+    throw std::invalid_argument(fmt::format("snapshot in '{}': negative step {}", path, step));
+  }
+  const std::string group = fmt::format("step_{:09d}", step);
+  if (!std::isfinite(time)) {
+    throw std::invalid_argument(
+        fmt::format("snapshot '{}' in '{}': time is not finite ({})", group, path, time));
+  }
+  if (impl_->steps.contains(step)) {
+    throw std::invalid_argument(
+        fmt::format("snapshot '{}' in '{}': step written twice", group, path));
+  }
+  if (fields.position.size() % 3 != 0) {
+    throw std::invalid_argument(fmt::format(
+        "snapshot '{}' in '{}': position has {} values, not a multiple of 3", group, path,
+        fields.position.size()));
+  }
+  const std::size_t n = fields.position.size() / 3;
+  const std::pair<std::string_view, std::span<const double>> sizes[] = {
+      {"velocity", fields.velocity}, {"density", fields.density}, {"pressure", fields.pressure},
+      {"strain_rate", fields.strain_rate}};
+  for (const auto& [field, values] : sizes) {
+    const std::size_t expected = field == "velocity" ? 3 * n : n;
+    if (values.size() != expected) {
+      throw std::invalid_argument(
+          fmt::format("snapshot '{}' in '{}': {} has {} values, expected {} for {} particles",
+                      group, path, field, values.size(), expected, n));
+    }
+  }
+
+  const std::string object = "/" + group;
+  const Where where{path, object};
+  Handle g = checked(H5Gcreate2(impl_->file.get(), group.c_str(), H5P_DEFAULT, H5P_DEFAULT,
+                                H5P_DEFAULT),
+                     H5Gclose, where, "H5Gcreate2");
+  const auto field = [&](const char* name, std::initializer_list<hsize_t> dims,
+                         std::span<const double> values) {
+    const std::string full = object + "/" + name;
+    write_fixed(g.get(), name, dims, values.data(), impl_->dxpl, Where{path, full});
+  };
+  field("position", {n, 3}, fields.position);
+  field("velocity", {n, 3}, fields.velocity);
+  field("density", {n}, fields.density);
+  field("pressure", {n}, fields.pressure);
+  field("strain_rate", {n}, fields.strain_rate);
+  impl_->grow_connectivity(n);
+  write_attribute(g.get(), "time", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, &time, 1, true, where);
+  write_attribute(g.get(), "step", H5T_STD_I64LE, H5T_NATIVE_INT64, &step, 1, true, where);
+  g.close(where, "H5Gclose");
+  // The h5 file must hold the data before the XDMF file points to it.
+  check(H5Fflush(impl_->file.get(), H5F_SCOPE_GLOBAL), where, "H5Fflush");
+
+  impl_->snapshots.push_back({time, group, n});
+  impl_->steps.insert(step);
+  write_text_file(impl_->xdmf_path, impl_->xdmf());
+}
+
+// ---------------------------------------------------------------------------------------------
+// summary.toml and text files
+
+void write_summary(const std::string& path, const std::vector<SummaryEntry>& entries) {
+  std::set<std::string_view> keys;
+  for (const SummaryEntry& e : entries) {
+    if (!valid_dotted_key(e.key)) {
+      throw std::invalid_argument(fmt::format(
+          "summary '{}': key '{}' is not a dotted key of [A-Za-z0-9_-] parts", path, e.key));
+    }
+    if (!keys.insert(e.key).second) {
+      throw std::invalid_argument(fmt::format("summary '{}': duplicate key '{}'", path, e.key));
+    }
+  }
+  // "a.b = 1" and "a.b.c = 2" cannot both hold: a.b would be a value and a table.
+  for (const std::string_view key : keys) {
+    for (std::size_t dot = key.find('.'); dot != std::string_view::npos;
+         dot = key.find('.', dot + 1)) {
+      if (keys.contains(key.substr(0, dot))) {
+        throw std::invalid_argument(fmt::format("summary '{}': key '{}' is both a value and "
+                                                "a table (prefix of '{}')",
+                                                path, key.substr(0, dot), key));
+      }
+    }
+  }
+
+  std::string text;
+  for (const SummaryEntry& e : entries) {
+    const std::string value = std::visit(
+        [&](const auto& v) -> std::string {
+          using T = std::decay_t<decltype(v)>;
+          if constexpr (std::is_same_v<T, double>) {
+            if (!std::isfinite(v)) {
+              throw std::invalid_argument(fmt::format(
+                  "summary '{}': key '{}' is not a finite number ({})", path, e.key, v));
+            }
+            return toml_double(v);
+          } else if constexpr (std::is_same_v<T, bool>) {
+            return v ? "true" : "false";
+          } else if constexpr (std::is_same_v<T, std::string>) {
+            return toml_string(v);
+          } else {
+            return fmt::format("{}", v);
+          }
+        },
+        e.value);
+    text += fmt::format("{} = {}\n", e.key, value);
+  }
+  write_text_file(path, text);
+}
+
+void write_text_file(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp";
+  const auto fail = [&](std::string_view what, int err) {
+    std::remove(tmp.c_str());
+    throw std::runtime_error(
+        fmt::format("cannot write '{}': {} of '{}' failed: {}", path, what, tmp,
+                    std::strerror(err)));
+  };
+  std::FILE* f = std::fopen(tmp.c_str(), "wb");
+  if (f == nullptr) fail("open", errno);
+  if (std::fwrite(text.data(), 1, text.size(), f) != text.size() || std::fflush(f) != 0 ||
+      ::fsync(fileno(f)) != 0) {
+    const int err = errno;
+    std::fclose(f);
+    fail("write", err);
+  }
+  if (std::fclose(f) != 0) fail("close", errno);
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) fail("rename", errno);
+}
+
+}  // namespace sph::io

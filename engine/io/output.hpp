@@ -12,6 +12,8 @@ namespace sph::io {
 
 // series.h5: 1-D datasets that grow by one sample per output (DESIGN.md, "series.h5").
 // Paths may contain groups ("gauges/g1/depth"); groups are created on first use.
+// A row of another length than the dataset's first, or mixing append and append_row on one
+// dataset, throws std::invalid_argument. set_attribute needs the object to exist already.
 class SeriesWriter {
  public:
   explicit SeriesWriter(const std::string& path);  // truncates
@@ -32,9 +34,12 @@ class SeriesWriter {
   std::unique_ptr<Impl> impl_;
 };
 
-// particles.h5 + particles.xdmf: one group per snapshot (/step_000123), XDMF 3 Polyvertex
-// grids in a temporal collection, which ParaView opens. The XDMF file is rewritten after
-// every snapshot so that it is valid even if the run stops early.
+// particles.h5 + particles.xdmf: one group per snapshot (/step_000000123), XDMF 3 Polyvertex
+// grids in a temporal collection, which ParaView opens. The XDMF file is rewritten (atomically)
+// after every snapshot so that it is valid even if the run stops early; it appears with the
+// first snapshot. particles.h5 also holds /connectivity (0..N-1), which the grids' topologies
+// point into. Fields of the wrong size, a repeated or negative step, or a non-finite time
+// throw std::invalid_argument.
 struct ParticleFields {
   std::span<const double> position;     // n x 3, interleaved (x, y, z)
   std::span<const double> velocity;     // n x 3
@@ -58,7 +63,9 @@ class SnapshotWriter {
 };
 
 // summary.toml: one bare dotted key per line, in insertion order
-// (gauge.g1.max_depth_m = 0.081). Strings are quoted; doubles keep 17 significant digits.
+// (gauge.g1.max_depth_m = 0.081). Strings are quoted; doubles are written in their shortest
+// round-trip form, always as TOML floats ("100.0"). A non-finite double, a duplicate key, or a
+// key that is both a value and a table throws std::invalid_argument naming the key.
 using SummaryValue = std::variant<std::int64_t, double, std::string, bool>;
 struct SummaryEntry {
   std::string key;
