@@ -9,10 +9,19 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE RelWithDebInfo)
 endif()
 set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O2 -g -DNDEBUG")
-set(CMAKE_CXX_FLAGS_RELEASE "-O3 -march=native -DNDEBUG")
+set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+option(SPH_NATIVE "optimise for this machine's CPU (-march=native)" ON)
+if(SPH_NATIVE)
+  add_compile_options(-march=native)
+endif()
 
 add_library(project_warnings INTERFACE)
 target_compile_options(project_warnings INTERFACE -Wall -Wextra)
+# GCC 12 at -O3 reports false positives inside libstdc++ (PR 105329, -Wrestrict) and inside
+# Eigen's AVX-512 paths (-Wmaybe-uninitialized); neither points at our code.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  target_compile_options(project_warnings INTERFACE -Wno-restrict -Wno-maybe-uninitialized)
+endif()
 
 find_package(OpenMP REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

@@ -6,7 +6,7 @@ file(GLOB UNIT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*.cpp)
 add_executable(unit_tests ${UNIT_SOURCES})
 target_link_libraries(unit_tests PRIVATE engine_sim GTest::gtest_main project_warnings)
 target_include_directories(unit_tests PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
-target_link_libraries(unit_tests PRIVATE ${HDF5_C_LIBRARIES} ${HDF5_LIBRARIES} MPI::MPI_CXX)
+target_link_libraries(unit_tests PRIVATE ${HDF5_C_LIBRARIES} ${HDF5_LIBRARIES})
 # The parallel HDF5 build's hdf5.h includes mpi.h (test_io.cpp reads files back with it).
 target_link_libraries(unit_tests PRIVATE MPI::MPI_CXX)
 target_compile_definitions(unit_tests PRIVATE SPH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -20,8 +20,9 @@ Mat<D> renormalisation(const Mat<D>& M, double min_eigenvalue = 0.25) {
   Eigen::SelfAdjointEigenSolver<Mat<D>> es;
   es.computeDirect(S);
   if (!(es.eigenvalues().minCoeff() > min_eigenvalue)) return Mat<D>::Identity();
-  return es.eigenvectors() * es.eigenvalues().cwiseInverse().asDiagonal() *
-         es.eigenvectors().transpose();
+  // The closed-form inverse, not V diag(1/lambda) V^T: computeDirect's eigenvectors lose about
+  // sqrt(eps) for (nearly) repeated eigenvalues, which is the lattice case in 3D.
+  return S.inverse();
 }
 
 // Pass 1 (material i, all neighbours): renormalised density and velocity gradients, the

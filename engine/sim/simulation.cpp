@@ -12,6 +12,7 @@
 
 #include "core/solver.hpp"
 #include "geometry/tank.hpp"
+#include "sim/setup.hpp"
 #include "probes/probes.hpp"
 
 namespace sph {
@@ -59,10 +60,9 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
 
   Domain<D> dom = build_tank<D>(s);
   const double dx = s.resolution.dx;
-  Solver<D, Rheology> solver(std::move(dom.particles), dom.params, rheology, dom.gravity);
-  for (const auto& g : dom.images) solver.add_image_generator(g);
-  for (const auto& p : dom.planes) solver.add_plane(p);
-  solver.set_period(dom.period);
+  const Vec<D> gravity = dom.gravity, datum = dom.datum;
+  const SolverParameters params = dom.params;
+  Solver<D, Rheology> solver = make_solver<D>(std::move(dom), rheology);
   const auto& P = solver.P;
 
   const bool write = !o.out_dir.empty();
@@ -81,11 +81,11 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
   };
   const std::size_t n_material0 = P.n_material, n_wall = P.n_wall;
   say(fmt::format("scene {}: {}D, {} material and {} boundary particles, h = {} m, dt = {} s, "
-                  "{} threads", s.name, D, n_material0, n_wall, dom.params.h, solver.dt(), threads));
+                  "{} threads", s.name, D, n_material0, n_wall, params.h, solver.dt(), threads));
 
   solver.evaluate();
   const double mass0 = total_mass(P);
-  const Energies<D> e0 = energies(P, dom.gravity, dom.datum);
+  const Energies<D> e0 = energies(P, gravity, datum);
   const double energy0 = e0.kinetic + e0.potential;
   double ek_peak = e0.kinetic;
   std::optional<double> rest_since, time_to_rest;
@@ -120,7 +120,7 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
 
   auto sample = [&]() {
     const double t = solver.time();
-    const Energies<D> e = energies(P, dom.gravity, dom.datum);
+    const Energies<D> e = energies(P, gravity, datum);
     const double front = front_position(P, dx);
     S.time.push_back(t);
     S.front_position.push_back(front);
@@ -244,7 +244,7 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
         put("gauge." + G.name + ".front_velocity_mps", *G.front_velocity);
         if (G.max_depth > 0.0)
           put("gauge." + G.name + ".froude",
-              *G.front_velocity / std::sqrt(-dom.gravity[D - 1] * G.max_depth));
+              *G.front_velocity / std::sqrt(-gravity[D - 1] * G.max_depth));
       }
     }
     put("model.kind", std::string(D == 2 ? "2d" : "full"));
@@ -266,9 +266,7 @@ template <int D>
 RunResult run_dim(const Scene& s, const RunOptions& o) {
   if (s.material.model == MaterialModel::newtonian)
     return run_impl<D>(s, o, Newtonian{s.material.viscosity});
-  const double tan_phi = std::tan(s.material.friction_angle * M_PI / 180.0);
-  return run_impl<D>(s, o, BinghamMohrCoulomb{tan_phi, s.material.cohesion, s.material.viscosity,
-                                              s.numerics.strain_rate_floor});
+  return run_impl<D>(s, o, granular_rheology(s));
 }
 
 }  // namespace

@@ -43,3 +43,29 @@ inline Scene dam_break(double a, double dx, double end_time) {
 }
 
 }  // namespace sph::testing
+
+namespace sph::testing {
+
+// Granular column collapse (Lube 2005, Lajeunesse 2005): a column L0 long and a L0 high at
+// the back wall, on a no-slip floor, released at t = 0.
+inline Scene column_collapse(double aspect, double L0, double dx, double phi, double end_time) {
+  Scene s;
+  s.name = "collapse";
+  s.run.dimension = 2;
+  s.run.end_time = end_time;
+  s.run.output_interval = 0.01;
+  s.run.stop_at_rest = true;
+  s.run.rest_fraction = 1e-3;
+  s.run.rest_hold = 0.1;
+  s.resolution.dx = dx;
+  s.material.friction_angle = phi;
+  const double H = aspect * L0;
+  s.tank.length = L0 * (2.0 + 4.0 * aspect);
+  s.tank.height = 1.5 * H;
+  s.tank.floor = WallKind::no_slip;
+  s.tank.walls = WallKind::no_slip;
+  s.blocks.push_back({{0, 0, 0}, {L0, 0, H}, {0, 0, 0}});
+  return s;
+}
+
+}  // namespace sph::testing

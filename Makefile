@@ -1,0 +1,46 @@
+# Two commands do everything on a fresh Debian 12 machine:
+#   make demo   runs the main job (builds first, installs dependencies if needed)
+#   make test   builds everything and runs the whole test suite (ctest)
+.PHONY: deps build test demo bench clean
+
+PACKAGES := cmake g++ make pkg-config libopenmpi-dev openmpi-bin libeigen3-dev \
+            libhdf5-openmpi-dev libsqlite3-dev libcli11-dev libfmt-dev libgtest-dev \
+            libtomlplusplus-dev gnuplot-nox hdf5-tools
+BUILD ?= build
+JOBS ?= $(shell nproc)
+DEMO_SCENE ?= designs/scenes/column-collapse.toml
+
+deps:
+	@missing=$$(for p in $(PACKAGES); do dpkg-query -W -f='$${Status}\n' $$p 2>/dev/null | grep -q 'install ok installed' || echo $$p; done); \
+	if [ -z "$$missing" ]; then exit 0; fi; \
+	if [ "$$(id -u)" = 0 ]; then \
+	  echo "make deps: installing $$missing"; \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing; \
+	else \
+	  echo "make deps: missing packages; run:"; \
+	  echo "  sudo apt-get update && sudo apt-get install -y $$missing"; exit 1; \
+	fi
+
+$(BUILD)/CMakeCache.txt: CMakeLists.txt | deps
+	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release
+
+build: deps $(BUILD)/CMakeCache.txt
+	cmake --build $(BUILD) -j$(JOBS)
+
+# Test processes run one thread each and two at a time on this 2-core machine.
+test: build
+	cd $(BUILD) && OMP_NUM_THREADS=1 ctest --output-on-failure -j$(JOBS) --timeout 1500
+
+demo: build
+	@mkdir -p results/demo
+	$(BUILD)/engine/sph run $(DEMO_SCENE) --out results/demo
+	@echo "--- results/demo/summary.toml"
+	@cat results/demo/summary.toml
+
+bench: deps
+	cmake -S . -B build-bench -DCMAKE_BUILD_TYPE=Release -DSPH_NATIVE=ON > /dev/null
+	cmake --build build-bench -j$(JOBS) --target bench
+	./build-bench/tests/bench/bench
+
+clean:
+	rm -rf $(BUILD) build-bench
