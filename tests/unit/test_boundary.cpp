@@ -1,0 +1,181 @@
+// Boundary pieces (boundary.hpp, Sec. 2.3): mirror and periodic image generators and their
+// composites, the repulsive wall force of Eq. 21 and the Coulomb friction floor.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "core/boundary.hpp"
+
+namespace {
+
+using namespace sph;
+
+TEST(BoundaryMirror, ReflectsPointsAndVectors) {
+  std::mt19937 rng(1);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const Vec<3> point(0.3, -0.2, 0.7);
+  const Vec<3> normal = Vec<3>(0.4, 1.0, -0.3).normalized();
+  const auto m = ImageGenerator<3>::mirror(point, normal, 0);
+  EXPECT_NEAR(m.map.R.determinant(), -1.0, 1e-14);
+  EXPECT_LT((m.map.R * m.map.R.transpose() - Mat<3>::Identity()).norm(), 1e-14);
+  for (int t = 0; t < 20; ++t) {
+    const Vec<3> x(u(rng), u(rng), u(rng));
+    const double d = (x - point).dot(normal);
+    const Vec<3> image = m.map.apply(x);
+    EXPECT_LT((image - (x - 2.0 * d * normal)).norm(), 1e-14);
+    EXPECT_NEAR((image - point).dot(normal), -d, 1e-14);  // same distance, other side
+    EXPECT_LT((m.map.apply(image) - x).norm(), 1e-14);     // an involution
+    // Vectors: the normal component flips, the tangential part stays.
+    const Vec<3> v(u(rng), u(rng), u(rng));
+    const Vec<3> Rv = m.map.R * v;
+    EXPECT_NEAR(Rv.dot(normal), -v.dot(normal), 1e-14);
+    EXPECT_LT(((Rv - Rv.dot(normal) * normal) - (v - v.dot(normal) * normal)).norm(), 1e-14);
+  }
+  // Points on the plane are fixed.
+  const Vec<3> on = point + Vec<3>(1.0, -0.4, 0.0).cross(normal);
+  EXPECT_LT((m.map.apply(on) - on).norm(), 1e-14);
+  // near(): the material side within reach.
+  EXPECT_TRUE(m.near(point + 0.01 * normal, 0.02));
+  EXPECT_FALSE(m.near(point + 0.03 * normal, 0.02));
+}
+
+// Free-slip side wall x = 0 (normal +x) in 2D: the image of a particle moving towards the
+// wall moves towards it from the other side; the shear stress sigma_xz flips under R s R^T.
+TEST(BoundaryMirror, FreeSlipImageOfVelocityAndStress) {
+  const auto m = ImageGenerator<2>::mirror(Vec<2>(0.0, 0.0), Vec<2>(1.0, 0.0), 0);
+  const Vec<2> x(0.004, 0.03), v(-0.2, 0.5);
+  EXPECT_LT((m.map.apply(x) - Vec<2>(-0.004, 0.03)).norm(), 1e-15);
+  EXPECT_EQ(m.map.R * v, Vec<2>(0.2, 0.5));
+  Mat<2> s;
+  s << -3.0, 1.5, 1.5, -5.0;
+  const Mat<2> si = m.map.R * s * m.map.R.transpose();
+  EXPECT_DOUBLE_EQ(si(0, 0), -3.0);
+  EXPECT_DOUBLE_EQ(si(1, 1), -5.0);
+  EXPECT_DOUBLE_EQ(si(0, 1), -1.5);
+}
+
+// Two orthogonal mirrors (the corner of a tank): the composite maps (x, y, z) to
+// (2a - x, 2b - y, z), a rotation by pi about the corner line, in either order.
+TEST(BoundaryMirror, CompositeOfOrthogonalMirrors) {
+  const double a = 0.25, b = -0.1;
+  const auto mx = ImageGenerator<3>::mirror(Vec<3>(a, 0.0, 0.0), Vec<3>(1.0, 0.0, 0.0), 0);
+  const auto my = ImageGenerator<3>::mirror(Vec<3>(0.0, b, 0.0), Vec<3>(0.0, -1.0, 0.0), 1);
+  const Isometry<3> xy = mx.map.then(my.map), yx = my.map.then(mx.map);
+  const Vec<3> p(0.21, -0.07, 0.5);
+  const Vec<3> expected(2 * a - p[0], 2 * b - p[1], p[2]);
+  EXPECT_LT((xy.apply(p) - expected).norm(), 1e-15);
+  EXPECT_LT((yx.apply(p) - expected).norm(), 1e-15);
+  EXPECT_LT((xy.apply(p) - my.map.apply(mx.map.apply(p))).norm(), 1e-15);
+  EXPECT_NEAR(xy.R.determinant(), 1.0, 1e-15);
+  const Vec<3> v(1.0, 2.0, 3.0);
+  EXPECT_EQ(xy.R * v, Vec<3>(-1.0, -2.0, 3.0));
+
+  // A mirror followed by a periodic shift along the wall (a side wall of a periodic flume).
+  const auto per = ImageGenerator<3>::periodic(Vec<3>(0, 0, 0), Vec<3>(0, 0, 1), Vec<3>(0, 0, 2.0), 2);
+  const Isometry<3> mp = mx.map.then(per.map);
+  EXPECT_LT((mp.apply(p) - Vec<3>(2 * a - p[0], p[1], p[2] + 2.0)).norm(), 1e-15);
+  EXPECT_EQ(per.map.R, Mat<3>::Identity());
+}
+
+// Eq. 21: f = D ((r0/d)^4 - (r0/d)^2) / d along the normal, D = c^2, r0 = dx/4.
+TEST(BoundaryRepulsiveWall, Eq21) {
+  const double c = 35.0, dx = 0.0025;
+  const RepulsiveWall w{c * c, 0.25 * dx};
+  const double r0 = w.r0;
+  EXPECT_EQ(w.magnitude(r0), 0.0);
+  EXPECT_EQ(w.magnitude(1.5 * r0), 0.0);
+  EXPECT_EQ(w.magnitude(10.0), 0.0);
+  // At d = r0/2: (16 - 4) / (r0/2) D = 24 D / r0.
+  EXPECT_NEAR(w.magnitude(0.5 * r0), 24.0 * c * c / r0, 1e-9 * 24.0 * c * c / r0);
+  const double d = 0.8 * r0, s = r0 / d;
+  EXPECT_NEAR(w.magnitude(d), c * c * (std::pow(s, 4) - s * s) / d, 1e-12 * w.magnitude(d));
+  // Positive (into the material) inside r0, growing towards the wall, continuous at r0.
+  double prev = 0.0;
+  for (double q = 0.99; q > 0.05; q -= 0.01) {
+    const double f = w.magnitude(q * r0);
+    EXPECT_GT(f, prev) << "d = " << q << " r0";
+    prev = f;
+  }
+  EXPECT_LT(w.magnitude(0.999 * r0), 1e-2 * w.magnitude(0.5 * r0));
+  // At or through the wall it stays finite (clamped at 1e-3 r0) and pushes back.
+  EXPECT_TRUE(std::isfinite(w.magnitude(0.0)));
+  EXPECT_GT(w.magnitude(-0.1 * r0), 0.0);
+  EXPECT_EQ(w.magnitude(-0.1 * r0), w.magnitude(1e-3 * r0));
+  // The force vector f n with n the wall normal into the material points into the material.
+  const DomainPlane<2> wall{Vec<2>(0.0, 0.0), Vec<2>(0.0, 1.0)};
+  const Vec<2> x(0.3, 0.4 * r0);
+  const Vec<2> f = w.magnitude(wall.distance(x)) * wall.normal;
+  EXPECT_GT(f[1], 0.0);
+  EXPECT_EQ(f[0], 0.0);
+}
+
+// Coulomb floor z = 0 (normal +z), one particle of the first layer.
+TEST(BoundaryCoulombFloor, CappedByMuSigmaNAreaOverMass) {
+  const double mu = 0.40, dx = 0.0025, dt = 2.5e-5, m = 1680.0 * dx * dx;
+  const CoulombFloor<2> floor{mu, dx};
+  const Vec<2> n(0.0, 1.0);
+  const double sn = 800.0;  // compressive normal stress (Pa)
+  const Mat<2> sigma = -sn * Mat<2>::Identity();
+  const Vec<2> v(1.5, -0.01), a_other(3.0, -9.81);
+  const Vec<2> a = floor.acceleration(n, sigma, m, v, a_other, dt);
+  const double cap = mu * sn * dx / m;
+  EXPECT_NEAR(a.norm(), cap, 1e-12 * cap);
+  EXPECT_LT(a[0], 0.0);  // opposes the slip
+  EXPECT_EQ(a[1], 0.0);  // purely tangential
+  // The slip stays forward after the step.
+  EXPECT_GT(v[0] + dt * (a_other[0] + a[0]), 0.0);
+  // Only the normal stress counts: shear or tangential normal stresses do not change the cap.
+  Mat<2> sigma2 = sigma;
+  sigma2(0, 1) = sigma2(1, 0) = 300.0;
+  sigma2(0, 0) = -5000.0;
+  EXPECT_NEAR(floor.acceleration(n, sigma2, m, v, a_other, dt).norm(), cap, 1e-12 * cap);
+}
+
+TEST(BoundaryCoulombFloor, NeverReversesSlipWithinOneStep) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const double mu = 0.4, dx = 0.0025, dt = 2.5e-5, m = 1680.0 * dx * dx * dx;
+  const CoulombFloor<3> floor{mu, dx * dx};
+  const Vec<3> n(0.0, 0.0, 1.0);
+  int capped = 0, held = 0;
+  for (int t = 0; t < 500; ++t) {
+    const Vec<3> v = Vec<3>(u(rng), u(rng), 0.01 * u(rng)) * std::pow(10.0, 2 * u(rng) - 3.0);
+    const Vec<3> a_other(5.0 * u(rng), 5.0 * u(rng), -9.81);
+    const Mat<3> sigma = -(1000.0 * (1.0 + u(rng))) * Mat<3>::Identity();
+    const Vec<3> a = floor.acceleration(n, sigma, m, v, a_other, dt);
+    const Vec<3> vt = v + dt * a_other, vt_new = vt + dt * a;
+    const Vec<3> slip = vt - vt.dot(n) * n, slip_new = vt_new - vt_new.dot(n) * n;
+    EXPECT_GE(slip_new.dot(slip), -1e-15 * slip.squaredNorm());  // not reversed
+    EXPECT_LE(slip_new.norm(), slip.norm() * (1.0 + 1e-12));       // friction only slows
+    EXPECT_LE(a.norm(), mu * -sigma(2, 2) * dx * dx / m * (1.0 + 1e-12));
+    EXPECT_NEAR(a.dot(n), 0.0, 1e-12 * a.norm());
+    if (slip_new.norm() < 1e-12 * slip.norm()) ++held;
+    else ++capped;
+  }
+  // Both regimes occurred: static friction (slip cancelled) and kinetic (capped).
+  EXPECT_GT(held, 10);
+  EXPECT_GT(capped, 10);
+}
+
+TEST(BoundaryCoulombFloor, NoFrictionWithoutCompression) {
+  const CoulombFloor<2> floor{0.4, 0.0025};
+  const Vec<2> n(0.0, 1.0), v(1.0, 0.0), a(0.0, -9.81);
+  const double m = 0.01;
+  EXPECT_EQ(floor.acceleration(n, Mat<2>::Zero(), m, v, a, 1e-4), Vec<2>::Zero());
+  EXPECT_EQ(floor.acceleration(n, 500.0 * Mat<2>::Identity(), m, v, a, 1e-4), Vec<2>::Zero());  // tension
+  // No slip, no friction (and no division by zero).
+  const Vec<2> a0 = floor.acceleration(n, -1e3 * Mat<2>::Identity(), m, Vec<2>(0.0, -0.1), a, 1e-4);
+  EXPECT_EQ(a0, Vec<2>::Zero());
+  // mu = 0: frictionless.
+  const CoulombFloor<2> smooth{0.0, 0.0025};
+  EXPECT_EQ(smooth.acceleration(n, -1e3 * Mat<2>::Identity(), m, v, a, 1e-4), Vec<2>::Zero());
+}
+
+TEST(BoundaryDomainPlane, SignedDistance) {
+  const DomainPlane<3> p{Vec<3>(0.0, 0.0, 0.1), Vec<3>(0.0, 0.0, 1.0), PlaneKind::wall, true, 0.0};
+  EXPECT_DOUBLE_EQ(p.distance(Vec<3>(5.0, -2.0, 0.15)), 0.05);
+  EXPECT_DOUBLE_EQ(p.distance(Vec<3>(5.0, -2.0, 0.05)), -0.05);
+}
+
+}  // namespace
