@@ -20,5 +20,12 @@ add_executable(integration_tests ${INTEGRATION_SOURCES})
 target_link_libraries(integration_tests PRIVATE engine_sim GTest::gtest_main project_warnings)
 target_compile_definitions(integration_tests PRIVATE SPH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                            SPH_BINARY="$<TARGET_FILE:sph>")
+target_include_directories(integration_tests PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
+target_link_libraries(integration_tests PRIVATE ${HDF5_C_LIBRARIES} ${HDF5_LIBRARIES} MPI::MPI_CXX)
 add_dependencies(integration_tests sph)
 gtest_discover_tests(integration_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS integration TIMEOUT 900)
+
+# make bench (not a test: speed is measured, never asserted).
+add_executable(bench bench/bench.cpp)
+target_link_libraries(bench PRIVATE engine_sim project_warnings)
+set_target_properties(bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/bench)

@@ -17,9 +17,10 @@ namespace sph {
 template <int D>
 class CellGrid {
  public:
-  // Bins all points; `cell_size` >= the interaction radius.
-  void build(const std::vector<Vec<D>>& x, double cell_size) {
-    cell_size_ = cell_size;
+  // Bins all points in cells of half the interaction radius; the neighbours of a point lie
+  // in the 5^D cells around its own (fewer candidates than 3^D cells of the full radius).
+  void build(const std::vector<Vec<D>>& x, double radius) {
+    cell_size_ = radius / kPerRadius;
     const std::size_t n = x.size();
     lo_ = Vec<D>::Constant(1e300);
     Vec<D> hi = Vec<D>::Constant(-1e300);
@@ -31,8 +32,8 @@ class CellGrid {
     std::size_t ncell = 1;
     for (int a = 0; a < D; ++a) {
       const double extent = hi[a] - lo_[a];
-      if (!(extent < 1e6 * cell_size)) throw std::runtime_error("cell grid: domain too large or not finite");
-      dims_[a] = static_cast<int>(extent / cell_size) + 1;
+      if (!(extent < 1e6 * cell_size_)) throw std::runtime_error("cell grid: domain too large or not finite");
+      dims_[a] = static_cast<int>(extent / cell_size_) + 1;
       ncell *= static_cast<std::size_t>(dims_[a]);
     }
     cell_of_.resize(n);
@@ -45,53 +46,78 @@ class CellGrid {
     sorted_.resize(n);
     std::vector<std::uint32_t> fill(cell_start_.begin(), cell_start_.end() - 1);
     for (std::size_t i = 0; i < n; ++i) sorted_[fill[cell_of_[i]]++] = static_cast<std::uint32_t>(i);
+    marked_.clear();
   }
 
   std::size_t cell_index(const Vec<D>& xi) const {
     std::size_t c = 0;
-    for (int a = D - 1; a >= 0; --a) {
-      int k = static_cast<int>((xi[a] - lo_[a]) / cell_size_);
-      k = std::clamp(k, 0, dims_[a] - 1);
-      c = c * static_cast<std::size_t>(dims_[a]) + static_cast<std::size_t>(k);
-    }
+    for (int a = D - 1; a >= 0; --a)
+      c = c * static_cast<std::size_t>(dims_[a]) + static_cast<std::size_t>(coord(xi, a));
     return c;
   }
 
-  // Calls f(j) for every point j in the 3^D cells around point xi.
+  // Calls f(j) for every point j in the cells within the interaction radius of xi's cell.
   template <class F>
   void for_each_candidate(const Vec<D>& xi, F&& f) const {
-    std::array<int, D> k;
-    for (int a = 0; a < D; ++a)
-      k[a] = std::clamp(static_cast<int>((xi[a] - lo_[a]) / cell_size_), 0, dims_[a] - 1);
-    if constexpr (D == 2) {
-      for (int b = std::max(k[1] - 1, 0); b <= std::min(k[1] + 1, dims_[1] - 1); ++b) {
-        // The three cells of a row are contiguous in memory: one range.
-        const std::size_t row = static_cast<std::size_t>(b) * dims_[0];
-        const std::size_t c0 = row + std::max(k[0] - 1, 0);
-        const std::size_t c1 = row + std::min(k[0] + 1, dims_[0] - 1);
-        for (std::uint32_t s = cell_start_[c0]; s < cell_start_[c1 + 1]; ++s) f(sorted_[s]);
-      }
-    } else {
-      for (int c = std::max(k[2] - 1, 0); c <= std::min(k[2] + 1, dims_[2] - 1); ++c)
-        for (int b = std::max(k[1] - 1, 0); b <= std::min(k[1] + 1, dims_[1] - 1); ++b) {
-          const std::size_t row = (static_cast<std::size_t>(c) * dims_[1] + b) * dims_[0];
-          const std::size_t c0 = row + std::max(k[0] - 1, 0);
-          const std::size_t c1 = row + std::min(k[0] + 1, dims_[0] - 1);
-          for (std::uint32_t s = cell_start_[c0]; s < cell_start_[c1 + 1]; ++s) f(sorted_[s]);
-        }
-    }
+    for_each_row(xi, [&](std::size_t c0, std::size_t c1) {
+      for (std::uint32_t s = cell_start_[c0]; s < cell_start_[c1 + 1]; ++s) f(sorted_[s]);
+    });
+  }
+
+  // Marks the cells that hold a point i with flag(i); then stencil_marked(x) tells whether
+  // any cell around x is marked (to skip points with nothing of interest nearby).
+  template <class Flag>
+  void mark(Flag&& flag) {
+    marked_.assign(cell_start_.size() - 1, 0);
+    for (std::size_t i = 0; i < cell_of_.size(); ++i)
+      if (flag(i)) marked_[cell_of_[i]] = 1;
+  }
+  bool stencil_marked(const Vec<D>& xi) const {
+    bool any = false;
+    for_each_row(xi, [&](std::size_t c0, std::size_t c1) {
+      for (std::size_t c = c0; c <= c1 && !any; ++c) any = marked_[c];
+    });
+    return any;
   }
 
   // Points in cell order: a permutation that makes memory access local.
   const std::vector<std::uint32_t>& cell_order() const { return sorted_; }
 
  private:
+  static constexpr int kPerRadius = 2;
+
+  int coord(const Vec<D>& xi, int a) const {
+    return std::clamp(static_cast<int>((xi[a] - lo_[a]) / cell_size_), 0, dims_[a] - 1);
+  }
+
+  // Calls row(c0, c1) for each run of contiguous cells [c0, c1] of the stencil.
+  template <class Row>
+  void for_each_row(const Vec<D>& xi, Row&& row) const {
+    constexpr int R = kPerRadius;
+    std::array<int, D> k;
+    for (int a = 0; a < D; ++a) k[a] = coord(xi, a);
+    const int x0 = std::max(k[0] - R, 0), x1 = std::min(k[0] + R, dims_[0] - 1);
+    if constexpr (D == 2) {
+      for (int b = std::max(k[1] - R, 0); b <= std::min(k[1] + R, dims_[1] - 1); ++b) {
+        const std::size_t base = static_cast<std::size_t>(b) * dims_[0];
+        row(base + x0, base + x1);
+      }
+    } else {
+      for (int c = std::max(k[2] - R, 0); c <= std::min(k[2] + R, dims_[2] - 1); ++c)
+        for (int b = std::max(k[1] - R, 0); b <= std::min(k[1] + R, dims_[1] - 1); ++b) {
+          const std::size_t base = (static_cast<std::size_t>(c) * dims_[1] + b) * dims_[0];
+          row(base + x0, base + x1);
+        }
+    }
+  }
+
   double cell_size_ = 1.0;
   Vec<D> lo_ = Vec<D>::Zero();
   std::array<int, D> dims_{};
   std::vector<std::uint32_t> cell_of_;
   std::vector<std::uint32_t> cell_start_;
   std::vector<std::uint32_t> sorted_;
+  std::vector<char> marked_;
 };
 
 // Neighbour lists of the particles i in [first, last): j indices (any j) with
@@ -111,6 +137,13 @@ class NeighbourList {
   template <int D, class Accept>
   void build(const CellGrid<D>& grid, const std::vector<Vec<D>>& x, std::size_t first,
              std::size_t last, double radius, Accept&& accept) {
+    build(grid, x, first, last, radius, accept, [](std::size_t) { return true; });
+  }
+
+  // As above; particles i with query(i) false get an empty list without a search.
+  template <int D, class Accept, class Query>
+  void build(const CellGrid<D>& grid, const std::vector<Vec<D>>& x, std::size_t first,
+             std::size_t last, double radius, Accept&& accept, Query&& query) {
     const double r2max = radius * radius;
     first_ = first;
     const std::size_t n_query = last - first;
@@ -123,6 +156,7 @@ class NeighbourList {
         const std::size_t i = first + q;
         std::uint32_t c = 0;
         std::uint32_t* out = &list_[q * stride_];
+        if (!query(i)) { count_[q] = 0; continue; }
         const Vec<D> xi = x[i];
         const std::uint32_t cap = static_cast<std::uint32_t>(stride_);
         grid.for_each_candidate(xi, [&](std::uint32_t j) {

@@ -22,6 +22,8 @@ struct Particles {
   std::vector<double> mass;
   std::vector<Mat<D>> sigma;   // Cauchy stress (Eq. 14)
   std::vector<Vec<D>> grad_rho;  // renormalised density gradient (Eq. 12)
+  std::vector<double> volume;       // m / rho, refreshed before the first pass
+  std::vector<Mat<D>> sigma_rho2;   // sigma / rho^2, refreshed before the second pass
 
   // Computed in the first pass, material only.
   std::vector<Mat<D>> grad_v;       // renormalised velocity gradient
@@ -35,6 +37,7 @@ struct Particles {
   std::vector<double> drho;    // Drho/Dt of the last force pass
   std::vector<Vec<D>> shift;   // delta r of Eq. 28
   std::vector<std::int64_t> id;  // stable particle id (for messages and output)
+  std::vector<Vec<D>> unwrap;    // total periodic shift applied: x_n - unwrap is continuous
 
   // Ghost bookkeeping: ghost k = size()-n_ghost+k images material particle ghost_source[k].
   std::vector<std::uint32_t> ghost_source;
@@ -53,12 +56,27 @@ struct Particles {
     x.resize(n); v.resize(n); rho.resize(n); p.resize(n); mass.resize(n);
     sigma.resize(n, Mat<D>::Zero()); grad_rho.resize(n, Vec<D>::Zero());
   }
+  // Derived per-particle factors that the passes read: m/rho before the first pass, and
+  // sigma/rho^2 (with m/rho again, walls having new densities) before the second.
+  void refresh_volume() {
+    volume.resize(size());
+#pragma omp parallel for schedule(static)
+    for (std::size_t j = 0; j < size(); ++j) volume[j] = mass[j] / rho[j];
+  }
+  void refresh_sigma_rho2() {
+    refresh_volume();
+    sigma_rho2.resize(size());
+#pragma omp parallel for schedule(static)
+    for (std::size_t j = 0; j < size(); ++j) sigma_rho2[j] = sigma[j] / (rho[j] * rho[j]);
+  }
+
   void resize_material_state() {
     const std::size_t n = n_material;
     grad_v.resize(n, Mat<D>::Zero()); kernel_sum.resize(n, 0.0); strain_rate.resize(n, 0.0);
     x_n.resize(n); v_n.resize(n); rho_n.resize(n);
     dv.resize(n, Vec<D>::Zero()); drho.resize(n, 0.0); shift.resize(n, Vec<D>::Zero());
     id.resize(n);
+    unwrap.resize(n, Vec<D>::Zero());
   }
 };
 

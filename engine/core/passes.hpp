@@ -41,8 +41,8 @@ struct GradientPass {
     double wsum = 0.0;
   };
   Acc init(std::size_t) const { return {}; }
-  void interact(Acc& a, std::size_t i, std::size_t j, const Pair<D>& pr) const {
-    const double Vj = P.mass[j] / P.rho[j];
+  [[gnu::always_inline]] void interact(Acc& a, std::size_t i, std::size_t j, const Pair<D>& pr) const {
+    const double Vj = P.volume[j];
     const Vec<D> gw = Vj * pr.grad_w;
     a.M.noalias() -= pr.xij * gw.transpose();          // x_ji (x) grad W
     a.g_rho += (P.rho[j] - P.rho[i]) * gw;             // Eq. 12, before L
@@ -79,7 +79,7 @@ struct WallPass {
     Mat<D> tau = Mat<D>::Zero();
   };
   Acc init(std::size_t) const { return {}; }
-  void interact(Acc& a, std::size_t, std::size_t j, const Pair<D>& pr) const {
+  [[gnu::always_inline]] void interact(Acc& a, std::size_t, std::size_t j, const Pair<D>& pr) const {
     a.wsum += pr.w;
     a.psum += P.p[j] * pr.w;
     a.rho_r += P.rho[j] * pr.w * pr.xij;
@@ -124,26 +124,25 @@ struct ForcePass {
     Vec<D> shift = Vec<D>::Zero();
   };
   Acc init(std::size_t) const { return {}; }
-  void interact(Acc& a, std::size_t i, std::size_t j, const Pair<D>& pr) const {
+  [[gnu::always_inline]] void interact(Acc& a, std::size_t i, std::size_t j, const Pair<D>& pr) const {
     const bool wall = P.is_wall(j);
-    const double mj = P.mass[j], rhoi = P.rho[i], rhoj = P.rho[j];
+    const double mj = P.mass[j], Vj = P.volume[j], rhoi = P.rho[i], rhoj = P.rho[j];
     const Vec<D> vij = P.v[i] - P.v[j];
     // Eq. 7: walls are fixed, so the continuity term sees their true (zero) velocity.
     const Vec<D>& v_rel = wall ? P.v[i] : vij;
-    a.drho += rhoi * (mj / rhoj) * v_rel.dot(pr.grad_w);
+    a.drho += rhoi * Vj * v_rel.dot(pr.grad_w);
     // Eqs. 9, 11: delta-SPH between material particles (and their images).
     if (!wall) {
       const Vec<D> psi = (-2.0 * (rhoj - rhoi) / pr.r2) * pr.xij - (P.grad_rho[i] + P.grad_rho[j]);
-      a.drho += k.delta * k.h * k.sound_speed * (mj / rhoj) * psi.dot(pr.grad_w);
+      a.drho += k.delta * k.h * k.sound_speed * Vj * psi.dot(pr.grad_w);
     }
     // Eq. 8: sum m_j (sigma_i/rho_i^2 + sigma_j/rho_j^2) . grad W.
-    const Mat<D> s = P.sigma[i] / (rhoi * rhoi) + P.sigma[j] / (rhoj * rhoj);
-    a.dv.noalias() += mj * (s * pr.grad_w);
+    a.dv.noalias() += mj * ((P.sigma_rho2[i] + P.sigma_rho2[j]) * pr.grad_w);
     // Eq. 10 (ERRATA): acts on approaching pairs only.
     const double vx = vij.dot(pr.xij);
     if (vx < 0.0) {
       const double pi_ij = vx / (pr.r2 + 0.01 * k.h * k.h);
-      a.dv += (k.alpha * k.h * k.sound_speed * k.rho0 * mj / (rhoi * rhoj) * pi_ij) * pr.grad_w;
+      a.dv += (k.alpha * k.h * k.sound_speed * k.rho0 * Vj / rhoi * pi_ij) * pr.grad_w;
     }
     // Eq. 28 sum (ERRATA form).
     const double ratio = pr.w / k.w_dx;

@@ -74,6 +74,8 @@ class Solver {
   double dt() const { return par_.dt; }
   double max_speed() const { return v_max_; }
   std::int64_t removed() const { return removed_; }
+  // The deepest any material particle has gone past a wall plane so far (m, >= 0).
+  double max_penetration() const { return max_penetration_; }
   double removed_mass() const { return removed_mass_; }
   const WendlandC2<D>& kernel() const { return kernel_; }
   const LinearEos& eos() const { return eos_; }
@@ -96,7 +98,7 @@ class Solver {
     update_full_step();           // Eqs. 24-26 (ERRATA)
     shift_particles();            // Eqs. 28-33
     ++step_;
-    time_ += par_.dt;
+    time_ = step_ * par_.dt;
     return enforce_domain();      // periodic wrap, open walls, watchdog
   }
 
@@ -207,10 +209,15 @@ class Solver {
       grid_.build(P.x, kernel_.support());
       const std::size_t nm = P.n_material, no = P.n_owned();
       nl_.build(grid_, P.x, 0, nm, kernel_.support(), [](std::size_t, std::size_t) { return true; });
-      // Walls list material and image neighbours only: [0, nm) and [n_owned, n).
-      if (P.n_wall)
+      // Walls list material and image neighbours only: [0, nm) and [n_owned, n); a wall
+      // with no material in reach is not searched.
+      if (P.n_wall) {
+        auto material = [nm, no](std::size_t j) { return j < nm || j >= no; };
+        grid_.mark(material);
         wall_nl_.build(grid_, P.x, nm, no, kernel_.support(),
-                       [nm, no](std::size_t, std::size_t j) { return j < nm || j >= no; });
+                       [&](std::size_t, std::size_t j) { return material(j); },
+                       [&](std::size_t w) { return grid_.stencil_marked(P.x[w]); });
+      }
     });
   }
 
@@ -237,7 +244,7 @@ class Solver {
     permute(P.sigma); permute(P.grad_rho);
     permute(P.grad_v); permute(P.kernel_sum); permute(P.strain_rate);
     permute(P.x_n); permute(P.v_n); permute(P.rho_n); permute(P.dv); permute(P.drho);
-    permute(P.shift); permute(P.id);
+    permute(P.shift); permute(P.id); permute(P.unwrap);
     P.n_material = n_keep;
     P.ghost_source.clear();
     P.ghost_transform.clear();
@@ -246,6 +253,7 @@ class Solver {
  private:
   void compute_gradients_stress() {
     times_.gradients += timed([&] {
+      P.refresh_volume();
       GradientPass<D, Rheology> pass{P, eos_, rheology_, kernel_.W(0.0)};
       pair_loop<D>(P.x, nl_, kernel_, 0, P.n_material, pass);
     });
@@ -261,6 +269,7 @@ class Solver {
 
   void compute_rates() {
     times_.forces += timed([&] {
+      P.refresh_sigma_rho2();
       ForceParameters k{par_.h, par_.sound_speed, par_.rho0, par_.alpha, par_.delta,
                         kernel_.W(par_.dx)};
       ForcePass<D> pass{P, k, gravity_};
@@ -344,9 +353,13 @@ class Solver {
         } else if (pl.kind == PlaneKind::periodic) {
           // The partner plane lies `period` away along the normal.
           P.x_n[i] += period_ * pl.normal;
-        } else if (d < -0.5 * par_.dx) {
-          fail("passed through a wall (" + std::to_string(-d) + " m beyond it)");
-          break;
+          P.unwrap[i] += period_ * pl.normal;
+        } else {
+          max_penetration_ = std::max(max_penetration_, -d);
+          if (d < -0.5 * par_.dx) {
+            fail("passed through a wall (" + std::to_string(-d) + " m beyond it)");
+            break;
+          }
         }
       }
     }
@@ -383,6 +396,7 @@ class Solver {
   double v_max_ = 0.0;
   double period_ = 0.0;
   std::int64_t removed_ = 0;
+  double max_penetration_ = 0.0;
   double removed_mass_ = 0.0;
 };
 

@@ -61,7 +61,9 @@ Domain<D> build_tank(const Scene& s) {
   }
 
   // Material: each block on the lattice x = (i + 1/2) dx, hydrostatic below its top
-  // (p = rho0 g_n (z_top - z)) and at the density the EOS gives for that pressure.
+  // (p = rho0 g_n (z_top - z)) and at the density the EOS gives for that pressure. Every
+  // particle has the mass rho0 dx^D, so the total is rho0 times the block volume and sums
+  // to the same bits in any order.
   Particles<D>& P = d.particles;
   const double g_normal = -d.gravity[D - 1];
   std::int64_t next_id = 0;
@@ -79,7 +81,7 @@ Domain<D> build_tank(const Scene& s) {
       P.v.push_back(v0);
       P.rho.push_back(rho);
       P.p.push_back(p);
-      P.mass.push_back(rho * cell);
+      P.mass.push_back(d.params.rho0 * cell);
       P.id.push_back(next_id++);
       int a = 0;
       for (; a < D; ++a) {

@@ -18,14 +18,15 @@ struct Energies {
 };
 
 // Eqs. 36-37: E_K = sum 1/2 m v^2; E_P = sum m |g| z_global, where z_global is the elevation
-// along -g above the datum point.
+// along -g above the datum point, of the unwrapped position on a periodic domain (a layer
+// on an infinite incline keeps losing potential energy as it slides).
 template <int D>
 Energies<D> energies(const Particles<D>& P, const Vec<D>& gravity, const Vec<D>& datum) {
   double ek = 0.0, ep = 0.0;
 #pragma omp parallel for reduction(+ : ek, ep) schedule(static)
   for (std::size_t i = 0; i < P.n_material; ++i) {
     ek += 0.5 * P.mass[i] * P.v_n[i].squaredNorm();
-    ep -= P.mass[i] * gravity.dot(P.x_n[i] - datum);
+    ep -= P.mass[i] * gravity.dot(P.x_n[i] - P.unwrap[i] - datum);
   }
   return {ek, ep};
 }

@@ -177,9 +177,9 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
   sample();
   snapshot();
   const double end = s.run.end_time;
-  const long n_out = std::max(1L, std::lround(s.run.output_interval / solver.dt()));
-  const long n_snap = s.run.snapshot_interval > 0
-                          ? std::max(1L, std::lround(s.run.snapshot_interval / solver.dt())) : 0;
+  // Samples at the first step on or after each multiple of the interval.
+  double next_out = s.run.output_interval;
+  double next_snap = s.run.snapshot_interval > 0 ? s.run.snapshot_interval : 1e300;
   const long n_steps = std::lround(std::ceil(end / solver.dt() - 1e-9));
   std::optional<Failure> failure;
   std::string end_reason = "end_time";
@@ -190,11 +190,16 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
     if (failure) break;
     const long k = solver.steps();
     const bool last = k == n_steps;
-    if (k % n_out == 0 || last) {
+    const double t = solver.time();
+    if (t >= next_out - 1e-9 * solver.dt() || last) {
+      while (next_out <= t + 1e-9 * solver.dt()) next_out += s.run.output_interval;
       sample();
       if (s.run.stop_at_rest && time_to_rest) { end_reason = "at_rest"; break; }
     }
-    if (n_snap && k % n_snap == 0 && !last) snapshot();
+    if (t >= next_snap - 1e-9 * solver.dt() && !last) {
+      while (next_snap <= t + 1e-9 * solver.dt()) next_snap += s.run.snapshot_interval;
+      snapshot();
+    }
     if (progress && Clock::now() - last_progress > std::chrono::milliseconds(500)) {
       last_progress = Clock::now();
       const double elapsed = std::chrono::duration<double>(last_progress - wall_start).count();
@@ -235,6 +240,7 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
     put("mass_final_kg", total_mass(P));
     put("particles_removed", solver.removed());
     put("mass_removed_kg", solver.removed_mass());
+    put("max_wall_penetration_m", solver.max_penetration());
     put("front_position_m", S.front_position.back());
     for (const GaugeTrack& G : gauges) {
       put("gauge." + G.name + ".max_depth_m", G.max_depth);
