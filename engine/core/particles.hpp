@@ -28,6 +28,7 @@ struct Particles {
   // Computed in the first pass, material only.
   std::vector<Mat<D>> grad_v;       // renormalised velocity gradient
   std::vector<double> kernel_sum;   // W~ (Eq. 33)
+  std::vector<Vec<D>> surface_normal;  // grad W~: points into the material near a surface
   std::vector<double> strain_rate;  // ||gamma_dot||
 
   // Integrator state, material only.
@@ -72,7 +73,8 @@ struct Particles {
 
   void resize_material_state() {
     const std::size_t n = n_material;
-    grad_v.resize(n, Mat<D>::Zero()); kernel_sum.resize(n, 0.0); strain_rate.resize(n, 0.0);
+    grad_v.resize(n, Mat<D>::Zero()); kernel_sum.resize(n, 0.0);
+    surface_normal.resize(n, Vec<D>::Zero()); strain_rate.resize(n, 0.0);
     x_n.resize(n); v_n.resize(n); rho_n.resize(n);
     dv.resize(n, Vec<D>::Zero()); drho.resize(n, 0.0); shift.resize(n, Vec<D>::Zero());
     id.resize(n);

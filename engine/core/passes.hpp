@@ -38,6 +38,7 @@ struct GradientPass {
     Mat<D> M = Mat<D>::Zero();
     Vec<D> g_rho = Vec<D>::Zero();
     Mat<D> g_v = Mat<D>::Zero();
+    Vec<D> g_w = Vec<D>::Zero();
     double wsum = 0.0;
   };
   Acc init(std::size_t) const { return {}; }
@@ -47,6 +48,7 @@ struct GradientPass {
     a.M.noalias() -= pr.xij * gw.transpose();          // x_ji (x) grad W
     a.g_rho += (P.rho[j] - P.rho[i]) * gw;             // Eq. 12, before L
     a.g_v.noalias() += (P.v[j] - P.v[i]) * gw.transpose();
+    a.g_w += gw;
     a.wsum += Vj * pr.w;
   }
   void finish(std::size_t i, Acc& a) const {
@@ -54,6 +56,7 @@ struct GradientPass {
     P.grad_rho[i] = L * a.g_rho;  // L symmetric: L g = L^T g
     P.grad_v[i] = a.g_v * L;      // exact for linear v: (sum V dv (x) gradW) M^-1
     P.kernel_sum[i] = a.wsum + w0 * P.mass[i] / P.rho[i];
+    P.surface_normal[i] = a.g_w;  // grad_i W~ = sum_j V_j grad_i W_ij points into the bulk
     const double p = eos.pressure(P.rho[i]);
     P.p[i] = p;
     const Mat<D> tau = rheology.template stress<D>(P.grad_v[i], p);

@@ -32,6 +32,7 @@ struct SolverParameters {
   double delta = 0.1;
   bool shifting = true;
   double shifting_threshold = 0.8;
+  double shifting_surface = 0.95;
   double shifting_coefficient = 1.0;
   double density_bound = 0.5;
   int reorder_interval = 25;  // steps between sorts of the material by cell
@@ -320,8 +321,15 @@ class Solver {
     times_.update += timed([&] {
 #pragma omp parallel for schedule(static)
       for (std::size_t i = 0; i < P.n_material; ++i) {
-        if (P.kernel_sum[i] < par_.shifting_threshold) continue;
-        const Vec<D> dr = scale * P.shift[i];
+        const double w = P.kernel_sum[i];
+        if (w < par_.shifting_threshold) continue;
+        Vec<D> dr = scale * P.shift[i];
+        // Near the free surface (Lind et al. 2012): no shift along the surface normal, which
+        // would otherwise push particles out and slowly inflate a body at rest.
+        if (w < par_.shifting_surface) {
+          const double nn = P.surface_normal[i].squaredNorm();
+          if (nn > 0.0) dr -= (dr.dot(P.surface_normal[i]) / nn) * P.surface_normal[i];
+        }
         P.x_n[i] += dr;                             // Eq. 30
         P.rho_n[i] += dr.dot(P.grad_rho[i]);        // Eqs. 29, 31
         P.v_n[i] += P.grad_v[i] * dr;               // Eqs. 29, 32

@@ -56,6 +56,7 @@ struct NumericsConfig {
   double density_diffusion = 0.1;     // delta in Eq. 9
   bool shifting = true;               // Eqs. 28-33
   double shifting_threshold = 0.8;    // W~ threshold of Eq. 33
+  double shifting_surface = 0.95;     // W~ below which the shift keeps its tangential part only
   double shifting_coefficient = 1.0;  // scales Eq. 28 (2.0 gives Sun et al.'s V_j form)
   double strain_rate_floor = 1e-9;    // 1/s, guard of gamma/|gamma| in Eq. 20
   int boundary_layers = 0;            // virtual-particle layers; 0 = enough to cover 2h

@@ -22,7 +22,7 @@ inline Scene granular_column(int dim, double width, double height, double dx, do
 }
 
 // Koshizuka & Oka (1996) dam break: water column a wide and 2a high at the back wall of a
-// tank 4a long.
+// tank 5a long (their tank is 4a, which the SPH front reaches just before T = 3.1).
 inline Scene dam_break(double a, double dx, double end_time) {
   Scene s;
   s.name = "dam-break";
@@ -34,7 +34,7 @@ inline Scene dam_break(double a, double dx, double end_time) {
   s.material.density = 1000.0;
   s.material.viscosity = 1e-3;
   s.numerics.sound_speed = 30.0;  // > 10 sqrt(2 g 2a) for a <= 0.23 m
-  s.tank.length = 4.0 * a;
+  s.tank.length = 5.0 * a;
   s.tank.height = 3.0 * a;
   s.tank.floor = WallKind::no_slip;
   s.tank.walls = WallKind::no_slip;

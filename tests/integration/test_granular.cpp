@@ -1,0 +1,216 @@
+// Granular validation: hydrostatic columns, the infinite incline, column collapse, and the
+// hard cases (fast impact, long static pile, extreme friction angles, cohesion).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "scenes.hpp"
+#include "probes/probes.hpp"
+#include "sim/setup.hpp"
+#include "sim/simulation.hpp"
+
+namespace {
+
+using namespace sph;
+constexpr double g = 9.81;
+
+template <int D>
+Solver<D, BinghamMohrCoulomb> granular_solver(const Scene& s) {
+  return make_solver<D>(build_tank<D>(s), granular_rheology(s));
+}
+
+template <int D, class S>
+void advance(S& solver, double t_end) {
+  solver.evaluate();
+  while (solver.time() < t_end - 1e-12) {
+    const auto failure = solver.step();
+    ASSERT_FALSE(failure) << failure->cause << " (particle " << failure->particle << ")";
+  }
+}
+
+// Pressure at the floor under the central half of the column: the first particle layer,
+// extrapolated down by half a spacing with the hydrostatic gradient.
+template <int D, class S>
+double base_pressure(const S& solver, double width, double dx, double rho0) {
+  double sum = 0.0;
+  int n = 0;
+  const auto& P = solver.P;
+  for (std::size_t i = 0; i < P.n_material; ++i) {
+    bool central = P.x_n[i][D - 1] < dx;
+    for (int a = 0; a < D - 1; ++a) central = central && std::abs(P.x_n[i][a] - 0.5 * width) < 0.25 * width;
+    if (!central) continue;
+    sum += solver.eos().pressure(P.rho_n[i]);
+    ++n;
+  }
+  return sum / n + rho0 * g * 0.5 * dx;
+}
+
+template <int D, class S>
+Vec<D> centre_of_mass(const S& solver) {
+  Vec<D> c = Vec<D>::Zero();
+  double m = 0.0;
+  for (std::size_t i = 0; i < solver.P.n_material; ++i) {
+    c += solver.P.mass[i] * solver.P.x_n[i];
+    m += solver.P.mass[i];
+  }
+  return c / m;
+}
+
+template <int D>
+void check_column(double width, double height, double dx, double t_end,
+                  WallKind walls = WallKind::no_slip) {
+  Scene s = sph::testing::granular_column(D, width, height, dx, t_end);
+  s.tank.walls = walls;
+  auto solver = granular_solver<D>(s);
+  const Vec<D> c0 = centre_of_mass<D>(solver);
+  const double m0 = total_mass(solver.P);
+  advance<D>(solver, t_end);
+  const double rho0 = s.material.density;
+  const double expected = rho0 * g * height;
+  EXPECT_NEAR(base_pressure<D>(solver, width, dx, rho0), expected, 0.02 * expected);
+  EXPECT_LT(max_speed(solver.P), 1e-2);
+  EXPECT_EQ(total_mass(solver.P), m0);
+  // No drift: the centre of mass stays within 0.15 spacings of where it started. Particle
+  // shifting (Eq. 28) lifts a column at rest by about 0.1 dx in 10 s; without it, < 0.01 dx.
+  EXPECT_LT((centre_of_mass<D>(solver) - c0).norm(), 0.15 * dx);
+}
+
+}  // namespace
+
+TEST(Hydrostatic, Column2D) { check_column<2>(0.2, 0.2, 0.01, 2.0); }
+// Free-slip side walls, as in the paper's flume. With no-slip side walls in 3D the chatter of
+// the unregularised Eq. 20 grows along the vertical edges (README, "Known limitations").
+TEST(Hydrostatic, Column3D) { check_column<3>(0.1, 0.2, 0.02, 2.0, WallKind::free_slip); }
+TEST(Hydrostatic, Column2DNoDriftOver10s) { check_column<2>(0.1, 0.2, 0.01, 10.0); }
+
+namespace {
+Scene incline(double angle_deg) {
+  Scene s;
+  s.name = "incline";
+  s.run.dimension = 2;
+  s.resolution.dx = 0.005;
+  s.material.friction_angle = 27.5;
+  s.gravity.angle = angle_deg;
+  s.tank.length = 0.1;
+  s.tank.height = 0.2;
+  s.tank.periodic_x = true;
+  s.tank.floor = WallKind::no_slip;
+  s.blocks.push_back({{0, 0, 0}, {0.1, 0, 0.05}, {0, 0, 0}});
+  return s;
+}
+
+template <class S>
+double mean_velocity_x(const S& solver) {
+  double v = 0.0;
+  for (std::size_t i = 0; i < solver.P.n_material; ++i) v += solver.P.v_n[i][0];
+  return v / solver.P.n_material;
+}
+}  // namespace
+
+TEST(Incline, HoldsBelowFrictionAngle) {
+  auto solver = granular_solver<2>(incline(20.0));
+  advance<2>(solver, 1.0);
+  EXPECT_LT(max_speed(solver.P), 1e-2);
+}
+
+TEST(Incline, AcceleratesAboveFrictionAngle) {
+  const double theta = 35.0 * std::numbers::pi / 180.0, phi = 27.5 * std::numbers::pi / 180.0;
+  const double expected = g * (std::sin(theta) - std::cos(theta) * std::tan(phi));
+  auto solver = granular_solver<2>(incline(35.0));
+  advance<2>(solver, 0.2);
+  const double v1 = mean_velocity_x(solver), t1 = solver.time();
+  advance<2>(solver, 0.5);
+  const double a = (mean_velocity_x(solver) - v1) / (solver.time() - t1);
+  std::printf("incline 35 deg: mean acceleration %.3f m/s2, g(sin - cos tan phi) = %.3f\n", a, expected);
+  EXPECT_NEAR(a, expected, 0.25 * expected);
+}
+
+namespace {
+struct Collapse {
+  RunResult r;
+  double runout;  // (L_inf - L0) / L0
+};
+Collapse collapse(double aspect, double dx, double phi, double cohesion = 0.0) {
+  const double L0 = 0.2;
+  Scene s = sph::testing::column_collapse(aspect, L0, dx, phi, 3.0);
+  s.material.cohesion = cohesion;
+  RunResult r = run_scene(s, {});
+  const double runout = r.exit_code == 0 ? (r.number("front_position_m") - L0) / L0 : NAN;
+  return {std::move(r), runout};
+}
+}  // namespace
+
+// (L_inf - L0)/L0 for a = 0.5 lies between 1.0a and 2.2a: the band spans Lube 2005 (1.2a),
+// Lajeunesse 2005 (1.8a) and the mu(I) continuum result of Lagree 2011 (2.2a).
+TEST(ColumnCollapse, AspectHalfRunoutInBand) {
+  const double a = 0.5;
+  const Collapse c = collapse(a, 0.005, 30.0);
+  ASSERT_EQ(c.r.exit_code, 0) << c.r.message;
+  std::printf("collapse a = 0.5: (Linf - L0)/L0 = %.3f = %.2f a\n", c.runout, c.runout / a);
+  EXPECT_EQ(c.r.end_reason, "at_rest");
+  EXPECT_GE(c.runout, 1.0 * a);
+  EXPECT_LE(c.runout, 2.2 * a);
+  EXPECT_DOUBLE_EQ(c.r.number("mass_final_kg"), c.r.number("mass_initial_kg"));
+}
+
+// For a = 2 Lube's fit is 1.9 a^(2/3) and Lajeunesse's 1.8a.
+TEST(ColumnCollapse, AspectTwoComesToRest) {
+  const double a = 2.0;
+  const Collapse c = collapse(a, 0.01, 30.0);
+  ASSERT_EQ(c.r.exit_code, 0) << c.r.message;
+  std::printf("collapse a = 2: (Linf - L0)/L0 = %.3f = %.2f a\n", c.runout, c.runout / a);
+  EXPECT_EQ(c.r.end_reason, "at_rest");
+  EXPECT_GE(c.runout, 0.8 * 1.9 * std::pow(a, 2.0 / 3.0));
+  EXPECT_LE(c.runout, 2.2 * a);
+}
+
+namespace {
+void expect_sound(const RunResult& r, double dx) {
+  ASSERT_EQ(r.exit_code, 0) << r.message;
+  EXPECT_DOUBLE_EQ(r.number("mass_final_kg"), r.number("mass_initial_kg"));
+  EXPECT_EQ(r.number("particles_removed"), 0);
+  EXPECT_LT(r.number("max_wall_penetration_m"), 0.25 * dx);
+  for (double e : r.series.kinetic_energy) ASSERT_TRUE(std::isfinite(e));
+}
+}  // namespace
+
+// A block hits a no-slip wall at 6 m/s (Froude 6): stable, and the total energy never rises
+// above its initial value by more than 1%.
+TEST(HardCases, FastImpactOnNoSlipWall) {
+  Scene s = sph::testing::granular_column(2, 0.4, 0.1, 0.005, 0.3);
+  s.tank.height = 2.0;  // the splash climbs the wall
+  s.blocks[0] = {{0.1, 0, 0}, {0.2, 0, 0.1}, {-6.0, 0, 0}};
+  s.run.output_interval = 0.002;
+  const RunResult r = run_scene(s, {});
+  expect_sound(r, 0.005);
+  const double e0 = r.series.kinetic_energy[0] + r.series.potential_energy[0];
+  for (std::size_t k = 0; k < r.series.time.size(); ++k)
+    ASSERT_LE(r.series.kinetic_energy[k] + r.series.potential_energy[k], 1.01 * e0) << "t = " << r.series.time[k];
+  EXPECT_LT(r.series.kinetic_energy.back(), 0.05 * r.series.kinetic_energy[0]);
+}
+
+// A low pile on an open floor held for 10 s.
+TEST(HardCases, StaticPileTenSeconds) {
+  Scene s = sph::testing::granular_column(2, 0.6, 0.04, 0.01, 10.0);
+  s.blocks[0] = {{0.15, 0, 0}, {0.45, 0, 0.04}, {0, 0, 0}};
+  s.run.output_interval = 0.1;
+  const RunResult r = run_scene(s, {});
+  expect_sound(r, 0.01);
+  EXPECT_LT(r.series.max_speed.back(), 1e-2);
+}
+
+TEST(HardCases, ExtremeFrictionAngles) {
+  const Collapse steep = collapse(0.5, 0.01, 45.0), low = collapse(0.5, 0.01, 10.0);
+  expect_sound(steep.r, 0.01);
+  expect_sound(low.r, 0.01);
+  std::printf("collapse a = 0.5: run-out %.3f at phi 45, %.3f at phi 10\n", steep.runout, low.runout);
+  EXPECT_GT(low.runout, 2.0 * steep.runout);
+}
+
+TEST(HardCases, Cohesion1kPa) {
+  const Collapse cohesive = collapse(0.5, 0.01, 30.0, 1000.0), loose = collapse(0.5, 0.01, 30.0);
+  expect_sound(cohesive.r, 0.01);
+  std::printf("collapse a = 0.5: run-out %.3f with 1 kPa cohesion, %.3f without\n", cohesive.runout, loose.runout);
+  EXPECT_LT(cohesive.runout, loose.runout);
+}
