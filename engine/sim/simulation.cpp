@@ -55,10 +55,13 @@ template <int D, class Rheology>
 RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
   namespace fs = std::filesystem;
   const auto wall_start = Clock::now();
-  if (o.threads > 0) omp_set_num_threads(o.threads);
-  const int threads = o.threads > 0 ? o.threads : omp_get_max_threads();
-
   Domain<D> dom = build_tank<D>(s);
+  // Threads: as asked, or all the cores but for small scenes, where the fork-join cost of the
+  // dozen parallel loops per step outweighs the work (measured: README, Performance).
+  const std::size_t small_scene = D == 2 ? 4000 : 1500;
+  const int threads = o.threads > 0 ? o.threads
+                      : dom.particles.n_material < small_scene ? 1 : omp_get_max_threads();
+  omp_set_num_threads(threads);
   const double dx = s.resolution.dx;
   const Vec<D> gravity = dom.gravity, datum = dom.datum;
   const SolverParameters params = dom.params;

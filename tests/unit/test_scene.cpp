@@ -910,7 +910,7 @@ TEST(SceneToToml, WritesEveryKeyInSchemaOrderWithAComment) {
       "\nfriction_angle = 27.5 ", "\ncohesion = 0.0 ", "\nviscosity = 0.0 ", "[numerics]",
       "\nsound_speed = 35.0 ", "\ncfl = 0.2 ", "\nartificial_viscosity = 0.04 ",
       "\ndensity_diffusion = 0.1 ", "\nshifting = true ", "\nshifting_threshold = 0.8 ",
-      "\nshifting_coefficient = 1.0 ", "\nstrain_rate_floor = 1e-09 ", "\nboundary_layers = 0 ",
+      "\nshifting_surface = 0.95 ", "\nshifting_coefficient = 1.0 ", "\nstrain_rate_floor = 1e-09 ", "\nboundary_layers = 0 ",
       "\ndensity_bound = 0.5 ", "[gravity]", "\ng = 9.81 ", "\nangle = 0.0 ", "[tank]",
       "\nlength = 1.0 ", "\nwidth = 0.1 ", "\nheight = 0.5 ", "\nfloor = \"no-slip\" ",
       "\nfloor_friction_angle = 21.8 ", "\nwalls = \"free-slip\" ", "\nperiodic_x = false ",
@@ -932,7 +932,7 @@ TEST(SceneToToml, WritesEveryKeyInSchemaOrderWithAComment) {
     ASSERT_NE(hash, std::string::npos) << "no comment: " << line;
     EXPECT_GT(line.size(), hash + 3) << "empty comment: " << line;
   }
-  EXPECT_EQ(key_lines, 8 + 2 + 5 + 10 + 2 + 7 + 3);
+  EXPECT_EQ(key_lines, 8 + 2 + 5 + 11 + 2 + 7 + 3);
 }
 
 TEST(SceneToToml, UnitCommentsAreWritten) {
