@@ -979,7 +979,7 @@ TEST(SceneToToml, EveryWrittenKeyCanBeSetWithAnOverride) {
       overrides.push_back(table + "." + line.substr(0, line.find(" # ")));
     }
   }
-  EXPECT_EQ(overrides.size(), 8u + 2 + 5 + 10 + 2 + 7 + 3 + 2);
+  EXPECT_EQ(overrides.size(), 8u + 2 + 5 + 11 + 2 + 7 + 3 + 2);
   EXPECT_EQ(parse(kMinimal, overrides), changed);
 }
 
