@@ -20,6 +20,8 @@ struct Pair {
 template <int D, class Pass>
 void pair_loop(const std::vector<Vec<D>>& x, const NeighbourList& nl, const WendlandC2<D>& kernel,
                std::size_t begin, std::size_t end, Pass& pass) {
+  // Lists reach past the support by the Verlet skin; pairs beyond it are skipped.
+  const double r2max = kernel.support() * kernel.support();
 #pragma omp parallel for schedule(dynamic, 128)
   for (std::size_t i = begin; i < end; ++i) {
     auto acc = pass.init(i);
@@ -29,6 +31,7 @@ void pair_loop(const std::vector<Vec<D>>& x, const NeighbourList& nl, const Wend
       Pair<D> pr;
       pr.xij = xi - x[j];
       pr.r2 = pr.xij.squaredNorm();
+      if (pr.r2 >= r2max) continue;
       const double r = std::sqrt(pr.r2);
       pr.w = kernel.W(r);
       pr.grad_w = pr.xij * kernel.F(r);

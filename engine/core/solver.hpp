@@ -35,7 +35,8 @@ struct SolverParameters {
   double shifting_surface = 0.95;
   double shifting_coefficient = 1.0;
   double density_bound = 0.5;
-  int reorder_interval = 25;  // steps between sorts of the material by cell
+  int reorder_interval = 25;  // steps between sorts of the material by cell (at a rebuild)
+  double skin = 0.15;         // Verlet skin, in units of h: lists reach 2h + skin h
 };
 
 // Why a run had to stop (the watchdog).
@@ -84,13 +85,13 @@ class Solver {
   const SolverParameters& parameters() const { return par_; }
   const StageTimes& stage_times() const { return times_; }
   std::size_t neighbour_pairs() const { return nl_.total(); }
+  std::int64_t list_rebuilds() const { return rebuilds_; }
 
   // One leap-frog step. Returns the failure if the watchdog fired.
   std::optional<Failure> step() {
-    if (par_.reorder_interval > 0 && step_ % par_.reorder_interval == 0) sort_material_by_cell();
     predict_half_step();          // Eqs. 22-23, and x at the mid-increment
-    make_images();                // ghosts of free-slip and periodic planes (the "halo")
-    find_neighbours();            // cell-linked list
+    update_neighbours();          // images of free-slip and periodic planes (the "halo"),
+                                  // cell-linked lists when particles moved half the skin
     compute_gradients_stress();   // Eqs. 12-13, 15, 20 (first pass)
     extrapolate_walls();          // virtual particles from the material (Adami 2012)
     refresh_images();             // second exchange: stress and density gradient
@@ -106,8 +107,8 @@ class Solver {
   // Evaluates the first pass at the current state without stepping (for probes at t = 0).
   void evaluate() {
     for (std::size_t i = 0; i < P.n_material; ++i) { P.x[i] = P.x_n[i]; P.v[i] = P.v_n[i]; P.rho[i] = P.rho_n[i]; }
-    make_images();
-    find_neighbours();
+    rebuild_ = true;
+    update_neighbours();
     compute_gradients_stress();
     extrapolate_walls();
     refresh_images();
@@ -136,13 +137,42 @@ class Solver {
     });
   }
 
+  double list_radius() const { return kernel_.support() + par_.skin * par_.h; }
+
+  // Verlet lists: the images and the neighbour lists reach 2h + skin, so they stay valid
+  // until some particle has moved half the skin; until then only image fields are copied.
+  void update_neighbours() {
+    times_.neighbours += timed([&] {
+      if (!rebuild_) {
+        double d2 = 0.0;
+#pragma omp parallel for reduction(max : d2) schedule(static)
+        for (std::size_t i = 0; i < P.n_material; ++i) d2 = std::max(d2, (P.x[i] - x_build_[i]).squaredNorm());
+        const double half_skin = 0.5 * par_.skin * par_.h;
+        rebuild_ = d2 > half_skin * half_skin;
+      }
+      if (!rebuild_) {
+        copy_image_fields(/*with_stress=*/false);
+        return;
+      }
+      if (par_.reorder_interval > 0 && step_ - last_sort_ >= par_.reorder_interval) {
+        sort_material_by_cell();
+        last_sort_ = step_;
+      }
+      make_images();
+      find_neighbours();
+      x_build_.assign(P.x.begin(), P.x.begin() + P.n_material);
+      rebuild_ = false;
+      ++rebuilds_;
+    });
+  }
+
   void make_images() {
     const std::size_t n_owned = P.n_owned();
     P.resize_all(n_owned);
     P.ghost_source.clear();
     P.ghost_transform.clear();
     if (images_.empty()) return;
-    const double reach = kernel_.support();
+    const double reach = list_radius();
     const std::size_t G = images_.size();
     if (composite_.empty()) build_composites();
     for (std::size_t i = 0; i < P.n_material; ++i) {
@@ -191,6 +221,7 @@ class Solver {
       const std::size_t g = base + k, s = P.ghost_source[k];
       const Mat<D>& R = composite_[P.ghost_transform[k]].R;
       if (!with_stress) {
+        P.x[g] = composite_[P.ghost_transform[k]].apply(P.x[s]);
         P.v[g] = R * P.v[s];
         P.rho[g] = P.rho[s];
         P.p[g] = P.p[s];
@@ -206,25 +237,26 @@ class Solver {
   void refresh_images() { copy_image_fields(/*with_stress=*/true); }
 
   void find_neighbours() {
-    times_.neighbours += timed([&] {
-      grid_.build(P.x, kernel_.support());
+    {
+      const double radius = list_radius();
+      grid_.build(P.x, radius);
       const std::size_t nm = P.n_material, no = P.n_owned();
-      nl_.build(grid_, P.x, 0, nm, kernel_.support(), [](std::size_t, std::size_t) { return true; });
+      nl_.build(grid_, P.x, 0, nm, radius, [](std::size_t, std::size_t) { return true; });
       // Walls list material and image neighbours only: [0, nm) and [n_owned, n); a wall
       // with no material in reach is not searched.
       if (P.n_wall) {
         auto material = [nm, no](std::size_t j) { return j < nm || j >= no; };
         grid_.mark(material);
-        wall_nl_.build(grid_, P.x, nm, no, kernel_.support(),
+        wall_nl_.build(grid_, P.x, nm, no, radius,
                        [&](std::size_t, std::size_t j) { return material(j); },
                        [&](std::size_t w) { return grid_.stencil_marked(P.x[w]); });
       }
-    });
+    }
   }
 
   void sort_material_by_cell() {
     CellGrid<D> g;
-    g.build(P.x_n, kernel_.support());
+    g.build(std::vector<Vec<D>>(P.x.begin(), P.x.begin() + P.n_material), list_radius());
     reorder_material(g.cell_order(), P.n_material);
   }
 
@@ -249,6 +281,7 @@ class Solver {
     P.n_material = n_keep;
     P.ghost_source.clear();
     P.ghost_transform.clear();
+    rebuild_ = true;
   }
 
  private:
@@ -362,6 +395,7 @@ class Solver {
           // The partner plane lies `period` away along the normal.
           P.x_n[i] += period_ * pl.normal;
           P.unwrap[i] += period_ * pl.normal;
+          rebuild_ = true;
         } else {
           max_penetration_ = std::max(max_penetration_, -d);
           if (d < -0.5 * par_.dx) {
@@ -378,6 +412,7 @@ class Solver {
         if (!remove[i]) order.push_back(i);
         else { ++removed_; removed_mass_ += P.mass[i]; }
       reorder_material(order, order.size());
+      rebuild_ = true;
     }
     return std::nullopt;
   }
@@ -399,6 +434,9 @@ class Solver {
   CellGrid<D> grid_;
   NeighbourList nl_, wall_nl_;
   StageTimes times_;
+  std::vector<Vec<D>> x_build_;  // material positions at the last list build
+  bool rebuild_ = true;
+  std::int64_t rebuilds_ = 0, last_sort_ = -1000000;
   double time_ = 0.0;
   std::int64_t step_ = 0;
   double v_max_ = 0.0;

@@ -17,6 +17,7 @@ struct Figures {
   double rate;      // material particle-steps per second
   StageTimes split; // seconds per step
   double neighbours;
+  double steps_per_build;
   std::size_t material, boundary;
 };
 
@@ -26,6 +27,7 @@ Figures measure(const Scene& s, Rheology rheology, int steps) {
   solver.evaluate();
   for (int k = 0; k < 3; ++k) solver.step();  // warm-up: lists sized, memory touched
   const StageTimes t0 = solver.stage_times();
+  const auto builds0 = solver.list_rebuilds();
   const double w0 = omp_get_wtime();
   for (int k = 0; k < steps; ++k)
     if (solver.step()) { std::fprintf(stderr, "bench: run went unstable\n"); std::exit(3); }
@@ -34,8 +36,10 @@ Figures measure(const Scene& s, Rheology rheology, int steps) {
   auto per = [&](double a, double b) { return (a - b) / steps; };
   StageTimes split{per(t.neighbours, t0.neighbours), per(t.gradients, t0.gradients), per(t.walls, t0.walls),
                    per(t.forces, t0.forces), per(t.update, t0.update)};
+  const double builds = std::max<double>(1.0, double(solver.list_rebuilds() - builds0));
   return {solver.P.n_material * double(steps) / wall, split,
-          double(solver.neighbour_pairs()) / solver.P.n_material, solver.P.n_material, solver.P.n_wall};
+          double(solver.neighbour_pairs()) / solver.P.n_material, steps / builds, solver.P.n_material,
+          solver.P.n_wall};
 }
 
 template <int D, class Rheology>
@@ -45,14 +49,16 @@ void report(const std::string& name, const Scene& s, Rheology rheology, int step
   std::sort(runs.begin(), runs.end(), [](const Figures& a, const Figures& b) { return a.rate < b.rate; });
   const Figures& m = runs[runs.size() / 2];
   const double total = m.split.neighbours + m.split.gradients + m.split.walls + m.split.forces + m.split.update;
-  std::printf("%-34s %8zu material %7zu boundary  %5.1f neighbours  %6.3f M particle-steps/s (median of %d; min %.3f, max %.3f)\n",
-              name.c_str(), m.material, m.boundary, m.neighbours, m.rate / 1e6, repeats,
+  std::printf("%-34s %8zu material %7zu boundary  %5.1f list entries  %4.1f steps/build  %6.3f M particle-steps/s (median of %d; min %.3f, max %.3f)\n",
+              name.c_str(), m.material, m.boundary, m.neighbours, m.steps_per_build, m.rate / 1e6, repeats,
               runs.front().rate / 1e6, runs.back().rate / 1e6);
   std::printf("%-34s   per step: neighbours %.1f%%  gradients+stress %.1f%%  walls %.1f%%  forces+shift %.1f%%  update %.1f%%  (%.1f ms)\n",
               "", 100 * m.split.neighbours / total, 100 * m.split.gradients / total, 100 * m.split.walls / total,
               100 * m.split.forces / total, 100 * m.split.update / total, 1e3 * total);
 }
 
+// The block moves at 3 m/s, about the flume's flow speed, so that the Verlet lists are rebuilt
+// as often as in a real flow (a block at rest would never rebuild them).
 Scene granular_block(int dim, double lx, double ly, double lz, double dx) {
   Scene s;
   s.name = "bench";
@@ -63,7 +69,7 @@ Scene granular_block(int dim, double lx, double ly, double lz, double dx) {
   s.tank.height = 1.5 * lz;
   s.tank.floor = WallKind::no_slip;
   s.tank.walls = WallKind::free_slip;
-  s.blocks.push_back({{0, 0, 0}, {lx, ly, lz}, {0, 0, 0}});
+  s.blocks.push_back({{0, 0, 0}, {lx, ly, lz}, {3.0, 0, 0}});
   return s;
 }
 
@@ -93,7 +99,8 @@ int main(int argc, char** argv) {
     s.numerics.sound_speed = 33.5;
     s.numerics.shifting = false;
     s.tank = {1.6, 0.67, 0.4, WallKind::no_slip, 0.0, WallKind::no_slip, false};
-    s.blocks.push_back({{0, 0, 0}, {0.4, 0.67, 0.3}, {0, 0, 0}});
+    // The column starts at 2 m/s towards the open side, so the lists see a flow.
+    s.blocks.push_back({{0, 0, 0}, {0.4, 0.67, 0.3}, {2.0, 0, 0}});
     report<3>("3D dam break (Newtonian, no shift)", s, Newtonian{1e-3}, 20, repeats);
   }
 }
