@@ -293,7 +293,8 @@ std::string check_dim(const Scene& s) {
   // Bytes per particle of the solver's arrays, and a measured rate (README, Performance).
   const double bytes = (D == 2 ? 420.0 : 900.0) * (P.n_material + P.n_wall) +
                        4.0 * (D == 2 ? 40 : 190) * (P.n_material + P.n_wall);
-  const double rate = D == 2 ? 1.0e6 : 0.3e6;  // material particle-steps per second, 2 cores
+  // Material particle-steps per second measured by `make bench` on 2 cores (README).
+  const double rate = D == 2 ? 1.0e6 : 0.24e6;
   const double seconds = P.n_material * steps / rate;
   std::string out;
   out += fmt::format("scene            {}\n", s.name);
@@ -303,7 +304,7 @@ std::string check_dim(const Scene& s) {
   out += fmt::format("dx, h            {} m, {} m\n", s.resolution.dx, d.params.h);
   out += fmt::format("dt               {:.6g} s (Eq. 27, c = {} m/s)\n", d.params.dt, d.params.sound_speed);
   out += fmt::format("steps            {:.0f} to t = {} s\n", steps, s.run.end_time);
-  out += fmt::format("memory           ~{:.0f} MB\n", bytes / 1e6);
+  out += fmt::format("memory           ~{:.1f} MB\n", bytes / 1e6);
   out += fmt::format("run time         ~{} on 2 cores (at {:.1f} M particle-steps/s)\n",
                      format_duration(seconds), rate / 1e6);
   return out;
