@@ -321,8 +321,13 @@ class Solver {
         const double d = pl.distance(P.x[i]);
         if (pl.repulsive && d < repulsion_.r0) P.dv[i] += repulsion_.magnitude(d) * pl.normal;
         if (pl.friction > 0.0 && d < par_.dx) {
+          // The normal stress at the floor: the particle's, plus the weight of the material
+          // between it and the floor (rho g_n d).
           const CoulombFloor<D> floor{pl.friction, area};
-          P.dv[i] += floor.acceleration(pl.normal, P.sigma[i], P.mass[i], P.v[i], P.dv[i], dt);
+          const double g_n = std::max(0.0, -gravity_.dot(pl.normal));
+          const Mat<D> sigma_floor =
+              P.sigma[i] - (P.rho[i] * g_n * std::max(d, 0.0)) * pl.normal * pl.normal.transpose();
+          P.dv[i] += floor.acceleration(pl.normal, sigma_floor, P.mass[i], P.v[i], P.dv[i], dt);
         }
       }
     }

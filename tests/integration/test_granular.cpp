@@ -126,6 +126,36 @@ TEST(Incline, AcceleratesAboveFrictionAngle) {
   EXPECT_NEAR(a, expected, 0.25 * expected);
 }
 
+// The experiment's sand slid on the flume base at mu = 0.40 (21.8 deg), below both the 26 deg
+// slope and its internal friction of 27.5 deg: on a Coulomb floor the layer slides as a block
+// at g (sin theta - mu cos theta).
+TEST(Incline, SlidesOnCoulombFloor) {
+  Scene s = incline(26.0);
+  s.tank.floor = WallKind::coulomb;
+  s.tank.floor_friction_angle = 21.8;
+  const double theta = 26.0 * std::numbers::pi / 180.0, mu = std::tan(21.8 * std::numbers::pi / 180.0);
+  const double expected = g * (std::sin(theta) - mu * std::cos(theta));
+  auto solver = granular_solver<2>(s);
+  advance<2>(solver, 0.1);
+  const double v1 = mean_velocity_x(solver), t1 = solver.time();
+  advance<2>(solver, 0.4);
+  const double a = (mean_velocity_x(solver) - v1) / (solver.time() - t1);
+  std::printf("Coulomb floor at 26 deg: mean acceleration %.3f m/s2, g(sin - mu cos) = %.3f\n", a, expected);
+  EXPECT_NEAR(a, expected, 0.15 * expected);
+}
+
+// An open wall removes and counts what leaves; the mass balance closes exactly.
+TEST(HardCases, OpenWallRemovesAndCounts) {
+  Scene s = sph::testing::granular_column(2, 0.3, 0.05, 0.01, 0.3);
+  s.tank.walls = WallKind::open;
+  s.blocks[0] = {{0.1, 0, 0}, {0.2, 0, 0.05}, {3.0, 0, 0}};
+  const RunResult r = run_scene(s, {});
+  ASSERT_EQ(r.exit_code, 0) << r.message;
+  EXPECT_GT(r.number("particles_removed"), 0);
+  EXPECT_DOUBLE_EQ(r.number("mass_final_kg") + r.number("mass_removed_kg"), r.number("mass_initial_kg"));
+  EXPECT_NEAR(r.number("mass_removed_kg"), r.number("particles_removed") * 1680.0 * 1e-4, 1e-9);
+}
+
 namespace {
 struct Collapse {
   RunResult r;
