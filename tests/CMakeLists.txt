@@ -29,3 +29,28 @@ gtest_discover_tests(integration_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS in
 add_executable(bench bench/bench.cpp)
 target_link_libraries(bench PRIVATE engine_sim project_warnings)
 set_target_properties(bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/bench)
+
+# MPI launch harness. Open MPI refuses to run as root without --allow-run-as-root, and more
+# ranks than cores need --oversubscribe; tests (and later the MPI suite) get both from here.
+execute_process(COMMAND id -u OUTPUT_VARIABLE SPH_UID OUTPUT_STRIP_TRAILING_WHITESPACE)
+cmake_host_system_information(RESULT SPH_CORES QUERY NUMBER_OF_PHYSICAL_CORES)
+function(sph_mpi_command out ranks)
+  set(cmd ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${ranks})
+  if(SPH_UID STREQUAL "0")
+    list(APPEND cmd --allow-run-as-root)
+  endif()
+  if(ranks GREATER SPH_CORES)
+    list(APPEND cmd --oversubscribe)
+  endif()
+  set(${out} ${cmd} PARENT_SCOPE)
+endfunction()
+
+# The engine is launched as `mpirun -np R sph ...` (DESIGN.md). Until it is MPI-parallel
+# (issue 5) each rank runs the whole scene; these check that the launch works here.
+foreach(ranks 1 3)
+  sph_mpi_command(launch ${ranks})
+  add_test(NAME MpiLaunch.SphCheck_np${ranks}
+           COMMAND ${launch} $<TARGET_FILE:sph> check ${PROJECT_SOURCE_DIR}/designs/scenes/hydrostatic-column.toml)
+  set_tests_properties(MpiLaunch.SphCheck_np${ranks} PROPERTIES LABELS mpi
+                       PASS_REGULAR_EXPRESSION "particles +400 material")
+endforeach()
