@@ -106,6 +106,17 @@ double mean_velocity_x(const S& solver) {
   for (std::size_t i = 0; i < solver.P.n_material; ++i) v += solver.P.v_n[i][0];
   return v / solver.P.n_material;
 }
+
+// The layer's mean downslope acceleration between t0 and t1.
+double layer_acceleration(const Scene& s, double t0, double t1) {
+  auto solver = granular_solver<2>(s);
+  advance<2>(solver, t0);
+  const double v0 = mean_velocity_x(solver), time0 = solver.time();
+  advance<2>(solver, t1);
+  return (mean_velocity_x(solver) - v0) / (solver.time() - time0);
+}
+
+double radians(double deg) { return deg * std::numbers::pi / 180.0; }
 }  // namespace
 
 TEST(Incline, HoldsBelowFrictionAngle) {
@@ -115,13 +126,9 @@ TEST(Incline, HoldsBelowFrictionAngle) {
 }
 
 TEST(Incline, AcceleratesAboveFrictionAngle) {
-  const double theta = 35.0 * std::numbers::pi / 180.0, phi = 27.5 * std::numbers::pi / 180.0;
+  const double theta = radians(35.0), phi = radians(27.5);
   const double expected = g * (std::sin(theta) - std::cos(theta) * std::tan(phi));
-  auto solver = granular_solver<2>(incline(35.0));
-  advance<2>(solver, 0.2);
-  const double v1 = mean_velocity_x(solver), t1 = solver.time();
-  advance<2>(solver, 0.5);
-  const double a = (mean_velocity_x(solver) - v1) / (solver.time() - t1);
+  const double a = layer_acceleration(incline(35.0), 0.2, 0.5);
   std::printf("incline 35 deg: mean acceleration %.3f m/s2, g(sin - cos tan phi) = %.3f\n", a, expected);
   EXPECT_NEAR(a, expected, 0.25 * expected);
 }
@@ -133,13 +140,9 @@ TEST(Incline, SlidesOnCoulombFloor) {
   Scene s = incline(26.0);
   s.tank.floor = WallKind::coulomb;
   s.tank.floor_friction_angle = 21.8;
-  const double theta = 26.0 * std::numbers::pi / 180.0, mu = std::tan(21.8 * std::numbers::pi / 180.0);
+  const double theta = radians(26.0), mu = std::tan(radians(21.8));
   const double expected = g * (std::sin(theta) - mu * std::cos(theta));
-  auto solver = granular_solver<2>(s);
-  advance<2>(solver, 0.1);
-  const double v1 = mean_velocity_x(solver), t1 = solver.time();
-  advance<2>(solver, 0.4);
-  const double a = (mean_velocity_x(solver) - v1) / (solver.time() - t1);
+  const double a = layer_acceleration(s, 0.1, 0.4);
   std::printf("Coulomb floor at 26 deg: mean acceleration %.3f m/s2, g(sin - mu cos) = %.3f\n", a, expected);
   EXPECT_NEAR(a, expected, 0.15 * expected);
 }
