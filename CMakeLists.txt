@@ -14,6 +14,9 @@ option(SPH_NATIVE "optimise for this machine's CPU (-march=native)" ON)
 if(SPH_NATIVE)
   add_compile_options(-march=native)
 endif()
+# sqrt without the errno branch, so that the pair loop's kernel evaluation vectorises
+# (the numerical core never reads errno; results are unchanged).
+add_compile_options(-fno-math-errno)
 
 add_library(project_warnings INTERFACE)
 target_compile_options(project_warnings INTERFACE -Wall -Wextra)

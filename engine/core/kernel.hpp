@@ -42,6 +42,17 @@ struct WendlandC2 {
   }
 
   Vec<D> grad(const Vec<D>& xij) const { return xij * F(xij.norm()); }
+
+  // W and F of one pair from its squared distance, sharing q and t; the same expressions as
+  // W() and F() (bit for bit), written branch-free so that a loop over pairs vectorises.
+  [[gnu::always_inline]] void W_F(double r2, double& w, double& f) const {
+    const double q = std::sqrt(r2) * inv_h;
+    const double t = 1.0 - 0.5 * q;
+    const double t2 = t * t;
+    const bool inside = q < 2.0;
+    w = inside ? alpha * t2 * t2 * (2.0 * q + 1.0) : 0.0;
+    f = inside ? -5.0 * alpha * t * t * t * inv_h * inv_h : 0.0;
+  }
 };
 
 }  // namespace sph

@@ -40,14 +40,21 @@ struct GradientPass {
     Mat<D> g_v = Mat<D>::Zero();
     Vec<D> g_w = Vec<D>::Zero();
     double wsum = 0.0;
+    double rho_i;  // per-i values, read once
+    Vec<D> v_i;
   };
-  Acc init(std::size_t) const { return {}; }
-  [[gnu::always_inline]] void interact(Acc& a, std::size_t i, std::size_t j, const Pair<D>& pr) const {
+  Acc init(std::size_t i) const {
+    Acc a;
+    a.rho_i = P.rho[i];
+    a.v_i = P.v[i];
+    return a;
+  }
+  [[gnu::always_inline]] void interact(Acc& a, std::size_t, std::size_t j, const Pair<D>& pr) const {
     const double Vj = P.volume[j];
     const Vec<D> gw = Vj * pr.grad_w;
     a.M.noalias() -= pr.xij * gw.transpose();          // x_ji (x) grad W
-    a.g_rho += (P.rho[j] - P.rho[i]) * gw;             // Eq. 12, before L
-    a.g_v.noalias() += (P.v[j] - P.v[i]) * gw.transpose();
+    a.g_rho += (P.rho[j] - a.rho_i) * gw;              // Eq. 12, before L
+    a.g_v.noalias() += (P.v[j] - a.v_i) * gw.transpose();
     a.g_w += gw;
     a.wsum += Vj * pr.w;
   }
@@ -125,30 +132,45 @@ struct ForcePass {
     double drho = 0.0;
     Vec<D> dv = Vec<D>::Zero();
     Vec<D> shift = Vec<D>::Zero();
+    // Per-i values and the constant factors of Eqs. 9-10 and 28, computed once per i.
+    double rho_i, visc_i;  // visc_i = alpha h c rho0 / rho_i
+    Vec<D> v_i, grad_rho_i;
+    Mat<D> sigma_rho2_i;
   };
-  Acc init(std::size_t) const { return {}; }
-  [[gnu::always_inline]] void interact(Acc& a, std::size_t i, std::size_t j, const Pair<D>& pr) const {
+  double diffusion = k.delta * k.h * k.sound_speed;  // Eq. 9: delta h c
+  double eta2 = 0.01 * k.h * k.h;                    // Eq. 10
+  double inv_w_dx = 1.0 / k.w_dx;                    // Eq. 28
+  Acc init(std::size_t i) const {
+    Acc a;
+    a.rho_i = P.rho[i];
+    a.visc_i = k.alpha * k.h * k.sound_speed * k.rho0 / a.rho_i;
+    a.v_i = P.v[i];
+    a.grad_rho_i = P.grad_rho[i];
+    a.sigma_rho2_i = P.sigma_rho2[i];
+    return a;
+  }
+  [[gnu::always_inline]] void interact(Acc& a, std::size_t, std::size_t j, const Pair<D>& pr) const {
     const bool wall = P.is_wall(j);
-    const double mj = P.mass[j], Vj = P.volume[j], rhoi = P.rho[i], rhoj = P.rho[j];
-    const Vec<D> vij = P.v[i] - P.v[j];
+    const double mj = P.mass[j], Vj = P.volume[j], rhoi = a.rho_i, rhoj = P.rho[j];
+    const Vec<D> vij = a.v_i - P.v[j];
     // Eq. 7: walls are fixed, so the continuity term sees their true (zero) velocity.
-    const Vec<D>& v_rel = wall ? P.v[i] : vij;
+    const Vec<D>& v_rel = wall ? a.v_i : vij;
     a.drho += rhoi * Vj * v_rel.dot(pr.grad_w);
     // Eqs. 9, 11: delta-SPH between material particles (and their images).
     if (!wall) {
-      const Vec<D> psi = (-2.0 * (rhoj - rhoi) / pr.r2) * pr.xij - (P.grad_rho[i] + P.grad_rho[j]);
-      a.drho += k.delta * k.h * k.sound_speed * Vj * psi.dot(pr.grad_w);
+      const Vec<D> psi = (-2.0 * (rhoj - rhoi) / pr.r2) * pr.xij - (a.grad_rho_i + P.grad_rho[j]);
+      a.drho += diffusion * Vj * psi.dot(pr.grad_w);
     }
     // Eq. 8: sum m_j (sigma_i/rho_i^2 + sigma_j/rho_j^2) . grad W.
-    a.dv.noalias() += mj * ((P.sigma_rho2[i] + P.sigma_rho2[j]) * pr.grad_w);
+    a.dv.noalias() += mj * ((a.sigma_rho2_i + P.sigma_rho2[j]) * pr.grad_w);
     // Eq. 10 (ERRATA): acts on approaching pairs only.
     const double vx = vij.dot(pr.xij);
     if (vx < 0.0) {
-      const double pi_ij = vx / (pr.r2 + 0.01 * k.h * k.h);
-      a.dv += (k.alpha * k.h * k.sound_speed * k.rho0 * Vj / rhoi * pi_ij) * pr.grad_w;
+      const double pi_ij = vx / (pr.r2 + eta2);
+      a.dv += (a.visc_i * Vj * pi_ij) * pr.grad_w;  // alpha h c rho0 V_j / rho_i * pi_ij
     }
     // Eq. 28 sum (ERRATA form).
-    const double ratio = pr.w / k.w_dx;
+    const double ratio = pr.w * inv_w_dx;
     const double r2 = ratio * ratio;
     a.shift += ((1.0 + 0.2 * r2 * r2) * mj / (rhoi + rhoj)) * pr.grad_w;
   }
