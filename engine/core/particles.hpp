@@ -49,7 +49,6 @@ struct Particles {
 
   std::size_t n_owned() const { return n_material + n_wall; }
   std::size_t size() const { return x.size(); }
-  std::size_t n_ghost() const { return size() - n_owned(); }
   bool is_wall(std::size_t j) const { return j >= n_material && j < n_owned(); }
 
   // Resize the evaluation arrays to `n` (ghosts are appended or dropped at the end).

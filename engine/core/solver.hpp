@@ -74,7 +74,6 @@ class Solver {
   double time() const { return time_; }
   std::int64_t steps() const { return step_; }
   double dt() const { return par_.dt; }
-  double max_speed() const { return v_max_; }
   std::int64_t removed() const { return removed_; }
   // The deepest any material particle has gone past a wall plane so far (m, >= 0).
   double max_penetration() const { return max_penetration_; }
@@ -82,7 +81,6 @@ class Solver {
   const WendlandC2<D>& kernel() const { return kernel_; }
   const LinearEos& eos() const { return eos_; }
   const Vec<D>& gravity() const { return gravity_; }
-  const SolverParameters& parameters() const { return par_; }
   const StageTimes& stage_times() const { return times_; }
   std::size_t neighbour_pairs() const { return nl_.total(); }
   std::int64_t list_rebuilds() const { return rebuilds_; }
