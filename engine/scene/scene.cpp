@@ -166,11 +166,17 @@ constexpr Choice wall_choices[] = {choice("no-slip", WallKind::no_slip),
                                    choice("free-slip", WallKind::free_slip),
                                    choice("open", WallKind::open)};
 
+constexpr Choice flume_floor_choices[] = {choice("no-slip", WallKind::no_slip),
+                                          choice("coulomb", WallKind::coulomb)};
+constexpr Choice flume_wall_choices[] = {choice("free-slip", WallKind::free_slip),
+                                         choice("no-slip", WallKind::no_slip)};
+
 using Vec3 = std::array<double, 3>;
+using Numbers = std::vector<double>;
 
 template <class S>
 using Member = std::variant<double S::*, int S::*, bool S::*, std::string S::*, Vec3 S::*,
-                            ModelChoice S::*, MaterialModel S::*, WallKind S::*>;
+                            Numbers S::*, ModelChoice S::*, MaterialModel S::*, WallKind S::*>;
 
 // One key of a section. A key that is not `required` keeps the struct's default when absent.
 template <class S>
@@ -284,8 +290,67 @@ using Ga = GaugeConfig;
 const Field<Ga> gauge_fields[] = {
     {.key = "name", .member = &Ga::name, .note = "gauge name (a key in summary.toml)",
      .required = true, .expected = "a string"},
-    {.key = "x", .member = &Ga::x, .unit = "m", .note = "position along the tank",
+    {.key = "distance", .member = &Ga::distance, .unit = "m",
+     .note = "along the tank from x = 0, or along the flume from the gate", .required = true},
+};
+
+using Fl = FlumeConfig;
+const Field<Fl> flume_fields[] = {
+    {.key = "slope", .member = &Fl::slope, .unit = "deg", .note = "to the horizontal",
+     .range = closed_open(0, 60)},
+    {.key = "length", .member = &Fl::length, .unit = "m", .note = "gate to toe",
+     .range = positive},
+    {.key = "width", .member = &Fl::width, .unit = "m", .range = positive},
+    {.key = "wall_height", .member = &Fl::wall_height, .unit = "m", .note = "normal to the bed",
+     .range = positive},
+    {.key = "runout_length", .member = &Fl::runout_length, .unit = "m",
+     .note = "horizontal run-out region past the toe", .range = positive},
+    {.key = "floor", .member = &Fl::floor, .note = "no-slip | coulomb",
+     .choices = flume_floor_choices},
+    {.key = "floor_friction_angle", .member = &Fl::floor_friction_angle, .unit = "deg",
+     .note = "coulomb floor only", .range = closed_open(0, 90)},
+    {.key = "walls", .member = &Fl::walls, .note = "free-slip | no-slip",
+     .choices = flume_wall_choices},
+};
+
+using Co = ContainerConfig;
+const Field<Co> container_fields[] = {
+    {.key = "length", .member = &Co::length, .unit = "m", .note = "along the flume, behind the gate",
+     .range = positive},
+    {.key = "volume", .member = &Co::volume, .unit = "m3", .note = "material volume",
+     .range = positive},
+    {.key = "height", .member = &Co::height, .unit = "m", .note = "normal to the bed",
+     .range = positive},
+};
+
+using Ba = BaffleRowConfig;
+const Field<Ba> baffle_fields[] = {
+    {.key = "distance", .member = &Ba::distance, .unit = "m",
+     .note = "gate to the upstream face", .range = non_negative, .required = true},
+    {.key = "height", .member = &Ba::height, .unit = "m", .range = positive, .required = true},
+    {.key = "width", .member = &Ba::width, .unit = "m", .note = "across the flume",
+     .range = positive, .required = true},
+    {.key = "thickness", .member = &Ba::thickness, .unit = "m", .note = "along the flow",
+     .range = positive, .required = true},
+    {.key = "centres", .member = &Ba::centres, .unit = "m", .note = "y of each baffle",
      .required = true},
+};
+
+using Cd = CheckDamConfig;
+const Field<Cd> check_dam_fields[] = {
+    {.key = "distance", .member = &Cd::distance, .unit = "m",
+     .note = "gate to the upstream face", .range = non_negative, .required = true},
+    {.key = "height", .member = &Cd::height, .unit = "m", .range = positive, .required = true},
+    {.key = "thickness", .member = &Cd::thickness, .unit = "m", .note = "along the flow",
+     .range = positive, .required = true},
+};
+
+using Fp = FlowPlaneConfig;
+const Field<Fp> flow_plane_fields[] = {
+    {.key = "name", .member = &Fp::name, .note = "flow plane name (a key in summary.toml)",
+     .required = true, .expected = "a string"},
+    {.key = "distance", .member = &Fp::distance, .unit = "m", .note = "from the gate",
+     .range = non_negative, .required = true},
 };
 
 template <class S>
@@ -312,6 +377,11 @@ const std::vector<SectionInfo>& sections() {
       {"tank", false, keys_of<Tk>(tank_fields)},
       {"blocks", true, keys_of<B>(block_fields)},
       {"gauges", true, keys_of<Ga>(gauge_fields)},
+      {"flume", false, keys_of<Fl>(flume_fields)},
+      {"container", false, keys_of<Co>(container_fields)},
+      {"baffles", true, keys_of<Ba>(baffle_fields)},
+      {"check_dams", true, keys_of<Cd>(check_dam_fields)},
+      {"flow_planes", true, keys_of<Fp>(flow_plane_fields)},
   };
   return all;
 }
@@ -322,9 +392,6 @@ const SectionInfo* find_section(std::string_view name) {
   return nullptr;
 }
 
-constexpr std::string_view flume_expected =
-    "a [tank] table: the [flume] geometry is not available in this build and [tank] is "
-    "expected (with [[blocks]])";
 
 // ------------------------------------------------------------------------------------------
 // Hints for unknown keys.
@@ -423,6 +490,7 @@ std::string expected_of(const Field<S>& f, int dimension) {
         else if constexpr (std::is_same_v<V, bool>) return "true or false";
         else if constexpr (std::is_same_v<V, std::string>) return "a string";
         else if constexpr (std::is_same_v<V, Vec3>) return vector_expected(dimension) + unit;
+        else if constexpr (std::is_same_v<V, Numbers>) return "a non-empty array of numbers" + unit;
         else {
           std::vector<std::string_view> texts;
           for (const auto& c : f.choices) texts.push_back(c.text);
@@ -485,6 +553,19 @@ void read_value(const Context& c, const std::string& key, const toml::node& n, c
     v.push_back(*x);
   }
   out = v.size() == 3 ? Vec3{v[0], v[1], v[2]} : Vec3{v[0], 0.0, v[1]};
+}
+
+template <class S>
+void read_value(const Context& c, const std::string& key, const toml::node& n, const Field<S>& f,
+                Numbers& out) {
+  const auto* a = n.as_array();
+  if (!a || a->empty()) c.fail(key, n, expected_of(f, c.dimension));
+  out.clear();
+  for (const auto& e : *a) {
+    const auto x = as_number(e);
+    if (!x || !std::isfinite(*x)) c.fail(key, n, expected_of(f, c.dimension));
+    out.push_back(*x);
+  }
 }
 
 template <class S, class E>
@@ -633,37 +714,192 @@ void validate_geometry(const Context& c, const Scene& s) {
 
   for (std::size_t i = 0; i < s.gauges.size(); ++i) {
     const GaugeConfig& g = s.gauges[i];
-    const std::string key = fmt::format("gauges[{}]", i);
-    if (g.name.empty()) c.fail(key + ".name", quote(g.name), "a non-empty name");
-    if (!is_bare_key(g.name))
-      c.fail(key + ".name", quote(g.name),
-             "a name of letters, digits, '_' and '-' (it becomes a key in summary.toml)");
-    for (std::size_t k = 0; k < i; ++k)
-      if (s.gauges[k].name == g.name)
-        c.fail(key + ".name", quote(g.name),
-               fmt::format("a unique name (gauges[{}] has the same name)", k));
-    if (!(g.x >= 0 && g.x <= tank.length))
-      c.fail(key + ".x", format_double(g.x),
+    if (!(g.distance >= 0 && g.distance <= tank.length))
+      c.fail(fmt::format("gauges[{}].distance", i), format_double(g.distance),
              fmt::format("a number in [0, {}] (m, inside the tank length)",
                          format_bound(tank.length)));
   }
 }
 
+// Probe names become keys in summary.toml: bare and unique within their array.
+template <class T>
+void validate_names(const Context& c, const std::vector<T>& items, std::string_view array) {
+  for (std::size_t i = 0; i < items.size(); ++i) {
+    const std::string& name = items[i].name;
+    const std::string key = fmt::format("{}[{}].name", array, i);
+    if (name.empty()) c.fail(key, quote(name), "a non-empty name");
+    if (!is_bare_key(name))
+      c.fail(key, quote(name),
+             "a name of letters, digits, '_' and '-' (it becomes a key in summary.toml)");
+    for (std::size_t k = 0; k < i; ++k)
+      if (items[k].name == name)
+        c.fail(key, quote(name), fmt::format("a unique name ({}[{}] has the same name)", array, k));
+  }
+}
+
+// The largest volume the container holds with a horizontal free surface (global frame) no
+// higher than its height at the gate: the surface is z = z_gate + x tan(slope), x <= 0.
+double container_capacity(const FlumeConfig& f, const ContainerConfig& c) {
+  const double t = std::tan(f.slope * 3.14159265358979323846 / 180.0);
+  if (t * c.length <= c.height) return f.width * (c.height * c.length - 0.5 * t * c.length * c.length);
+  return f.width * c.height * c.height / (2.0 * t);
+}
+
+// A structure's extent along the flume and its name in errors.
+struct StructureSpan {
+  std::string key;
+  double x0, x1, y0, y1, height;
+};
+
+void validate_flume(const Context& c, const Scene& s) {
+  const FlumeConfig& f = s.flume;
+  const double dx = s.resolution.dx, W = f.width;
+  if (f.floor == WallKind::coulomb)
+    c.fail("flume.floor", "\"coulomb\"",
+           "\"no-slip\": the Coulomb floor is not available in the flume in this build (the "
+           "paper's flume floor is no-slip; use a [tank] with floor = \"coulomb\")");
+  if (s.run.dimension == 2 && !s.baffles.empty())
+    c.fail("run.dimension", "2",
+           "3: baffles break the uniformity across the width (model = \"auto\" picks the "
+           "cheapest valid model)");
+  if (s.run.dimension == 2 && f.walls == WallKind::no_slip)
+    c.fail("run.dimension", "2", "3: no-slip side walls make the flow vary across the width");
+  const double cap = container_capacity(f, s.container);
+  if (s.container.volume > cap * (1 + 1e-12))
+    c.fail("container.volume", format_double(s.container.volume),
+           fmt::format("at most {:.6g} (m3): a container {} m long and {} m high on a {} deg "
+                       "slope holds no more with a horizontal surface (lengthen or heighten it)",
+                       cap, format_bound(s.container.length), format_bound(s.container.height),
+                       format_bound(f.slope)));
+  auto too_thin = [&](const std::string& key, double size, std::string_view what) {
+    if (size < 2 * dx * (1 - 1e-9))
+      c.fail("resolution.dx", format_double(dx),
+             fmt::format("at most {} (m): {} is {} m {}, less than 2 particles at this dx",
+                         format_double(size / 2), key, format_double(size), what));
+  };
+  std::vector<StructureSpan> spans;
+  for (std::size_t r = 0; r < s.baffles.size(); ++r) {
+    const BaffleRowConfig& b = s.baffles[r];
+    const std::string key = fmt::format("baffles[{}]", r);
+    if (b.distance + b.thickness > f.length * (1 + 1e-12))
+      c.fail(key + ".distance", format_double(b.distance),
+             fmt::format("a number in [0, {}] (m): the row must end on the flume, which is {} m "
+                         "long", format_double(f.length - b.thickness), format_bound(f.length)));
+    if (b.height > f.wall_height)
+      c.fail(key + ".height", format_double(b.height),
+             fmt::format("at most the wall height {} (m)", format_bound(f.wall_height)));
+    if (b.width > W)
+      c.fail(key + ".width", format_double(b.width),
+             fmt::format("at most the flume width {} (m)", format_bound(W)));
+    too_thin(key, b.thickness, "thick");
+    too_thin(key, b.width, "wide");
+    too_thin(key, b.height, "tall");
+    for (std::size_t k = 0; k < b.centres.size(); ++k) {
+      const double y = b.centres[k];
+      if (!(y >= 0 && y <= W))
+        c.fail(fmt::format("{}.centres[{}]", key, k), format_double(y),
+               fmt::format("a number in [0, {}] (m, across the flume; a baffle centred on a wall "
+                           "is cut by it)", format_bound(W)));
+      for (std::size_t m = 0; m < k; ++m)
+        if (std::abs(b.centres[m] - y) < b.width * (1 - 1e-9))
+          c.fail(fmt::format("{}.centres[{}]", key, k), format_double(y),
+                 fmt::format("a centre at least one width ({} m) from centres[{}] = {}",
+                             format_bound(b.width), m, format_double(b.centres[m])));
+      spans.push_back({fmt::format("{}.centres[{}]", key, k), b.distance, b.distance + b.thickness,
+                       y - b.width / 2, y + b.width / 2, b.height});
+    }
+  }
+  for (std::size_t d = 0; d < s.check_dams.size(); ++d) {
+    const CheckDamConfig& m = s.check_dams[d];
+    const std::string key = fmt::format("check_dams[{}]", d);
+    if (m.distance + m.thickness > f.length * (1 + 1e-12))
+      c.fail(key + ".distance", format_double(m.distance),
+             fmt::format("a number in [0, {}] (m): the dam must stand on the flume, which is {} m "
+                         "long", format_double(f.length - m.thickness), format_bound(f.length)));
+    if (m.height > f.wall_height)
+      c.fail(key + ".height", format_double(m.height),
+             fmt::format("at most the wall height {} (m)", format_bound(f.wall_height)));
+    too_thin(key, m.thickness, "thick");
+    too_thin(key, m.height, "tall");
+    spans.push_back({key, m.distance, m.distance + m.thickness, 0.0, W, m.height});
+  }
+  for (std::size_t j = 1; j < spans.size(); ++j)
+    for (std::size_t i = 0; i < j; ++i) {
+      const StructureSpan &a = spans[i], &b = spans[j];
+      const double tol = 1e-9 * dx;
+      if (std::min(a.x1, b.x1) - std::max(a.x0, b.x0) > tol &&
+          std::min(a.y1, b.y1) - std::max(a.y0, b.y0) > tol)
+        c.fail(b.key, fmt::format("x in [{}, {}], y in [{}, {}]", format_double(b.x0),
+                                  format_double(b.x1), format_double(b.y0), format_double(b.y1)),
+               fmt::format("a structure that does not overlap {} (x in [{}, {}], y in [{}, {}])",
+                           a.key, format_double(a.x0), format_double(a.x1), format_double(a.y0),
+                           format_double(a.y1)));
+    }
+  for (std::size_t i = 0; i < s.gauges.size(); ++i) {
+    const double g = s.gauges[i].distance;
+    const std::string key = fmt::format("gauges[{}].distance", i);
+    if (!(g >= 0 && g <= f.length))
+      c.fail(key, format_double(g),
+             fmt::format("a number in [0, {}] (m, on the slope)", format_bound(f.length)));
+    for (const StructureSpan& sp : spans)
+      if (g > sp.x0 && g < sp.x1)
+        c.fail(key, format_double(g),
+               fmt::format("a distance outside the structures: {} spans [{}, {}] m", sp.key,
+                           format_double(sp.x0), format_double(sp.x1)));
+  }
+  for (std::size_t i = 0; i < s.flow_planes.size(); ++i) {
+    const double g = s.flow_planes[i].distance;
+    if (g > f.length)
+      c.fail(fmt::format("flow_planes[{}].distance", i), format_double(g),
+             fmt::format("a number in [0, {}] (m, on the slope)", format_bound(f.length)));
+  }
+}
+
+constexpr std::string_view tank_tables[] = {"tank", "blocks", "gravity"};
+constexpr std::string_view flume_tables[] = {"flume", "container", "baffles", "check_dams",
+                                             "flow_planes"};
+
 Scene read_scene(const toml::table& root, Context& c) {
-  if (const toml::node* flume = root.get("flume")) c.fail("flume", *flume, flume_expected);
   for (auto&& [k, v] : root)
     if (!find_section(k.str())) c.fail(k.str(), v, unknown_table_expected(k.str()));
+  const bool flume = root.get("flume") != nullptr;
+  if (flume && root.get("tank"))
+    c.fail("tank", *root.get("tank"), "no [tank] table: a scene has either [flume] or [tank]");
+  // Tables of the other geometry.
+  for (const auto name : flume ? std::span<const std::string_view>(tank_tables)
+                               : std::span<const std::string_view>(flume_tables))
+    if (const toml::node* n = root.get(name); n && name != "flume")
+      c.fail(name, *n,
+             flume ? fmt::format("no {} in a [flume] scene (the flume sets gravity from its slope)",
+                                 find_section(name)->title())
+                   : fmt::format("no {} without a [flume] table", find_section(name)->title()));
 
   Scene s;
   read_table<R>(c, root, "run", run_fields, s.run, false);
+  // A flume is 3D; model = "auto" reduces it to what the scene needs.
+  const toml::table* run = root.get("run") ? root.get("run")->as_table() : nullptr;
+  if (flume && !(run && run->get("dimension"))) s.run.dimension = 3;
   c.dimension = s.run.dimension;
   read_table<Res>(c, root, "resolution", resolution_fields, s.resolution, false);
   read_table<M>(c, root, "material", material_fields, s.material, false);
   read_table<N>(c, root, "numerics", numerics_fields, s.numerics, false);
+  s.gauges = read_array<Ga>(c, root, "gauges", gauge_fields, false);
+  validate_names(c, s.gauges, "gauges");
+  if (flume) {
+    s.geometry = GeometryKind::flume;
+    read_table<Fl>(c, root, "flume", flume_fields, s.flume, true);
+    read_table<Co>(c, root, "container", container_fields, s.container, true);
+    s.baffles = read_array<Ba>(c, root, "baffles", baffle_fields, false);
+    s.check_dams = read_array<Cd>(c, root, "check_dams", check_dam_fields, false);
+    s.flow_planes = read_array<Fp>(c, root, "flow_planes", flow_plane_fields, false);
+    validate_names(c, s.flow_planes, "flow_planes");
+    s.gravity.angle = s.flume.slope;  // the flume-aligned frame: gravity tilted by the slope
+    validate_flume(c, s);
+    return s;
+  }
   read_table<G>(c, root, "gravity", gravity_fields, s.gravity, false);
   read_table<Tk>(c, root, "tank", tank_fields, s.tank, true);
   s.blocks = read_array<B>(c, root, "blocks", block_fields, true);
-  s.gauges = read_array<Ga>(c, root, "gauges", gauge_fields, false);
   validate_geometry(c, s);
   return s;
 }
@@ -728,9 +964,19 @@ void apply_override(toml::table& root, std::string_view text, Context& c) {
   const auto path = parse_path(key);
   if (!path) fail(key, value, "a dotted key such as material.friction_angle or blocks[0].max");
   const PathPart& head = path->front();
-  if (head.name == "flume") fail(key, value, flume_expected);
   const SectionInfo* section = find_section(head.name);
   if (!section) fail(key, value, unknown_table_expected(head.name));
+  {
+    const auto in = [&](std::span<const std::string_view> names) {
+      return std::find(names.begin(), names.end(), head.name) != names.end();
+    };
+    const bool flume_scene = root.get("flume") != nullptr;
+    if (flume_scene ? in(tank_tables) : in(flume_tables))
+      fail(key, value,
+           fmt::format("a key of this scene's geometry: {} needs a {} scene, and this is a {} "
+                       "scene", section->title(), flume_scene ? "[tank]" : "[flume]",
+                       flume_scene ? "[flume]" : "[tank]"));
+  }
   if (path->size() != 2)
     fail(key, value,
          fmt::format("a key of the form {}.KEY, with KEY one of {}", head.name,
@@ -797,6 +1043,11 @@ std::string write_value(const Field<S>& f, const V& v) {
   else if constexpr (std::is_same_v<V, std::string>) return quote(v);
   else if constexpr (std::is_same_v<V, Vec3>)
     return fmt::format("[{}, {}, {}]", format_double(v[0]), format_double(v[1]), format_double(v[2]));
+  else if constexpr (std::is_same_v<V, Numbers>) {
+    std::vector<std::string> parts;
+    for (const double x : v) parts.push_back(format_double(x));
+    return fmt::format("[{}]", fmt::join(parts, ", "));
+  }
   else {
     for (const auto& ch : f.choices)
       if (ch.value == static_cast<int>(v)) return quote(ch.text);
@@ -869,13 +1120,32 @@ std::string to_toml(const Scene& s) {
   write_fields<M>(out, material_fields, s.material);
   table("[numerics]");
   write_fields<N>(out, numerics_fields, s.numerics);
-  table("[gravity]");
-  write_fields<G>(out, gravity_fields, s.gravity);
-  table("[tank]");
-  write_fields<Tk>(out, tank_fields, s.tank);
-  for (const auto& b : s.blocks) {
-    table("[[blocks]]");
-    write_fields<B>(out, block_fields, b);
+  if (s.geometry == GeometryKind::flume) {
+    table("[flume]");
+    write_fields<Fl>(out, flume_fields, s.flume);
+    table("[container]");
+    write_fields<Co>(out, container_fields, s.container);
+    for (const auto& b : s.baffles) {
+      table("[[baffles]]");
+      write_fields<Ba>(out, baffle_fields, b);
+    }
+    for (const auto& d : s.check_dams) {
+      table("[[check_dams]]");
+      write_fields<Cd>(out, check_dam_fields, d);
+    }
+    for (const auto& p : s.flow_planes) {
+      table("[[flow_planes]]");
+      write_fields<Fp>(out, flow_plane_fields, p);
+    }
+  } else {
+    table("[gravity]");
+    write_fields<G>(out, gravity_fields, s.gravity);
+    table("[tank]");
+    write_fields<Tk>(out, tank_fields, s.tank);
+    for (const auto& b : s.blocks) {
+      table("[[blocks]]");
+      write_fields<B>(out, block_fields, b);
+    }
   }
   if (s.gauges.empty()) out += "\n# no [[gauges]]\n";
   for (const auto& g : s.gauges) {

@@ -94,10 +94,64 @@ struct BlockConfig {
 
 struct GaugeConfig {
   std::string name;
-  double x = 0.0;  // m
+  double distance = 0.0;  // m: along the tank from x = 0, or along the flume from the gate
 
   bool operator==(const GaugeConfig&) const = default;
 };
+
+// The paper's flume (Sec. 3, Fig. 4), in the flume-aligned frame: x downslope from the
+// container gate, y across, z normal to the bed. At x = length the flume meets a horizontal
+// run-out region.
+struct FlumeConfig {
+  double slope = 26.0;          // deg, to the horizontal
+  double length = 5.0;          // m, gate to toe
+  double width = 0.2;           // m
+  double wall_height = 0.5;     // m, normal to the bed
+  double runout_length = 2.0;   // m, horizontal run-out region past the toe
+  WallKind floor = WallKind::no_slip;    // no_slip | coulomb
+  double floor_friction_angle = 21.8;    // deg, coulomb floor only
+  WallKind walls = WallKind::free_slip;  // free_slip | no_slip
+
+  bool operator==(const FlumeConfig&) const = default;
+};
+
+// The box upstream of the gate (x in [-length, 0]) that holds the material, whose free
+// surface is horizontal in the global frame.
+struct ContainerConfig {
+  double length = 0.8;    // m, along the flume
+  double volume = 0.0595; // m3
+  double height = 1.0;    // m, normal to the bed
+
+  bool operator==(const ContainerConfig&) const = default;
+};
+
+// One row of baffles: boxes standing normal to the bed, upstream face at `distance`.
+struct BaffleRowConfig {
+  double distance = 0.0;   // m, from the gate to the upstream face
+  double height = 0.0;     // m
+  double width = 0.0;      // m, across the flume
+  double thickness = 0.0;  // m, along the flow
+  std::vector<double> centres;  // m, y of each baffle
+
+  bool operator==(const BaffleRowConfig&) const = default;
+};
+
+struct CheckDamConfig {
+  double distance = 0.0;   // m, from the gate to the upstream face
+  double height = 0.0;     // m
+  double thickness = 0.0;  // m, along the flow; the dam spans the full width
+
+  bool operator==(const CheckDamConfig&) const = default;
+};
+
+struct FlowPlaneConfig {
+  std::string name;
+  double distance = 0.0;  // m, from the gate
+
+  bool operator==(const FlowPlaneConfig&) const = default;
+};
+
+enum class GeometryKind { tank, flume };
 
 struct Scene {
   RunConfig run;
@@ -108,6 +162,12 @@ struct Scene {
   TankConfig tank;
   std::vector<BlockConfig> blocks;
   std::vector<GaugeConfig> gauges;
+  GeometryKind geometry = GeometryKind::tank;
+  FlumeConfig flume;
+  ContainerConfig container;
+  std::vector<BaffleRowConfig> baffles;
+  std::vector<CheckDamConfig> check_dams;
+  std::vector<FlowPlaneConfig> flow_planes;
   std::string name;  // scene file stem
 
   bool operator==(const Scene&) const = default;

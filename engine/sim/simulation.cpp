@@ -97,7 +97,7 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
   Series& S = result.series;
   std::vector<GaugeTrack> gauges;
   for (const auto& g : s.gauges) {
-    gauges.push_back(GaugeTrack{g.name, g.x, 0.0, std::nullopt, std::nullopt});
+    gauges.push_back(GaugeTrack{g.name, g.distance, 0.0, std::nullopt, std::nullopt});
     S.gauge_names.push_back(g.name);
   }
   S.gauge_depth.resize(gauges.size());

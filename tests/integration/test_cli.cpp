@@ -195,7 +195,7 @@ max = [0.2, 0.2]          # [m]
 
 [[gauges]]
 name = "g1"               # inside the column: depth 0.2 m at t = 0
-x = 0.1                   # [m]
+distance = 0.1                   # [m]
 )";
 constexpr double tiny_dx = 0.02, tiny_end = 0.05, tiny_output = 0.01, tiny_h = 0.2;
 constexpr double tiny_rho = 1680.0, tiny_dt = 0.2 * 1.75 * tiny_dx / 35.0;  // Eq. 27, defaults
@@ -496,7 +496,7 @@ TEST(CliBadInputRun, BadSetSyntax) {
       {"blocks.max=[0.2, 0.2]", "blocks.max"},             // array of tables without index
       {"run[0].end_time=1", "run[0].end_time"},             // index on a single table
       {"blocks[5].max=[0.2, 0.2]", "blocks[5].max"},        // index past the end
-      {"flume.length=5", "flume"},                          // a table this build lacks
+      {"flume.length=5", "tank"},                           // a flume table on a tank scene
   };
   for (const auto& [arg, named] : cases) {
     SCOPED_TRACE(arg);

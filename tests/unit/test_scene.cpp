@@ -174,11 +174,11 @@ max = [1.2, 0.15, 0.1]
 
 [[gauges]]
 name = "g1"
-x = 0.5
+distance = 0.5
 
 [[gauges]]
 name = "toe-2"
-x = 2.0
+distance = 2.0
 )";
 
 TEST(SceneParse, FullSceneReadsEveryKey) {
@@ -226,9 +226,9 @@ TEST(SceneParse, FullSceneReadsEveryKey) {
   EXPECT_EQ(s.blocks[1].velocity, (Vec3{0, 0, 0}));
   ASSERT_EQ(s.gauges.size(), 2u);
   EXPECT_EQ(s.gauges[0].name, "g1");
-  EXPECT_EQ(s.gauges[0].x, 0.5);
+  EXPECT_EQ(s.gauges[0].distance, 0.5);
   EXPECT_EQ(s.gauges[1].name, "toe-2");
-  EXPECT_EQ(s.gauges[1].x, 2.0);
+  EXPECT_EQ(s.gauges[1].distance, 2.0);
 }
 
 TEST(SceneParse, IntegersAreAcceptedWhereFloatsAreExpected) {
@@ -248,7 +248,7 @@ max = [1, 1]
 velocity = [2, -1]
 [[gauges]]
 name = "a"
-x = 1
+distance = 1
 )");
   EXPECT_EQ(s.material.density, 2000.0);
   EXPECT_EQ(s.material.friction_angle, 30.0);
@@ -257,7 +257,7 @@ x = 1
   EXPECT_EQ(s.tank.length, 2.0);
   EXPECT_EQ(s.blocks[0].max, (Vec3{1, 0, 1}));
   EXPECT_EQ(s.blocks[0].velocity, (Vec3{2, 0, -1}));
-  EXPECT_EQ(s.gauges[0].x, 1.0);
+  EXPECT_EQ(s.gauges[0].distance, 1.0);
 }
 
 TEST(SceneParse, TwoDAcceptsXZPairsAndXYZTriples) {
@@ -368,9 +368,9 @@ TEST(SceneParse, BlockFillingTheWholeTankIsInside) {
 }
 
 TEST(SceneParse, GaugesAtTheTankEndsAreAccepted) {
-  const Scene s = parse(with("[[gauges]]\nname = \"a\"\nx = 0\n[[gauges]]\nname = \"b\"\nx = 1.0"));
+  const Scene s = parse(with("[[gauges]]\nname = \"a\"\ndistance = 0\n[[gauges]]\nname = \"b\"\ndistance = 1.0"));
   ASSERT_EQ(s.gauges.size(), 2u);
-  EXPECT_EQ(s.gauges[1].x, 1.0);
+  EXPECT_EQ(s.gauges[1].distance, 1.0);
 }
 
 // ------------------------------------------------------------------------------------------
@@ -406,7 +406,8 @@ std::vector<ErrorCase> unknown_key_cases() {
   return {
       {"UnknownTable", with("[materials]\ndensity = 1"), "materials = {density = 1}",
        "expected one of the tables [run], [resolution], [material], [numerics], [gravity], "
-       "[tank], [[blocks]], [[gauges]] (did you mean material?)"},
+       "[tank], [[blocks]], [[gauges]], [flume], [container], [[baffles]], [[check_dams]], "
+       "[[flow_planes]] (did you mean material?)"},
       {"UnknownKeyMisspelt", section("material", "frictoin_angle = 30"),
        "material.frictoin_angle = 30", "(did you mean friction_angle?)"},
       {"UnknownKeyListsTheKnownOnes", section("run", "duration = 2"), "run.duration = 2",
@@ -425,13 +426,15 @@ std::vector<ErrorCase> unknown_key_cases() {
                           "[[blocks]]\nmin = [0.4, 0]\nmax = [0.6, 0.2]\nvelocty = [0, 0]"),
        "blocks[1].velocty = [0, 0]", "(did you mean velocity?)"},
       {"UnknownKeyInGauge", with("[[gauges]]\nname = \"g\"\nposition = 0.5"),
-       "gauges[0].position = 0.5", "one of the [[gauges]] keys name, x"},
+       "gauges[0].position = 0.5", "one of the [[gauges]] keys name, distance"},
       {"UnknownTankKey", tank_scene("lenght = 1.0", block("[0, 0]", "[0.2, 0.2]")),
        "tank.lenght = 1.0", "(did you mean length?)"},
-      {"FlumeIsNotAvailable", "[flume]\nlength = 10\n" + kMinimal, "flume = {length = 10}",
-       "the [flume] geometry is not available in this build and [tank] is expected"},
-      {"FlumeWithoutTank", "[flume]\nlength = 10\n[container]\nwidth = 1\n",
-       "flume = {length = 10}", "[flume] geometry is not available in this build"},
+      {"FlumeAndTank", "[flume]\nlength = 10\n" + kMinimal, "tank = {height = 0.5, length = 1.0}",
+       "expected no [tank] table: a scene has either [flume] or [tank]"},
+      {"UnknownContainerKey", "[flume]\nlength = 10\n[container]\nwidth = 1\n",
+       "container.width = 1", "one of the [container] keys length, volume, height"},
+      {"ContainerWithoutFlume", kMinimal + "[container]\nlength = 1\n", "container = {length = 1}",
+       "no [container] without a [flume] table"},
   };
 }
 
@@ -459,9 +462,9 @@ std::vector<ErrorCase> type_cases() {
        "2 or 3"},
       {"NumberForEnum", section("material", "model = 1"), "material.model = 1",
        "expected one of \"granular\", \"newtonian\""},
-      {"NumberForGaugeName", with("[[gauges]]\nname = 5\nx = 0.5"), "gauges[0].name = 5",
+      {"NumberForGaugeName", with("[[gauges]]\nname = 5\ndistance = 0.5"), "gauges[0].name = 5",
        "expected a string"},
-      {"StringForGaugeX", with("[[gauges]]\nname = \"g\"\nx = \"0.5\""), "gauges[0].x = \"0.5\"",
+      {"StringForGaugeX", with("[[gauges]]\nname = \"g\"\ndistance = \"0.5\""), "gauges[0].distance = \"0.5\"",
        "a number"},
       {"BlockArrayTooShort", tank_scene("", block("[0.0]", "[0.2, 0.2]")), "blocks[0].min = [0.0]",
        "expected an array of 2 numbers [x, z] or 3 numbers [x, y, z] (m)"},
@@ -638,22 +641,22 @@ std::vector<ErrorCase> geometry_cases() {
 
 std::vector<ErrorCase> gauge_cases() {
   return {
-      {"GaugeEmptyName", with("[[gauges]]\nname = \"\"\nx = 0.5"), "gauges[0].name = \"\"",
+      {"GaugeEmptyName", with("[[gauges]]\nname = \"\"\ndistance = 0.5"), "gauges[0].name = \"\"",
        "expected a non-empty name"},
       {"GaugeDuplicateName",
-       with("[[gauges]]\nname = \"g1\"\nx = 0.2\n[[gauges]]\nname = \"g2\"\nx = 0.4\n"
-            "[[gauges]]\nname = \"g1\"\nx = 0.6"),
+       with("[[gauges]]\nname = \"g1\"\ndistance = 0.2\n[[gauges]]\nname = \"g2\"\ndistance = 0.4\n"
+            "[[gauges]]\nname = \"g1\"\ndistance = 0.6"),
        "gauges[2].name = \"g1\"", "expected a unique name (gauges[0] has the same name)"},
-      {"GaugeNameWithSpace", with("[[gauges]]\nname = \"g 1\"\nx = 0.5"), "gauges[0].name = \"g 1\"",
+      {"GaugeNameWithSpace", with("[[gauges]]\nname = \"g 1\"\ndistance = 0.5"), "gauges[0].name = \"g 1\"",
        "letters, digits, '_' and '-'"},
-      {"GaugeNameWithDot", with("[[gauges]]\nname = \"a.b\"\nx = 0.5"), "gauges[0].name = \"a.b\"",
+      {"GaugeNameWithDot", with("[[gauges]]\nname = \"a.b\"\ndistance = 0.5"), "gauges[0].name = \"a.b\"",
        "it becomes a key in summary.toml"},
-      {"GaugeMissingName", with("[[gauges]]\nx = 0.5"), "gauges[0].name = (missing)", "a string"},
-      {"GaugeMissingX", with("[[gauges]]\nname = \"g\""), "gauges[0].x = (missing)", "a number"},
-      {"GaugeBeforeTheTank", with("[[gauges]]\nname = \"g\"\nx = -0.1"), "gauges[0].x = -0.1",
+      {"GaugeMissingName", with("[[gauges]]\ndistance = 0.5"), "gauges[0].name = (missing)", "a string"},
+      {"GaugeMissingX", with("[[gauges]]\nname = \"g\""), "gauges[0].distance = (missing)", "a number"},
+      {"GaugeBeforeTheTank", with("[[gauges]]\nname = \"g\"\ndistance = -0.1"), "gauges[0].distance = -0.1",
        "expected a number in [0, 1] (m, inside the tank length)"},
-      {"GaugePastTheTank", with("[[gauges]]\nname = \"a\"\nx = 0.5\n[[gauges]]\nname = \"b\"\nx = 1.5"),
-       "gauges[1].x = 1.5", "a number in [0, 1]"},
+      {"GaugePastTheTank", with("[[gauges]]\nname = \"a\"\ndistance = 0.5\n[[gauges]]\nname = \"b\"\ndistance = 1.5"),
+       "gauges[1].distance = 1.5", "a number in [0, 1]"},
   };
 }
 
@@ -701,17 +704,17 @@ TEST(SceneErrorsOrder, FirstProblemInSchemaOrderIsReported) {
 // SceneOverrides: --set key=value, applied to the TOML tree before validation.
 
 TEST(SceneOverrides, SetNumbersBoolsStringsAndArrays) {
-  const Scene s = parse(kMinimal + "[[gauges]]\nname = \"a\"\nx = 0.1\n[[gauges]]\nname = \"b\"\nx = 0.2\n",
+  const Scene s = parse(kMinimal + "[[gauges]]\nname = \"a\"\ndistance = 0.1\n[[gauges]]\nname = \"b\"\ndistance = 0.2\n",
                         {"material.friction_angle=30", "numerics.strain_rate_floor=2.5e-3",
                          "numerics.shifting=false", "tank.floor=\"free-slip\"",
-                         "blocks[0].max=[0.2,0,0.4]", "gauges[1].x=0.5", "run.dimension=2"});
+                         "blocks[0].max=[0.2,0,0.4]", "gauges[1].distance=0.5", "run.dimension=2"});
   EXPECT_EQ(s.material.friction_angle, 30.0);
   EXPECT_EQ(s.numerics.strain_rate_floor, 2.5e-3);
   EXPECT_FALSE(s.numerics.shifting);
   EXPECT_EQ(s.tank.floor, WallKind::free_slip);
   EXPECT_EQ(s.blocks[0].max, (Vec3{0.2, 0.0, 0.4}));
-  EXPECT_EQ(s.gauges[1].x, 0.5);
-  EXPECT_EQ(s.gauges[0].x, 0.1);
+  EXPECT_EQ(s.gauges[1].distance, 0.5);
+  EXPECT_EQ(s.gauges[0].distance, 0.1);
 }
 
 TEST(SceneOverrides, BareWordIsTakenAsAString) {
@@ -731,7 +734,7 @@ TEST(SceneOverrides, InsertsKeysAndTablesAbsentFromTheFile) {
 
 TEST(SceneOverrides, IndexOnePastTheEndAppendsAnEntry) {
   const Scene s = parse(kMinimal, {"blocks[1].min=[0.5, 0.0]", "blocks[1].max=[0.7, 0.2]",
-                                   "gauges[0].name=\"g\"", "gauges[0].x=0.9"});
+                                   "gauges[0].name=\"g\"", "gauges[0].distance=0.9"});
   ASSERT_EQ(s.blocks.size(), 2u);
   EXPECT_EQ(s.blocks[1].min, (Vec3{0.5, 0.0, 0.0}));
   ASSERT_EQ(s.gauges.size(), 1u);
@@ -800,11 +803,12 @@ INSTANTIATE_TEST_SUITE_P(
          "no index: [material] is a single table"},
         {"IndexTooFar", "blocks[5].max=[0.2,0.2]", "blocks[5].max = [0.2,0.2]",
          "an index from 0 to 1 (1 appends a new [[blocks]] entry)"},
-        {"GaugeIndexTooFar", "gauges[1].x=0.5", "gauges[1].x = 0.5", "an index from 0 to 0"},
+        {"GaugeIndexTooFar", "gauges[1].distance=0.5", "gauges[1].distance = 0.5", "an index from 0 to 0"},
         {"SectionOnly", "material=5", "material = 5", "a key of the form material.KEY"},
         {"BareKey", "dx=0.01", "dx = 0.01", "(dx belongs in [resolution])"},
         {"TooDeep", "material.density.x=1", "material.density.x = 1", "a key of the form material.KEY"},
-        {"Flume", "flume.length=10", "flume.length = 10", "[flume] geometry is not available"},
+        {"FlumeOnATank", "flume.length=10", "flume.length = 10",
+         "[flume] needs a [flume] scene, and this is a [tank] scene"},
         {"NotATomlValue", "material.density=1 2", "material.density = 1 2", "a TOML value"},
         {"UnclosedArray", "blocks[0].max=[0.2,", "blocks[0].max = [0.2,", "a TOML value"},
         {"TwoValues", "material.density=1\nfoo = 2", "material.density = 1 foo = 2",
@@ -963,7 +967,7 @@ TEST(SceneToToml, WritesGaugesAndNamesTheScene) {
 TEST(SceneToToml, EveryWrittenKeyCanBeSetWithAnOverride) {
   // The --set schema and the to_toml keys are the same: feed every line of a resolved scene
   // back as an override of the minimal scene and get the same scene.
-  const Scene s = parse(with("[[gauges]]\nname = \"g\"\nx = 0.25"));
+  const Scene s = parse(with("[[gauges]]\nname = \"g\"\ndistance = 0.25"));
   Scene changed = s;
   changed.material.friction_angle = 31.0;
   const std::string out = sph::to_toml(changed);
