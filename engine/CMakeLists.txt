@@ -18,7 +18,7 @@ target_include_directories(engine_io PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLU
 target_link_libraries(engine_io PUBLIC fmt::fmt PRIVATE ${HDF5_C_LIBRARIES} ${HDF5_LIBRARIES} MPI::MPI_CXX project_warnings)
 
 # Simulation driver: scene -> particles and boundaries, time loop, probes.
-add_library(engine_sim STATIC sim/simulation.cpp geometry/tank.cpp)
+add_library(engine_sim STATIC sim/simulation.cpp geometry/tank.cpp geometry/flume.cpp)
 add_library(sph::sim ALIAS engine_sim)
 target_include_directories(engine_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(engine_sim PUBLIC engine_core engine_scene engine_io fmt::fmt PRIVATE project_warnings)

@@ -59,6 +59,18 @@ struct DomainPlane {
   double distance(const Vec<D>& x) const { return (x - point).dot(normal); }
 };
 
+// A solid structure built of fixed virtual particles (a baffle, a check dam): material must
+// stay out of the box [lo, hi]. depth(x) > 0 is how far x lies inside it.
+template <int D>
+struct SolidBox {
+  Vec<D> lo, hi;
+  double depth(const Vec<D>& x) const {
+    double d = 1e300;
+    for (int a = 0; a < D; ++a) d = std::min({d, x[a] - lo[a], hi[a] - x[a]});
+    return d;
+  }
+};
+
 // Eq. 21: repulsive force per unit mass from a free-slip wall at normal distance d (< r0),
 //   f = D ((r0/d)^4 - (r0/d)^2) n / d,  D = c^2, r0 = dx/4.
 struct RepulsiveWall {

@@ -122,6 +122,19 @@ struct ForceParameters {
 // Pass 2 (material i, all neighbours): Eq. 9 continuity with delta-SPH diffusion, Eq. 8
 // momentum with the full stress, Eq. 10 artificial viscosity (ERRATA form), and the sum of
 // the shifting vector of Eq. 28.
+// The acceleration of i due to j: Eq. 8, m_j (sigma_i/rho_i^2 + sigma_j/rho_j^2) . grad_i W,
+// plus Eq. 10 (ERRATA), alpha h c rho0 V_j / rho_i * pi_ij grad_i W on approaching pairs only.
+// m_i times it is antisymmetric in (i, j): the force pairs of Newton's third law.
+template <int D>
+[[gnu::always_inline]] inline Vec<D> pair_acceleration(double mj, double Vj, const Mat<D>& sigma_rho2_i,
+                                                       const Mat<D>& sigma_rho2_j, double visc_i,
+                                                       const Vec<D>& vij, const Pair<D>& pr, double eta2) {
+  Vec<D> a = mj * ((sigma_rho2_i + sigma_rho2_j) * pr.grad_w);
+  const double vx = vij.dot(pr.xij);
+  if (vx < 0.0) a += (visc_i * Vj * vx / (pr.r2 + eta2)) * pr.grad_w;
+  return a;
+}
+
 template <int D>
 struct ForcePass {
   Particles<D>& P;
@@ -161,14 +174,7 @@ struct ForcePass {
       const Vec<D> psi = (-2.0 * (rhoj - rhoi) / pr.r2) * pr.xij - (a.grad_rho_i + P.grad_rho[j]);
       a.drho += diffusion * Vj * psi.dot(pr.grad_w);
     }
-    // Eq. 8: sum m_j (sigma_i/rho_i^2 + sigma_j/rho_j^2) . grad W.
-    a.dv.noalias() += mj * ((a.sigma_rho2_i + P.sigma_rho2[j]) * pr.grad_w);
-    // Eq. 10 (ERRATA): acts on approaching pairs only.
-    const double vx = vij.dot(pr.xij);
-    if (vx < 0.0) {
-      const double pi_ij = vx / (pr.r2 + eta2);
-      a.dv += (a.visc_i * Vj * pi_ij) * pr.grad_w;  // alpha h c rho0 V_j / rho_i * pi_ij
-    }
+    a.dv.noalias() += pair_acceleration(mj, Vj, a.sigma_rho2_i, P.sigma_rho2[j], a.visc_i, vij, pr, eta2);
     // Eq. 28 sum (ERRATA form).
     const double ratio = pr.w * inv_w_dx;
     const double r2 = ratio * ratio;
@@ -179,6 +185,32 @@ struct ForcePass {
     P.dv[i] = a.dv + gravity;
     P.shift[i] = a.shift;
   }
+};
+
+// The force on each fixed virtual particle w from the material (momentum exchange): minus
+// the sum over material neighbours i of m_i times the acceleration w gives i (Eq. 8, 10).
+// Run on the wall list with the state of the last force pass; images are not counted, so a
+// structure reaches across a mirror by the particles it has on the far side.
+template <int D>
+struct WallReactionPass {
+  const Particles<D>& P;
+  const ForceParameters& k;
+  std::vector<Vec<D>>& force;  // indexed w - first
+  std::size_t first;
+
+  struct Acc {
+    Vec<D> f = Vec<D>::Zero();
+  };
+  double eta2 = 0.01 * k.h * k.h;
+  Acc init(std::size_t) const { return {}; }
+  [[gnu::always_inline]] void interact(Acc& a, std::size_t w, std::size_t i, const Pair<D>& pw) const {
+    if (i >= P.n_material) return;
+    const Pair<D> pi{-pw.xij, pw.r2, pw.w, -pw.grad_w};  // seen from i
+    const double visc_i = k.alpha * k.h * k.sound_speed * k.rho0 / P.rho[i];
+    a.f -= P.mass[i] * pair_acceleration(P.mass[w], P.volume[w], P.sigma_rho2[i], P.sigma_rho2[w],
+                                         visc_i, Vec<D>(P.v[i] - P.v[w]), pi, eta2);
+  }
+  void finish(std::size_t w, Acc& a) const { force[w - first] = a.f; }
 };
 
 }  // namespace sph

@@ -70,12 +70,28 @@ class Solver {
 
   void add_image_generator(const ImageGenerator<D>& g) { images_.push_back(g); }
   void add_plane(const DomainPlane<D>& p) { planes_.push_back(p); }
+  void add_solid(const SolidBox<D>& b) { solids_.push_back(b); }
+
+  // The force the material exerts on the virtual particles [begin, end) (a structure), by
+  // momentum exchange (WallReactionPass), with the state of the last step's force pass.
+  Vec<D> wall_force(std::size_t begin, std::size_t end) {
+    if (begin >= end) return Vec<D>::Zero();
+    P.refresh_sigma_rho2();  // the same values as in the last force pass (also before one)
+    const ForceParameters k = force_parameters();
+    std::vector<Vec<D>> f(end - begin, Vec<D>::Zero());
+    WallReactionPass<D> pass{P, k, f, begin};
+    pair_loop<D>(P.x, wall_nl_, kernel_, begin, end, pass);
+    Vec<D> sum = Vec<D>::Zero();
+    for (const auto& fw : f) sum += fw;
+    return sum;
+  }
 
   double time() const { return time_; }
   std::int64_t steps() const { return step_; }
   double dt() const { return par_.dt; }
   std::int64_t removed() const { return removed_; }
-  // The deepest any material particle has gone past a wall plane so far (m, >= 0).
+  // The deepest any material particle has gone past a wall plane or into a structure so far
+  // (m, >= 0).
   double max_penetration() const { return max_penetration_; }
   double removed_mass() const { return removed_mass_; }
   const WendlandC2<D>& kernel() const { return kernel_; }
@@ -302,11 +318,13 @@ class Solver {
   void compute_rates() {
     times_.forces += timed([&] {
       P.refresh_sigma_rho2();
-      ForceParameters k{par_.h, par_.sound_speed, par_.rho0, par_.alpha, par_.delta,
-                        kernel_.W(par_.dx)};
-      ForcePass<D> pass{P, k, gravity_};
+      ForcePass<D> pass{P, force_parameters(), gravity_};
       pair_loop<D>(P.x, nl_, kernel_, 0, P.n_material, pass);
     });
+  }
+
+  ForceParameters force_parameters() const {
+    return {par_.h, par_.sound_speed, par_.rho0, par_.alpha, par_.delta, kernel_.W(par_.dx)};
   }
 
   void apply_boundary_forces() {
@@ -407,6 +425,15 @@ class Solver {
           }
         }
       }
+      for (const auto& box : solids_) {
+        const double d = box.depth(P.x_n[i]);
+        if (d <= 0.0) continue;
+        max_penetration_ = std::max(max_penetration_, d);
+        if (d > 0.5 * par_.dx) {
+          fail("entered a structure (" + std::to_string(d) + " m inside it)");
+          break;
+        }
+      }
     }
     if (failure) return failure;
     if (!remove.empty()) {
@@ -434,6 +461,7 @@ class Solver {
   std::vector<Isometry<D>> composite_;
   std::vector<bool> valid_subset_;
   std::vector<DomainPlane<D>> planes_;
+  std::vector<SolidBox<D>> solids_;
   CellGrid<D> grid_;
   NeighbourList nl_, wall_nl_;
   StageTimes times_;

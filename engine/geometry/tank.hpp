@@ -15,6 +15,7 @@ struct Domain {
   Particles<D> particles;
   std::vector<ImageGenerator<D>> images;
   std::vector<DomainPlane<D>> planes;
+  std::vector<SolidBox<D>> solids;  // structures material must stay out of
   double period = 0.0;          // periodic length along x, 0 if none
   SolverParameters params;
   Vec<D> gravity;

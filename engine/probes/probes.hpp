@@ -3,6 +3,10 @@
 #include <algorithm>
 #include <cmath>
 
+#include <vector>
+
+#include "core/kernel.hpp"
+#include "core/neighbours.hpp"
 #include "core/particles.hpp"
 
 namespace sph {
@@ -45,14 +49,62 @@ double max_speed(const Particles<D>& P) {
   return std::sqrt(v2);
 }
 
-// The front: the largest x of a continuum particle, plus half a spacing (the edge of its
-// volume), so that a block filling [0, L] has its front at L.
-template <int D>
-double front_position(const Particles<D>& P, double dx) {
+// The front: the largest distance along the floor, along(x), of a continuum particle, plus
+// half a spacing (the edge of its volume), so that a block filling [0, L] has its front at L.
+template <int D, class Along>
+double front_position(const Particles<D>& P, double dx, Along&& along) {
   double front = -1e300;
   for (std::size_t i = 0; i < P.n_material; ++i)
-    if (P.kernel_sum[i] >= continuum_kernel_sum) front = std::max(front, P.x_n[i][0]);
+    if (P.kernel_sum[i] >= continuum_kernel_sum) front = std::max(front, along(P.x_n[i]));
   return front > -1e299 ? front + 0.5 * dx : 0.0;
+}
+
+template <int D>
+double front_position(const Particles<D>& P, double dx) {
+  return front_position(P, dx, [](const Vec<D>& x) { return x[0]; });
+}
+
+// The bulk volume (m / rho0) of the material past a section: along(x) > distance.
+template <int D, class Along>
+double volume_past(const Particles<D>& P, double rho0, double distance, Along&& along) {
+  double v = 0.0;
+  for (std::size_t i = 0; i < P.n_material; ++i)
+    if (along(P.x_n[i]) > distance) v += P.mass[i] / rho0;
+  return v;
+}
+
+// Corrected (Shepard) SPH interpolation of the pressure at points, as the paper measures it
+// on a structure's face: p(x) = sum p_j V_j W(x - x_j) / sum V_j W(x - x_j) over material and
+// image particles (evaluation state). A point whose sum V_j W is below `min_support` is dry
+// and reads 0: a few scattered grains do not load a face.
+template <int D>
+std::vector<double> interpolate_pressure(const Particles<D>& P, const WendlandC2<D>& kernel,
+                                         const std::vector<Vec<D>>& points, double min_support) {
+  std::vector<Vec<D>> xs;
+  std::vector<std::uint32_t> idx;
+  for (std::size_t j = 0; j < P.size(); ++j)
+    if (!P.is_wall(j)) {
+      xs.push_back(P.x[j]);
+      idx.push_back(static_cast<std::uint32_t>(j));
+    }
+  std::vector<double> out(points.size(), 0.0);
+  if (xs.empty()) return out;
+  CellGrid<D> grid;
+  grid.build(xs, kernel.support());
+  const double r2max = kernel.support() * kernel.support();
+  for (std::size_t k = 0; k < points.size(); ++k) {
+    double num = 0.0, den = 0.0;
+    grid.for_each_candidate(points[k], [&](std::uint32_t q) {
+      const double r2 = (points[k] - xs[q]).squaredNorm();
+      if (r2 >= r2max) return;
+      const std::size_t j = idx[q];
+      const double vw = P.mass[j] / P.rho[j] * kernel.W(std::sqrt(r2));
+      num += P.p[j] * vw;
+      den += vw;
+    });
+    out[k] = den >= min_support ? num / den : 0.0;
+  }
+  return out;
 }
 
 // Flow depth normal to the floor (z = 0) at x = xg: the top of the continuum particles

@@ -19,6 +19,7 @@ Solver<D, Rheology> make_solver(Domain<D> d, Rheology rheology) {
   Solver<D, Rheology> solver(std::move(d.particles), d.params, rheology, d.gravity);
   for (const auto& g : d.images) solver.add_image_generator(g);
   for (const auto& p : d.planes) solver.add_plane(p);
+  for (const auto& b : d.solids) solver.add_solid(b);
   solver.set_period(d.period);
   return solver;
 }

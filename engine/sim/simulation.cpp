@@ -11,6 +11,7 @@
 #include <omp.h>
 
 #include "core/solver.hpp"
+#include "geometry/flume.hpp"
 #include "geometry/tank.hpp"
 #include "sim/setup.hpp"
 #include "probes/probes.hpp"
@@ -51,11 +52,61 @@ struct GaugeTrack {
   std::optional<double> arrival_time, front_velocity;
 };
 
+// The scene's geometry: a tank, or a flume with its model plan and structures.
+template <int D>
+struct Built {
+  Domain<D> domain;
+  std::optional<FlumeLayout<D>> flume;
+};
+
+template <int D>
+Built<D> build_domain(const Scene& s) {
+  if (s.geometry != GeometryKind::flume) return {build_tank<D>(s), std::nullopt};
+  FlumeLayout<D> layout;
+  Domain<D> d = build_flume<D>(s, layout);
+  return {std::move(d), std::move(layout)};
+}
+
+// The dimension a scene runs in: a flume's model plan decides.
+int run_dimension(const Scene& s) {
+  if (s.geometry == GeometryKind::flume) return plan_model(s).kind == ModelKind::plane_strain ? 2 : 3;
+  return s.run.dimension;
+}
+
+// A structure's (or a row's) peaks over the run.
+struct StructureTrack {
+  std::string name;
+  double peak_force = 0.0, peak_force_boundary = 0.0, peak_time = 0.0, peak_pressure = 0.0;
+};
+
+struct FlowPlaneTrack {
+  std::string name;
+  double distance = 0.0;
+  double volume0 = 0.0, last_volume = 0.0, last_time = 0.0, peak_rate = 0.0;
+};
+
+// Points as (x, y, z) triples: the scene's coordinates.
+template <int D>
+std::vector<double> xyz(const std::vector<Vec<D>>& pts) {
+  std::vector<double> out;
+  for (const auto& p : pts) {
+    out.push_back(p[0]);
+    out.push_back(D == 3 ? p[1] : 0.0);
+    out.push_back(p[D - 1]);
+  }
+  return out;
+}
+
 template <int D, class Rheology>
 RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
   namespace fs = std::filesystem;
   const auto wall_start = Clock::now();
-  Domain<D> dom = build_tank<D>(s);
+  Built<D> built = build_domain<D>(s);
+  Domain<D>& dom = built.domain;
+  const std::optional<FlumeLayout<D>> flume = std::move(built.flume);
+  // Extensive results (mass, energy, volume) are for the whole flume.
+  const double scale = flume ? flume->extensive_scale : 1.0;
+  auto along = [&](const Vec<D>& x) { return flume ? flume->distance(x) : x[0]; };
   // Threads: as asked, or all the cores but for small scenes, where the fork-join cost of the
   // dozen parallel loops per step outweighs the work (measured: README, Performance).
   const std::size_t small_scene = D == 2 ? 4000 : 1500;
@@ -85,10 +136,17 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
   const std::size_t n_material0 = P.n_material, n_wall = P.n_wall;
   say(fmt::format("scene {}: {}D, {} material and {} boundary particles, h = {} m, dt = {} s, "
                   "{} threads", s.name, D, n_material0, n_wall, params.h, solver.dt(), threads));
+  if (flume) say(fmt::format("model {}: {}", flume->plan.name(), flume->plan.reason));
 
   solver.evaluate();
-  const double mass0 = total_mass(P);
-  const Energies<D> e0 = energies(P, gravity, datum);
+  const double mass0 = scale * total_mass(P);
+  auto energies_now = [&]() {
+    Energies<D> e = energies(P, gravity, datum);
+    e.kinetic *= scale;
+    e.potential *= scale;
+    return e;
+  };
+  const Energies<D> e0 = energies_now();
   const double energy0 = e0.kinetic + e0.potential;
   double ek_peak = e0.kinetic;
   std::optional<double> rest_since, time_to_rest;
@@ -102,6 +160,16 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
   }
   S.gauge_depth.resize(gauges.size());
   S.gauge_front_velocity.resize(gauges.size());
+  // Structures: one track per structure of the whole flume, then one per baffle row.
+  std::vector<StructureTrack> structures;
+  if (flume) {
+    for (const auto& st : flume->structures) structures.push_back({st.name});
+    for (const auto& row : flume->rows) structures.push_back({row.name});
+  }
+  std::vector<FlowPlaneTrack> planes;
+  if (flume)
+    for (const auto& fp : s.flow_planes) planes.push_back({fp.name, fp.distance});
+  const double front0 = front_position(P, dx, along);
 
   // Snapshot: positions and velocities in 3D (x, y, z) for ParaView.
   auto snapshot = [&]() {
@@ -121,10 +189,85 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
     snapshots->write(solver.time(), solver.steps(), {pos, vel, rho, p, gam});
   };
 
+  // Structure loads: the pressure lattice on each piece's upstream face (integrated over the
+  // face) and the momentum exchange with its virtual particles, both along x (downslope).
+  auto sample_structures = [&](double t) {
+    if (!flume) return;
+    const auto& L = *flume;
+    std::vector<double> force(L.pieces.size()), force_b(L.pieces.size()), p_peak(L.pieces.size());
+    std::vector<std::vector<double>> pressure(L.pieces.size());
+    for (std::size_t q = 0; q < L.pieces.size(); ++q) {
+      const auto& piece = L.pieces[q];
+      pressure[q] = interpolate_pressure(P, solver.kernel(), piece.lattice, 0.1);
+      double f = 0.0, pk = 0.0;
+      for (const double p : pressure[q]) {
+        f += p * piece.point_area;
+        pk = std::max(pk, p);
+      }
+      force[q] = f;
+      p_peak[q] = pk;
+      force_b[q] = solver.wall_force(P.n_material + piece.wall_begin, P.n_material + piece.wall_end)[0];
+    }
+    auto record = [&](StructureTrack& T, double f, double fb, double pk,
+                      const std::vector<double>* profile, const std::vector<Vec<D>>* points) {
+      if (f > T.peak_force) { T.peak_force = f; T.peak_time = t; }
+      T.peak_force_boundary = std::max(T.peak_force_boundary, fb);
+      T.peak_pressure = std::max(T.peak_pressure, pk);
+      S.named["structures/" + T.name + "/force"].push_back(f);
+      S.named["structures/" + T.name + "/force_boundary"].push_back(fb);
+      if (!series_out) return;
+      series_out->append("structures/" + T.name + "/force", f);
+      series_out->append("structures/" + T.name + "/force_boundary", fb);
+      if (profile) {
+        const std::string path = "structures/" + T.name + "/pressure";
+        series_out->append_row(path, *profile);
+        if (S.time.size() == 1) {
+          const auto c = xyz<D>(*points);
+          series_out->set_attribute(path, "points_xyz_m", c);
+        }
+      }
+    };
+    const std::size_t ns = L.structures.size();
+    for (std::size_t k = 0; k < ns; ++k) {
+      const auto& st = L.structures[k];
+      record(structures[k], st.scale * force[st.piece], st.scale * force_b[st.piece], p_peak[st.piece],
+             &pressure[st.piece], &L.pieces[st.piece].lattice);
+    }
+    for (std::size_t r = 0; r < L.rows.size(); ++r) {
+      double f = 0.0, fb = 0.0, pk = 0.0;
+      for (const std::size_t k : L.rows[r].structures) {
+        const auto& st = L.structures[k];
+        f += st.scale * force[st.piece];
+        fb += st.scale * force_b[st.piece];
+        pk = std::max(pk, p_peak[st.piece]);
+      }
+      record(structures[ns + r], f, fb, pk, nullptr, nullptr);
+    }
+  };
+
+  // Flow planes: the rate is the change of the volume past the section between samples.
+  auto sample_planes = [&](double t) {
+    for (auto& F : planes) {
+      const double v = scale * volume_past(P, params.rho0, F.distance, along);
+      double rate = 0.0;
+      if (S.time.size() == 1) F.volume0 = v;
+      else rate = (v - F.last_volume) / (t - F.last_time);
+      F.peak_rate = std::max(F.peak_rate, rate);
+      F.last_volume = v;
+      F.last_time = t;
+      S.named["flow_planes/" + F.name + "/rate"].push_back(rate);
+      S.named["flow_planes/" + F.name + "/volume"].push_back(v - F.volume0);
+      if (series_out) {
+        series_out->append("flow_planes/" + F.name + "/rate", rate);
+        series_out->append("flow_planes/" + F.name + "/volume", v - F.volume0);
+      }
+    }
+  };
+
   auto sample = [&]() {
     const double t = solver.time();
-    const Energies<D> e = energies(P, gravity, datum);
-    const double front = front_position(P, dx);
+    const Energies<D> e = energies_now();
+    const double front = front_position(P, dx, along);
     S.time.push_back(t);
     S.front_position.push_back(front);
     S.kinetic_energy.push_back(e.kinetic);
@@ -168,6 +311,8 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
                            S.gauge_front_velocity[g].back());
       }
     }
+    sample_structures(t);
+    sample_planes(t);
     // Rest: E_K below rest_fraction of its peak for rest_hold seconds.
     if (ek_peak > 0.0 && e.kinetic < s.run.rest_fraction * ek_peak) {
       if (!rest_since) rest_since = t;
@@ -240,11 +385,15 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
     result.end_reason = end_reason;
     put("end_reason", end_reason);
     put("mass_initial_kg", mass0);
-    put("mass_final_kg", total_mass(P));
+    put("mass_final_kg", scale * total_mass(P));
     put("particles_removed", solver.removed());
-    put("mass_removed_kg", solver.removed_mass());
+    put("mass_removed_kg", scale * solver.removed_mass());
     put("max_wall_penetration_m", solver.max_penetration());
     put("front_position_m", S.front_position.back());
+    // A flume: the front's distance past the toe (0 when it stops on the slope). A tank: how
+    // far the front moved past where it started.
+    const double front_end = S.front_position.back();
+    put("runout_m", flume ? std::max(0.0, front_end - flume->toe) : std::max(0.0, front_end - front0));
     for (const GaugeTrack& G : gauges) {
       put("gauge." + G.name + ".max_depth_m", G.max_depth);
       // Present only when the front reached the gauge.
@@ -256,8 +405,18 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
               *G.front_velocity / std::sqrt(-gravity[D - 1] * G.max_depth));
       }
     }
-    put("model.kind", std::string(D == 2 ? "2d" : "full"));
-    put("model.width_fraction", 1.0);
+    put("model.kind", flume ? flume->plan.name() : std::string(D == 2 ? "2d" : "full"));
+    put("model.width_fraction", flume ? flume->plan.width_fraction : 1.0);
+    for (const StructureTrack& T : structures) {
+      put("structure." + T.name + ".peak_force_n", T.peak_force);
+      put("structure." + T.name + ".peak_force_boundary_n", T.peak_force_boundary);
+      put("structure." + T.name + ".peak_force_time_s", T.peak_time);
+      put("structure." + T.name + ".peak_pressure_pa", T.peak_pressure);
+    }
+    for (const FlowPlaneTrack& F : planes) {
+      put("flow_plane." + F.name + ".peak_m3ps", F.peak_rate);
+      put("flow_plane." + F.name + ".volume_m3", F.last_volume - F.volume0);
+    }
     put("energy.potential_initial_j", e0.potential);
     put("energy.kinetic_initial_j", e0.kinetic);
     put("energy.kinetic_peak_j", ek_peak);
@@ -281,13 +440,14 @@ RunResult run_dim(const Scene& s, const RunOptions& o) {
 }  // namespace
 
 RunResult run_scene(const Scene& scene, const RunOptions& options) {
-  return scene.run.dimension == 2 ? run_dim<2>(scene, options) : run_dim<3>(scene, options);
+  return run_dimension(scene) == 2 ? run_dim<2>(scene, options) : run_dim<3>(scene, options);
 }
 
 namespace {
 template <int D>
 std::string check_dim(const Scene& s) {
-  const Domain<D> d = build_tank<D>(s);
+  const Built<D> built = build_domain<D>(s);
+  const Domain<D>& d = built.domain;
   const auto& P = d.particles;
   const double steps = std::ceil(s.run.end_time / d.params.dt);
   // Bytes per particle of the solver's arrays, and a measured rate (README, Performance).
@@ -298,9 +458,19 @@ std::string check_dim(const Scene& s) {
   const double seconds = P.n_material * steps / rate;
   std::string out;
   out += fmt::format("scene            {}\n", s.name);
-  out += fmt::format("model            {} ({}D)\n", D == 2 ? "2d" : "full", D);
+  if (built.flume) {
+    const ModelPlan& m = built.flume->plan;
+    out += fmt::format("model            {} ({}D, width fraction {:.4g}): {}\n", m.name(), D,
+                       m.width_fraction, m.reason);
+    out += fmt::format("structures       {} simulated pieces for {} structures\n",
+                       built.flume->pieces.size(), built.flume->structures.size());
+  } else {
+    out += fmt::format("model            {} ({}D)\n", D == 2 ? "2d" : "full", D);
+  }
   out += fmt::format("particles        {} material, {} boundary\n", P.n_material, P.n_wall);
-  out += fmt::format("mass             {:.6g} kg\n", total_mass(P));
+  out += fmt::format("mass             {:.6g} kg{}\n",
+                     (built.flume ? built.flume->extensive_scale : 1.0) * total_mass(P),
+                     built.flume && D == 2 ? " (the plane-strain slice times the width)" : "");
   out += fmt::format("dx, h            {} m, {} m\n", s.resolution.dx, d.params.h);
   out += fmt::format("dt               {:.6g} s (Eq. 27, c = {} m/s)\n", d.params.dt, d.params.sound_speed);
   out += fmt::format("steps            {:.0f} to t = {} s\n", steps, s.run.end_time);
@@ -312,7 +482,7 @@ std::string check_dim(const Scene& s) {
 }  // namespace
 
 std::string check_scene(const Scene& scene) {
-  return scene.run.dimension == 2 ? check_dim<2>(scene) : check_dim<3>(scene);
+  return run_dimension(scene) == 2 ? check_dim<2>(scene) : check_dim<3>(scene);
 }
 
 }  // namespace sph

@@ -2,6 +2,7 @@
 // The simulation driver: a scene in, a run folder out (summary.toml, series.h5,
 // particles.h5/.xdmf, resolved.toml, log.txt). It owns the time loop around Solver::step,
 // the probes and the outputs. Exit codes follow DESIGN.md: 0 ok, 2 bad input, 3 unstable.
+#include <map>
 #include <string>
 #include <vector>
 
@@ -23,6 +24,8 @@ struct Series {
       max_speed;
   std::vector<std::string> gauge_names;
   std::vector<std::vector<double>> gauge_depth, gauge_front_velocity;
+  // Structure and flow-plane series by their series.h5 path ("structures/row1.b2/force").
+  std::map<std::string, std::vector<double>> named;
 };
 
 struct RunResult {

@@ -1,0 +1,366 @@
+#include "geometry/flume.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+namespace sph {
+
+namespace {
+
+double deg(double a) { return a * std::numbers::pi / 180.0; }
+
+struct Interval {
+  double lo, hi;
+};
+
+// Sorted, merged, without empty pieces.
+std::vector<Interval> merged(std::vector<Interval> v, double tol) {
+  std::erase_if(v, [&](const Interval& i) { return i.hi - i.lo <= tol; });
+  std::sort(v.begin(), v.end(), [](const Interval& a, const Interval& b) { return a.lo < b.lo; });
+  std::vector<Interval> out;
+  for (const Interval& i : v)
+    if (!out.empty() && i.lo <= out.back().hi + tol) out.back().hi = std::max(out.back().hi, i.hi);
+    else out.push_back(i);
+  return out;
+}
+
+// The baffles of one row across the flume, clipped to [0, W].
+std::vector<Interval> row_cover(const BaffleRowConfig& r, double W) {
+  std::vector<Interval> v;
+  for (const double c : r.centres) v.push_back({std::max(0.0, c - r.width / 2), std::min(W, c + r.width / 2)});
+  return v;
+}
+
+// Whether reflecting the strip [0, W/k] about the planes y = m W/k rebuilds the row exactly.
+bool reproduces(const std::vector<Interval>& cover, double W, int k, double tol) {
+  const double s = W / k;
+  std::vector<Interval> strip;
+  for (const Interval& i : cover) strip.push_back({std::max(i.lo, 0.0), std::min(i.hi, s)});
+  std::vector<Interval> unfolded;
+  for (int m = 0; m < k; ++m)
+    for (const Interval& i : strip)
+      unfolded.push_back(m % 2 == 0 ? Interval{m * s + i.lo, m * s + i.hi}
+                                    : Interval{(m + 1) * s - i.hi, (m + 1) * s - i.lo});
+  const auto a = merged(unfolded, tol), b = merged(cover, tol);
+  if (a.size() != b.size()) return false;
+  for (std::size_t j = 0; j < a.size(); ++j)
+    if (std::abs(a[j].lo - b[j].lo) > tol || std::abs(a[j].hi - b[j].hi) > tol) return false;
+  return true;
+}
+
+// y folded into the strip [0, s] by the mirrors at multiples of s.
+double fold(double y, double s) {
+  double t = std::fmod(y, 2 * s);
+  if (t < 0) t += 2 * s;
+  return t > s ? 2 * s - t : t;
+}
+
+// Virtual-particle layers and the lattice spacing across a strip of width w.
+double spacing_across(double w, double dx) { return w / std::max(1.0, std::round(w / dx)); }
+
+}  // namespace
+
+std::string ModelPlan::name() const {
+  switch (kind) {
+    case ModelKind::plane_strain: return "2d";
+    case ModelKind::strip: return "strip";
+    case ModelKind::full: return "full";
+  }
+  return "full";
+}
+
+ModelPlan plan_model(const Scene& s) {
+  const FlumeConfig& f = s.flume;
+  const double W = f.width, dx = s.resolution.dx;
+  ModelPlan plan;
+  plan.width = W;
+  if (s.run.dimension == 2) {
+    plan.kind = ModelKind::plane_strain;
+    plan.width = 0.0;
+    plan.reason = "run.dimension = 2: plane strain, forced";
+    return plan;
+  }
+  if (s.run.model == ModelChoice::full) {
+    plan.reason = "model = \"full\": the full width, forced";
+    return plan;
+  }
+  if (f.walls == WallKind::no_slip) {
+    plan.reason = "no-slip side walls: the flow varies across the width, full width";
+    return plan;
+  }
+  if (s.baffles.empty()) {
+    plan.kind = ModelKind::plane_strain;
+    plan.width = 0.0;
+    plan.reason = "no baffles, check dams span the width and the walls are free-slip: the flow "
+                  "is uniform across the width, plane strain";
+    return plan;
+  }
+  // The narrowest strip [0, W/k] between mirror planes that rebuilds every row by reflection.
+  // It must hold 2 particles, and be at least as wide as the virtual-particle layers reach
+  // (images of images across one strip are not made).
+  const double h = s.resolution.h_factor * dx;
+  const int layers = boundary_layers(s);
+  const double tol = 1e-6 * dx;
+  int best = 1;
+  for (int k = 2; W / k >= 2 * dx; ++k) {
+    const double sw = W / k, dy = spacing_across(sw, dx);
+    if (sw < layers * dy || sw < 0.5 * (2.0 + SolverParameters{}.skin) * h) continue;
+    bool ok = true;
+    for (const BaffleRowConfig& r : s.baffles) ok = ok && reproduces(row_cover(r, W), W, k, tol);
+    if (ok) best = k;
+  }
+  if (best == 1) {
+    plan.reason = "the baffle layout has no mirror strip narrower than the width at this dx: "
+                  "full width";
+    return plan;
+  }
+  plan.kind = ModelKind::strip;
+  plan.strips = best;
+  plan.width = W / best;
+  plan.width_fraction = 1.0 / best;
+  plan.reason = fmt::format("the baffle layout is mirror-symmetric about y = m W/{}: a strip of "
+                            "1/{} of the width ({:.4g} m) between mirror planes rebuilds it",
+                            best, best, plan.width);
+  return plan;
+}
+
+template <int D>
+Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout) {
+  const FlumeConfig& f = s.flume;
+  const ContainerConfig& box = s.container;
+  const ModelPlan plan = plan_model(s);
+  if (D == 2 && plan.kind != ModelKind::plane_strain)
+    throw std::logic_error("build_flume<2> for a 3D model");
+  if (D == 3 && plan.kind == ModelKind::plane_strain)
+    throw std::logic_error("build_flume<3> for a plane-strain model");
+  const double dx = s.resolution.dx, th = deg(f.slope), W = f.width;
+  const double cs = std::cos(th), sn = std::sin(th), tn = std::tan(th);
+  const double L = f.length, R = f.runout_length, Lc = box.length;
+  const int layers = boundary_layers(s);
+  const double e = layers * dx;
+  const double sw = plan.width;                        // simulated width (3D)
+  const long ny = D == 3 ? std::lround(sw / spacing_across(sw, dx)) : 1;
+  const double dy = D == 3 ? sw / ny : 1.0;
+  const double ey = layers * dy;
+  const bool free_walls = f.walls == WallKind::free_slip;
+
+  Domain<D> d;
+  d.params = solver_parameters(s);
+  d.gravity = gravity_vector<D>(s.gravity);
+  const Vec<D> toe = to_solver<D>({L, 0.0, 0.0});
+  d.datum = toe;  // E_P from the elevation of the run-out floor, the flume's lowest level
+  layout.plan = plan;
+  layout.slope = th;
+  layout.toe = L;
+  layout.extensive_scale = D == 2 ? W : W / sw;
+  const LinearEos eos{d.params.sound_speed, d.params.rho0};
+  const double rho0 = d.params.rho0, g = s.gravity.g;
+  Particles<D>& P = d.particles;
+  auto point = [](double x, double y, double z) { return to_solver<D>({x, y, z}); };
+  const double cell_y = D == 3 ? dy : 1.0;
+
+  // Material: the container's trapezoid below z = z_gate + x tan(slope), x in [-Lc, 0] (a
+  // triangle when the container is longer than the volume needs). Hydrostatic from the
+  // horizontal surface: p = rho0 g (elevation of the surface - elevation), at the EOS density.
+  const double area = box.volume / W;  // the section's area, m2
+  const double z_gate = tn * Lc * Lc / 2 <= area || tn == 0.0 ? (area + tn * Lc * Lc / 2) / Lc
+                                                               : std::sqrt(2 * tn * area);
+  {
+    const long nx = std::max(1L, std::lround(Lc / dx));
+    const double sx = Lc / nx;
+    std::int64_t id = 0;
+    for (long i = 0; i < nx; ++i) {
+      const double xc = -Lc + (i + 0.5) * sx;
+      const double zs = z_gate + xc * tn;
+      for (long k = 0; (k + 0.5) * dx < zs; ++k) {
+        const double zc = (k + 0.5) * dx;
+        const double p = rho0 * g * ((z_gate - zc) * cs + xc * sn);
+        for (long j = 0; j < ny; ++j) {
+          P.x.push_back(point(xc, (j + 0.5) * dy, zc));
+          P.v.push_back(Vec<D>::Zero());
+          P.p.push_back(p);
+          P.rho.push_back(eos.density(p));
+          P.mass.push_back(rho0 * sx * cell_y * dx);
+          P.id.push_back(id++);
+        }
+      }
+    }
+  }
+  P.n_material = P.x.size();
+  auto add_wall = [&](const Vec<D>& x, double mass) {
+    P.x.push_back(x);
+    P.v.push_back(Vec<D>::Zero());
+    P.rho.push_back(rho0);
+    P.p.push_back(0.0);
+    P.mass.push_back(mass);
+  };
+
+  // Floor and (no-slip) side walls: two lattices, one aligned with the slope and one with the
+  // run-out floor, split by the bisector of the kink so that they neither overlap nor leave a
+  // gap wider than a spacing below it.
+  {
+    const double side_height = std::max(f.wall_height, z_gate) + e;
+    const long nz_wall = free_walls ? 0 : std::lround(std::ceil(side_height / dx));
+    const double bx = 1.0 + cs, bz = sn;  // bisector direction (unnormalised)
+    const long j0 = D == 3 ? -layers : 0, j1 = D == 3 ? ny + layers : 1;
+    auto keep = [&](double y, double n) {
+      if (n < 0.0) return true;
+      return D == 3 && !free_walls && (y < 0.0 || y > sw);
+    };
+    const double mass = rho0 * dx * cell_y * dx;
+    const long i0 = -std::lround(std::ceil((Lc + e) / dx)), i1 = std::lround(std::ceil((L + e) / dx));
+    for (long i = i0; i < i1; ++i)
+      for (long j = j0; j < j1; ++j)
+        for (long k = -layers; k < nz_wall; ++k) {
+          const double x = (i + 0.5) * dx, y = (j + 0.5) * dy, z = (k + 0.5) * dx;
+          if ((x - L) * bx + z * bz > 0.0 || !keep(y, z)) continue;
+          add_wall(point(x, y, z), mass);
+        }
+    const long r1 = std::lround(std::ceil((R + e) / dx));
+    for (long i = -layers; i < r1; ++i)
+      for (long j = j0; j < j1; ++j)
+        for (long k = -layers; k < nz_wall; ++k) {
+          const double a = (i + 0.5) * dx, y = (j + 0.5) * dy, n = (k + 0.5) * dx;
+          const double x = L + a * cs - n * sn, z = a * sn + n * cs;
+          if ((x - L) * bx + z * bz <= 0.0 || !keep(y, n)) continue;
+          add_wall(point(x, y, z), mass);
+        }
+  }
+
+  // Structures: each a box on its own lattice, fitted to its faces.
+  auto fitted = [&](double length) {
+    const long n = std::max(1L, std::lround(length / dx));
+    return std::pair{n, length / n};
+  };
+  const std::size_t walls_start = P.n_material;
+  auto begin_piece = [&]() {
+    StructurePiece<D> piece;
+    piece.wall_begin = P.x.size() - walls_start;
+    return piece;
+  };
+  // The pressure lattice: 10 points up the face, and across it one per spacing (at least 2).
+  auto face_lattice = [&](StructurePiece<D>& piece, double x, double y0, double y1, double height) {
+    const int nz = 10;
+    const long nyp = D == 3 ? std::max(2L, std::lround(std::ceil((y1 - y0) / dx - 1e-9))) : 1;
+    for (int k = 0; k < nz; ++k)
+      for (long j = 0; j < nyp; ++j)
+        piece.lattice.push_back(point(x, y0 + (j + 0.5) * (y1 - y0) / nyp, (k + 0.5) * height / nz));
+    piece.point_area = (height / nz) * (D == 3 ? (y1 - y0) / nyp : 1.0);
+  };
+  auto finish_piece = [&](StructurePiece<D>& piece, const Vec<D>& lo, const Vec<D>& hi) {
+    piece.wall_end = P.x.size() - walls_start;
+    d.solids.push_back({lo, hi});
+    layout.pieces.push_back(std::move(piece));
+  };
+
+  for (std::size_t r = 0; r < s.baffles.size(); ++r) {
+    const BaffleRowConfig& row = s.baffles[r];
+    const auto [nxl, sx] = fitted(row.thickness);
+    const auto [nzl, sz] = fitted(row.height);
+    const auto [nyl, syl] = fitted(row.width);
+    // Pieces: the baffles that reach into the simulated strip (0, sw).
+    std::vector<std::size_t> piece_of;  // per centre, or npos
+    std::vector<Interval> piece_y;
+    const std::size_t first_piece = layout.pieces.size();
+    for (const double c : row.centres) {
+      const double y0 = c - row.width / 2, y1 = c + row.width / 2;
+      const double a = std::max(y0, 0.0), b = std::min(y1, sw);
+      if (b - a <= 1e-9 * dx) continue;
+      StructurePiece<D> piece = begin_piece();
+      const double mass = rho0 * sx * syl * sz;
+      for (long i = 0; i < nxl; ++i)
+        for (long k = 0; k < nzl; ++k)
+          for (long j = 0; j < nyl; ++j) {
+            const double x = row.distance + (i + 0.5) * sx, z = (k + 0.5) * sz;
+            const double y = y0 + (j + 0.5) * syl;
+            if (y < 0.0 || y > sw) continue;  // beyond a mirror: made by reflection below
+            add_wall(point(x, y, z), mass);
+            // Reflections across the mirrors the kernel reaches over: the walls (when
+            // free-slip) and the strip's far side.
+            const bool mirror_lo = free_walls, mirror_hi = free_walls || sw < W;
+            if (mirror_lo && y < ey && y > 1e-12) add_wall(point(x, -y, z), mass);
+            if (mirror_hi && y > sw - ey && sw - y > 1e-12) add_wall(point(x, 2 * sw - y, z), mass);
+          }
+      face_lattice(piece, row.distance, a, b, row.height);
+      finish_piece(piece, point(row.distance, a, 0.0), point(row.distance + row.thickness, b, row.height));
+      piece_y.push_back({a, b});
+    }
+    RowReport rr{fmt::format("row{}", r + 1), {}};
+    for (std::size_t b = 0; b < row.centres.size(); ++b) {
+      const double c = row.centres[b];
+      const double t = fold(c, sw);
+      std::size_t found = piece_y.size();
+      for (std::size_t q = 0; q < piece_y.size(); ++q)
+        if (t >= piece_y[q].lo - 1e-9 && t <= piece_y[q].hi + 1e-9) found = q;
+      if (found == piece_y.size())
+        throw std::logic_error(fmt::format("flume: baffle row{}.b{} has no simulated piece", r + 1, b + 1));
+      const double physical = std::min(W, c + row.width / 2) - std::max(0.0, c - row.width / 2);
+      rr.structures.push_back(layout.structures.size());
+      layout.structures.push_back({fmt::format("row{}.b{}", r + 1, b + 1), first_piece + found,
+                                   physical / (piece_y[found].hi - piece_y[found].lo)});
+    }
+    layout.rows.push_back(std::move(rr));
+  }
+
+  for (std::size_t m = 0; m < s.check_dams.size(); ++m) {
+    const CheckDamConfig& dam = s.check_dams[m];
+    const auto [nxl, sx] = fitted(dam.thickness);
+    const auto [nzl, sz] = fitted(dam.height);
+    StructurePiece<D> piece = begin_piece();
+    // Across: the floor's lattice, under the mirrors too when the walls are free-slip.
+    const long j0 = D == 3 && free_walls ? -layers : 0, j1 = D == 3 && free_walls ? ny + layers : ny;
+    for (long i = 0; i < nxl; ++i)
+      for (long k = 0; k < nzl; ++k)
+        for (long j = j0; j < j1; ++j)
+          add_wall(point(dam.distance + (i + 0.5) * sx, (j + 0.5) * dy, (k + 0.5) * sz),
+                   rho0 * sx * cell_y * sz);
+    face_lattice(piece, dam.distance, 0.0, sw, dam.height);
+    finish_piece(piece, point(dam.distance, 0.0, 0.0), point(dam.distance + dam.thickness, sw, dam.height));
+    layout.structures.push_back({fmt::format("dam{}", m + 1), layout.pieces.size() - 1,
+                                 layout.extensive_scale});
+  }
+
+  P.n_wall = P.x.size() - P.n_material;
+  P.sigma.assign(P.x.size(), Mat<D>::Zero());
+  P.grad_rho.assign(P.x.size(), Vec<D>::Zero());
+  for (std::size_t i = 0; i < P.n_material; ++i) P.sigma[i] = -P.p[i] * Mat<D>::Identity();
+
+  // Planes. The floors are virtual particles (no-slip); the back wall of the container is a
+  // free-slip mirror; the side walls are mirrors (free-slip) or virtual particles; the end of
+  // the run-out region is open.
+  auto unit = [](double x, double y, double z) { return to_solver<D>({x, y, z}); };
+  d.planes.push_back({point(0, 0, 0), unit(0, 0, 1)});
+  d.planes.push_back({toe, unit(-sn, 0, cs)});
+  {
+    DomainPlane<D> back{point(-Lc, 0, 0), unit(1, 0, 0)};
+    back.repulsive = true;
+    d.planes.push_back(back);
+    d.images.push_back(ImageGenerator<D>::mirror(back.point, back.normal, 0));
+  }
+  if constexpr (D == 3) {
+    for (const bool upper : {false, true}) {
+      DomainPlane<D> side{point(0, upper ? sw : 0.0, 0), unit(0, upper ? -1.0 : 1.0, 0)};
+      const bool mirror = upper ? (free_walls || sw < W) : free_walls;
+      if (mirror) {
+        side.repulsive = true;
+        d.images.push_back(ImageGenerator<D>::mirror(side.point, side.normal, 1));
+      }
+      d.planes.push_back(side);
+    }
+  }
+  {
+    DomainPlane<D> end{toe + R * unit(cs, 0, sn), unit(-cs, 0, -sn)};
+    end.kind = PlaneKind::open;
+    d.planes.push_back(end);
+  }
+  return d;
+}
+
+template Domain<2> build_flume<2>(const Scene&, FlumeLayout<2>&);
+template Domain<3> build_flume<3>(const Scene&, FlumeLayout<3>&);
+
+}  // namespace sph

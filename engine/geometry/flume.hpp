@@ -1,0 +1,81 @@
+#pragma once
+// The paper's flume (Sec. 3, Fig. 4) in the flume-aligned frame: x downslope from the
+// container gate, y across, z normal to the bed, gravity tilted by the slope. At x = length
+// (the toe) a horizontal run-out region of the same width begins: a second floor plane at
+// the slope angle above the first. The container holds the material behind the gate with a
+// horizontal free surface (global frame), so the deposit is a trapezoid; the gate is gone at
+// t = 0. Baffles and check dams are boxes of fixed virtual particles standing normal to the
+// bed.
+//
+// "Model only what a scene needs": plan_model() picks plane strain for scenes uniform across
+// the width, the narrowest mirror strip that reproduces a mirror-symmetric baffle layout, or
+// the full width. Extensive results are scaled back to the whole flume.
+#include <string>
+#include <vector>
+
+#include "geometry/tank.hpp"
+
+namespace sph {
+
+enum class ModelKind { plane_strain, strip, full };
+
+struct ModelPlan {
+  ModelKind kind = ModelKind::full;
+  int strips = 1;               // the strip is 1/strips of the width (strip model)
+  double width = 0.0;           // simulated width in y, m (0 in plane strain)
+  double width_fraction = 1.0;  // simulated share of the width (plane strain: 1, a slice
+                                // that stands for all of it)
+  std::string reason;           // one line, for `sph check` and the log
+  std::string name() const;     // "2d", "strip" or "full" (summary model.kind)
+};
+
+// Throws InputError when the scene asks for a model it cannot have.
+ModelPlan plan_model(const Scene& s);
+
+// A simulated structure: a contiguous range of virtual particles and the pressure lattice on
+// its upstream face.
+template <int D>
+struct StructurePiece {
+  std::size_t wall_begin = 0, wall_end = 0;  // offsets into the walls, [n_material + .., )
+  std::vector<Vec<D>> lattice;               // pressure points on the upstream face
+  double point_area = 0.0;                   // face area each point stands for (m2; m in 2D)
+};
+
+// A structure of the whole flume as the summary reports it, and the piece that stands for it:
+// its force is `scale` times the piece's (mirror copies and cut halves included).
+struct StructureReport {
+  std::string name;  // row1.b2, dam1
+  std::size_t piece = 0;
+  double scale = 1.0;
+};
+
+struct RowReport {
+  std::string name;                     // row1
+  std::vector<std::size_t> structures;  // indices into FlumeLayout::structures
+};
+
+template <int D>
+struct FlumeLayout {
+  ModelPlan plan;
+  double slope = 0.0;   // rad
+  double toe = 0.0;     // x of the toe
+  double extensive_scale = 1.0;  // whole flume / simulated, for mass, energy and volume
+  std::vector<StructurePiece<D>> pieces;
+  std::vector<StructureReport> structures;
+  std::vector<RowReport> rows;
+
+  // Distance along the flume from the gate: x on the slope; past the bisector of the kink,
+  // the toe plus the distance along the run-out floor.
+  double distance(const Vec<D>& p) const {
+    const double c = std::cos(slope), s = std::sin(slope);
+    const double dx = p[0] - toe, dz = p[D - 1];
+    // The bisector of the kink has the direction (t1 + t2) / |t1 + t2|, t2 = (cos, sin).
+    if (dx * (1.0 + c) + dz * s <= 0.0) return p[0];
+    return toe + dx * c + dz * s;
+  }
+};
+
+template <int D>
+Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout);
+
+}  // namespace sph
