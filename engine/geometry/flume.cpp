@@ -212,6 +212,11 @@ Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout) {
       return D == 3 && !free_walls && (y < 0.0 || y > sw);
     };
     const double mass = rho0 * dx * cell_y * dx;
+    // Below the kink the two lattices meet at the bisector; a run-out point closer than
+    // 0.6 dx to a slope point there would double the wall.
+    const double bnorm = std::hypot(bx, bz);
+    std::vector<Vec<D>> seam;
+    auto near_seam = [&](double x, double z) { return std::abs(((x - L) * bx + z * bz) / bnorm) < dx; };
     const long i0 = -std::lround(std::ceil((Lc + e) / dx)), i1 = std::lround(std::ceil((L + e) / dx));
     for (long i = i0; i < i1; ++i)
       for (long j = j0; j < j1; ++j)
@@ -219,6 +224,7 @@ Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout) {
           const double x = (i + 0.5) * dx, y = (j + 0.5) * dy, z = (k + 0.5) * dx;
           if ((x - L) * bx + z * bz > 0.0 || !keep(y, z)) continue;
           add_wall(point(x, y, z), mass);
+          if (near_seam(x, z)) seam.push_back(point(x, y, z));
         }
     const long r1 = std::lround(std::ceil((R + e) / dx));
     for (long i = -layers; i < r1; ++i)
@@ -227,7 +233,12 @@ Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout) {
           const double a = (i + 0.5) * dx, y = (j + 0.5) * dy, n = (k + 0.5) * dx;
           const double x = L + a * cs - n * sn, z = a * sn + n * cs;
           if ((x - L) * bx + z * bz <= 0.0 || !keep(y, n)) continue;
-          add_wall(point(x, y, z), mass);
+          const Vec<D> q = point(x, y, z);
+          if (near_seam(x, z) && std::any_of(seam.begin(), seam.end(), [&](const Vec<D>& o) {
+                return (o - q).norm() < 0.6 * dx;
+              }))
+            continue;
+          add_wall(q, mass);
         }
   }
 
@@ -332,9 +343,16 @@ Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout) {
   // Planes. The floors are virtual particles (no-slip); the back wall of the container is a
   // free-slip mirror; the side walls are mirrors (free-slip) or virtual particles; the end of
   // the run-out region is open.
+  // The floors also get Eq. 21 (our addition; it acts only within dx/4 of the plane, never on
+  // a particle at its lattice height dx/2): a sheet one or two particles thin has pressures
+  // near zero or below, and the clamped wall pressure alone let it sink into the floor
+  // (measured: the 2D flume tail at t = 6.5 s, dx = 10 mm).
   auto unit = [](double x, double y, double z) { return to_solver<D>({x, y, z}); };
-  d.planes.push_back({point(0, 0, 0), unit(0, 0, 1)});
-  d.planes.push_back({toe, unit(-sn, 0, cs)});
+  for (const auto& [at, normal] : {std::pair{point(0, 0, 0), unit(0, 0, 1)}, std::pair{toe, unit(-sn, 0, cs)}}) {
+    DomainPlane<D> floor{at, normal};
+    floor.repulsive = true;
+    d.planes.push_back(floor);
+  }
   {
     DomainPlane<D> back{point(-Lc, 0, 0), unit(1, 0, 0)};
     back.repulsive = true;

@@ -1,0 +1,220 @@
+// The flume geometry and its model plan (engine/geometry/flume.*), and the structure probes:
+// the pressure lattice interpolation and the momentum-exchange force.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <string>
+
+#include "core/kernel.hpp"
+#include "geometry/flume.hpp"
+#include "probes/probes.hpp"
+#include "scene/scene.hpp"
+
+namespace {
+
+using namespace sph;
+
+const std::string kFlume = R"(
+[run]
+end_time = 1.0
+[resolution]
+dx = 0.01
+[flume]
+slope = 26.0
+length = 5.0
+width = 0.2
+wall_height = 0.5
+runout_length = 1.0
+[container]
+length = 0.8
+volume = 0.0595
+height = 0.6
+)";
+
+// The paper's H15_R3_L10_T30 rows (flume-baffles.toml).
+const std::string kRows = R"(
+[[baffles]]
+distance = 0.8
+height = 0.12
+width = 0.02
+thickness = 0.02
+centres = [0.03333333333333333, 0.1, 0.16666666666666667]
+[[baffles]]
+distance = 0.9
+height = 0.12
+width = 0.02
+thickness = 0.02
+centres = [0.0, 0.06666666666666667, 0.13333333333333333, 0.2]
+[[baffles]]
+distance = 1.0
+height = 0.12
+width = 0.02
+thickness = 0.02
+centres = [0.03333333333333333, 0.1, 0.16666666666666667]
+)";
+
+Scene scene(const std::string& text, std::vector<std::string> set = {}) {
+  return parse_scene(text, set, "test.toml");
+}
+
+TEST(FlumeModel, UniformSceneRunsInPlaneStrain) {
+  const ModelPlan m = plan_model(scene(kFlume));
+  EXPECT_EQ(m.kind, ModelKind::plane_strain);
+  EXPECT_EQ(m.name(), "2d");
+  EXPECT_EQ(m.width_fraction, 1.0);
+}
+
+TEST(FlumeModel, FullIsForcedByTheSceneOrByNoSlipWalls) {
+  EXPECT_EQ(plan_model(scene(kFlume, {"run.model=full"})).kind, ModelKind::full);
+  EXPECT_EQ(plan_model(scene(kFlume + kRows, {"flume.walls=no-slip"})).kind, ModelKind::full);
+}
+
+TEST(FlumeModel, StaggeredRowsRunInTheNarrowestMirrorStrip) {
+  // At dx = 5 mm the sixth of the width holds the virtual-particle layers.
+  const ModelPlan fine = plan_model(scene(kFlume + kRows, {"resolution.dx=0.005"}));
+  EXPECT_EQ(fine.kind, ModelKind::strip);
+  EXPECT_EQ(fine.strips, 6);
+  EXPECT_NEAR(fine.width, 0.2 / 6, 1e-12);
+  EXPECT_NEAR(fine.width_fraction, 1.0 / 6, 1e-12);
+  // At 10 mm 4 layers of 11 mm do not fit into 33 mm: the next symmetric strip is a third.
+  const ModelPlan coarse = plan_model(scene(kFlume + kRows));
+  EXPECT_EQ(coarse.strips, 3);
+}
+
+TEST(FlumeModel, AnAsymmetricLayoutRunsFullWidth) {
+  const std::string rows = R"(
+[[baffles]]
+distance = 0.8
+height = 0.12
+width = 0.02
+thickness = 0.02
+centres = [0.05, 0.12]
+)";
+  EXPECT_EQ(plan_model(scene(kFlume + rows, {"resolution.dx=0.005"})).kind, ModelKind::full);
+}
+
+TEST(FlumeGeometry, DistanceFollowsTheSlopeThenTheRunOutFloor) {
+  FlumeLayout<2> f;
+  f.slope = 26.0 * std::numbers::pi / 180.0;
+  f.toe = 5.0;
+  EXPECT_DOUBLE_EQ(f.distance(Vec<2>(1.3, 0.05)), 1.3);
+  EXPECT_DOUBLE_EQ(f.distance(Vec<2>(-0.2, 0.3)), -0.2);
+  // 0.5 m along the run-out floor, 0.02 m above it.
+  const double c = std::cos(f.slope), s = std::sin(f.slope);
+  const Vec<2> p = Vec<2>(5.0 + 0.5 * c, 0.5 * s) + 0.02 * Vec<2>(-s, c);
+  EXPECT_NEAR(f.distance(p), 5.5, 1e-12);
+}
+
+TEST(FlumeGeometry, ContainerHoldsTheVolumeWithAHorizontalSurfaceAndHydrostaticStress) {
+  const Scene s = scene(kFlume);
+  FlumeLayout<2> f;
+  const Domain<2> d = build_flume<2>(s, f);
+  const auto& P = d.particles;
+  const double th = 26.0 * std::numbers::pi / 180.0, dx = 0.01;
+  double volume = 0.0, top_elev = -1e9, low_elev = 1e9;
+  for (std::size_t i = 0; i < P.n_material; ++i) {
+    volume += P.mass[i] / 1680.0;
+    EXPECT_GT(P.x[i][1], 0.0);
+    EXPECT_LT(P.x[i][0], 0.0);
+    EXPECT_GT(P.x[i][0], -0.8);
+  }
+  EXPECT_NEAR(volume * 0.2, 0.0595, 0.02 * 0.0595);  // a 2D slice times the width
+  EXPECT_NEAR(f.extensive_scale, 0.2, 1e-15);
+  // The surface: the elevation of the top particle of each column, all within a spacing.
+  for (std::size_t i = 0; i < P.n_material; ++i) {
+    bool top = true;
+    for (std::size_t j = 0; j < P.n_material && top; ++j)
+      top = !(std::abs(P.x[j][0] - P.x[i][0]) < 1e-9 && P.x[j][1] > P.x[i][1]);
+    if (!top) continue;
+    const double elev = -P.x[i][0] * std::sin(th) + P.x[i][1] * std::cos(th);
+    top_elev = std::max(top_elev, elev);
+    low_elev = std::min(low_elev, elev);
+  }
+  EXPECT_LT(top_elev - low_elev, dx);
+  // Hydrostatic: p = rho0 g (elevation of the surface - elevation).
+  for (std::size_t i = 0; i < P.n_material; i += 97) {
+    const double elev = -P.x[i][0] * std::sin(th) + P.x[i][1] * std::cos(th);
+    EXPECT_NEAR(P.p[i], 1680.0 * 9.81 * (top_elev - elev), 1680.0 * 9.81 * dx) << i;
+  }
+}
+
+// The virtual particles below the floor: a point half a spacing above the floor sees the
+// same share of a kernel of wall everywhere, across the kink too (no gap, no double layer),
+// and no two virtual particles sit closer than 0.55 dx.
+TEST(FlumeGeometry, FloorHasNoGapOrOverlapAtTheKink) {
+  const Scene s = scene(kFlume);
+  FlumeLayout<2> f;
+  const Domain<2> d = build_flume<2>(s, f);
+  const auto& P = d.particles;
+  const WendlandC2<2> W(0.0175);
+  const double th = 26.0 * std::numbers::pi / 180.0, dx = 0.01;
+  const double c = std::cos(th), sn = std::sin(th);
+  for (double a = -0.3; a <= 0.3; a += 0.013) {
+    // Half a spacing above the floor at distance 5 + a along it.
+    const Vec<2> p = a < 0 ? Vec<2>(5.0 + a, 0.5 * dx)
+                           : Vec<2>(5.0 + a * c, a * sn) + 0.5 * dx * Vec<2>(-sn, c);
+    double sum = 0.0;
+    for (std::size_t w = P.n_material; w < P.n_owned(); ++w)
+      sum += P.mass[w] / 1680.0 * W.W((p - P.x[w]).norm());
+    // A flat wall gives 0.288 here; the concave kink a little more, a gap much less.
+    EXPECT_GT(sum, 0.27) << "a = " << a;
+    EXPECT_LT(sum, 0.40) << "a = " << a;
+  }
+  for (std::size_t w = P.n_material; w < P.n_owned(); ++w) {
+    if (std::abs(P.x[w][0] - 5.0) > 0.1) continue;
+    for (std::size_t u = w + 1; u < P.n_owned(); ++u)
+      EXPECT_GT((P.x[w] - P.x[u]).norm(), 0.55 * dx) << P.x[w].transpose() << " / " << P.x[u].transpose();
+  }
+}
+
+TEST(FlumeGeometry, StripStructuresReportEveryBaffleOfTheWholeFlume) {
+  const Scene s = scene(kFlume + kRows, {"resolution.dx=0.005"});
+  FlumeLayout<3> f;
+  const Domain<3> d = build_flume<3>(s, f);
+  ASSERT_EQ(f.plan.strips, 6);
+  ASSERT_EQ(f.structures.size(), 10u);
+  ASSERT_EQ(f.rows.size(), 3u);
+  EXPECT_EQ(f.structures[0].name, "row1.b1");
+  EXPECT_EQ(f.structures[3].name, "row2.b1");
+  // Strip [0, W/6]: row 1 holds half of the baffle centred on y = W/6, row 2 the half baffle
+  // against the wall. Every row-1 baffle is two such halves; row 2's wall baffles are one
+  // half (that is all of them), its middle ones two.
+  for (int b : {0, 1, 2}) EXPECT_NEAR(f.structures[b].scale, 2.0, 1e-9) << b;
+  EXPECT_NEAR(f.structures[3].scale, 1.0, 1e-9);
+  EXPECT_NEAR(f.structures[4].scale, 2.0, 1e-9);
+  EXPECT_NEAR(f.structures[5].scale, 2.0, 1e-9);
+  EXPECT_NEAR(f.structures[6].scale, 1.0, 1e-9);
+  EXPECT_EQ(f.pieces.size(), 3u);
+  EXPECT_EQ(d.solids.size(), 3u);
+  EXPECT_NEAR(f.extensive_scale, 6.0, 1e-9);
+  // A half baffle (0.01 x 0.02 x 0.12 at 5 mm): 2 x 4 x 24 inside, mirrored once: 384 points.
+  EXPECT_EQ(f.pieces[0].wall_end - f.pieces[0].wall_begin, 384u);
+  // Its pressure lattice: 10 up and 2 across, on the face x = 0.8.
+  EXPECT_EQ(f.pieces[0].lattice.size(), 20u);
+  for (const auto& p : f.pieces[0].lattice) EXPECT_DOUBLE_EQ(p[0], 0.8);
+  EXPECT_NEAR(f.pieces[0].point_area * 20, 0.01 * 0.12, 1e-15);
+}
+
+TEST(FlumeProbes, PressureInterpolationIsExactForLinearFields) {
+  // A lattice with p = a + b z: the Shepard interpolation inside, away from edges, is exact
+  // at lattice-symmetric points and within O(dx^2) elsewhere.
+  Particles<2> P;
+  const double dx = 0.01;
+  for (int i = 0; i < 40; ++i)
+    for (int k = 0; k < 40; ++k) {
+      P.x.push_back(Vec<2>((i + 0.5) * dx, (k + 0.5) * dx));
+      P.rho.push_back(1000.0);
+      P.mass.push_back(1000.0 * dx * dx);
+      P.p.push_back(500.0 + 2e4 * (k + 0.5) * dx);
+    }
+  P.n_material = P.x.size();
+  const WendlandC2<2> W(1.75 * dx);
+  const std::vector<Vec<2>> pts{Vec<2>(0.2, 0.2), Vec<2>(0.15, 0.1), Vec<2>(0.2, 0.5)};
+  const auto p = interpolate_pressure(P, W, pts, 0.1);
+  EXPECT_NEAR(p[0], 500.0 + 2e4 * 0.2, 1e-6 * 4500);
+  EXPECT_NEAR(p[1], 500.0 + 2e4 * 0.1, 1e-6 * 2500);
+  EXPECT_EQ(p[2], 0.0);  // outside the material: dry
+}
+
+}  // namespace
