@@ -35,6 +35,7 @@ struct SolverParameters {
   double shifting_surface = 0.95;
   double shifting_coefficient = 1.0;
   double density_bound = 0.5;
+  double density_floor = 0.0;  // rho never below this (tension cut-off; 0 = none)
   int reorder_interval = 25;  // steps between sorts of the material by cell (at a rebuild)
   double skin = 0.15;         // Verlet skin, in units of h: lists reach 2h + skin h
 };
@@ -146,7 +147,7 @@ class Solver {
       for (std::size_t i = 0; i < P.n_material; ++i) {
         P.x[i] = LeapFrog::half(P.x_n[i], P.v_n[i], dt);
         P.v[i] = LeapFrog::half(P.v_n[i], P.dv[i], dt);
-        P.rho[i] = LeapFrog::half(P.rho_n[i], P.drho[i], dt);
+        P.rho[i] = std::max(LeapFrog::half(P.rho_n[i], P.drho[i], dt), par_.density_floor);
       }
     });
   }
@@ -356,6 +357,7 @@ class Solver {
 #pragma omp parallel for schedule(static)
       for (std::size_t i = 0; i < P.n_material; ++i) {
         LeapFrog::full(P.rho_n[i], P.drho[i], dt);
+        P.rho_n[i] = std::max(P.rho_n[i], par_.density_floor);
         LeapFrog::full(P.v_n[i], P.dv[i], dt);
         LeapFrog::full(P.x_n[i], P.v[i], dt);
       }
@@ -385,7 +387,7 @@ class Solver {
           if (nn > 0.0) dr -= (dr.dot(P.surface_normal[i]) / nn) * P.surface_normal[i];
         }
         P.x_n[i] += dr;                             // Eq. 30
-        P.rho_n[i] += dr.dot(P.grad_rho[i]);        // Eqs. 29, 31
+        P.rho_n[i] = std::max(P.rho_n[i] + dr.dot(P.grad_rho[i]), par_.density_floor);  // Eqs. 29, 31
         P.v_n[i] += P.grad_v[i] * dr;               // Eqs. 29, 32
       }
     });

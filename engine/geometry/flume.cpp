@@ -262,8 +262,23 @@ Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout) {
         piece.lattice.push_back(point(x, y0 + (j + 0.5) * (y1 - y0) / nyp, (k + 0.5) * height / nz));
     piece.point_area = (height / nz) * (D == 3 ? (y1 - y0) / nyp : 1.0);
   };
+  // Footprints: the floor's virtual particles under a structure carry its load too (a fluid
+  // particle in the corner pushes on them along the kernel's diagonal), so they join its
+  // range below. x0 < x < x1 and y in [y0, y1] (3D), below the floor.
+  struct Footprint { double x0, x1, y0, y1; };
+  std::vector<Footprint> footprints;
+  const std::size_t floor_end = P.x.size();
   auto finish_piece = [&](StructurePiece<D>& piece, const Vec<D>& lo, const Vec<D>& hi) {
     piece.wall_end = P.x.size() - walls_start;
+    Footprint fp{lo[0], hi[0], 1e300, -1e300};
+    for (std::size_t w = walls_start + piece.wall_begin; w < walls_start + piece.wall_end; ++w) {
+      fp.y0 = std::min(fp.y0, D == 3 ? P.x[w][1] : 0.0);
+      fp.y1 = std::max(fp.y1, D == 3 ? P.x[w][1] : 0.0);
+    }
+    const double half = D == 3 ? 0.5 * dy : 0.0;
+    fp.y0 -= half;
+    fp.y1 += half;
+    footprints.push_back(fp);
     d.solids.push_back({lo, hi});
     layout.pieces.push_back(std::move(piece));
   };
@@ -335,6 +350,38 @@ Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout) {
                                  layout.extensive_scale});
   }
 
+  // Regroup the walls: the floor outside the footprints, then each piece followed by the
+  // floor under it, so that every piece is one contiguous range.
+  {
+    const std::size_t n_floor = floor_end - walls_start;
+    std::vector<int> owner(n_floor, -1);
+    for (std::size_t k = 0; k < n_floor; ++k) {
+      const Vec<D>& x = P.x[walls_start + k];
+      if (x[D - 1] >= 0.0) continue;
+      for (std::size_t q = 0; q < footprints.size(); ++q) {
+        const Footprint& fp = footprints[q];
+        const double y = D == 3 ? x[1] : 0.0;
+        if (x[0] > fp.x0 && x[0] < fp.x1 && y >= fp.y0 && y <= fp.y1) owner[k] = static_cast<int>(q);
+      }
+    }
+    std::vector<std::size_t> order;
+    for (std::size_t k = 0; k < n_floor; ++k)
+      if (owner[k] < 0) order.push_back(walls_start + k);
+    for (std::size_t q = 0; q < layout.pieces.size(); ++q) {
+      StructurePiece<D>& piece = layout.pieces[q];
+      const std::size_t begin = order.size();
+      for (std::size_t w = walls_start + piece.wall_begin; w < walls_start + piece.wall_end; ++w) order.push_back(w);
+      for (std::size_t k = 0; k < n_floor; ++k)
+        if (owner[k] == static_cast<int>(q)) order.push_back(walls_start + k);
+      piece.wall_begin = begin;
+      piece.wall_end = order.size();
+    }
+    auto permute = [&](auto& a) {
+      auto copy = a;
+      for (std::size_t k = 0; k < order.size(); ++k) a[walls_start + k] = copy[order[k]];
+    };
+    permute(P.x); permute(P.v); permute(P.rho); permute(P.p); permute(P.mass);
+  }
   P.n_wall = P.x.size() - P.n_material;
   P.sigma.assign(P.x.size(), Mat<D>::Zero());
   P.grad_rho.assign(P.x.size(), Vec<D>::Zero());

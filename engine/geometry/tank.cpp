@@ -24,6 +24,11 @@ SolverParameters solver_parameters(const Scene& s) {
   p.shifting_surface = s.numerics.shifting_surface;
   p.shifting_coefficient = s.numerics.shifting_coefficient;
   p.density_bound = s.numerics.density_bound;
+  // A cohesionless granular material carries no tension: with the linear EOS even 1% of
+  // dilation means a tension of 0.01 rho0 c^2 (20 kPa here), which holds a thinning sheet
+  // together and tears it apart later (the 2D flume's tail, t = 6.7 s, rho = 0.44 rho0).
+  if (s.material.model == MaterialModel::granular && s.numerics.tension_cutoff)
+    p.density_floor = p.rho0;
   // Eq. 27, and the explicit viscous limit dt <= 0.125 h^2 rho0 / eta when eta > 0.
   p.dt = s.numerics.cfl * p.h / p.sound_speed;
   if (s.material.viscosity > 0.0)

@@ -252,6 +252,8 @@ const Field<N> numerics_fields[] = {
      .note = "guard in Eq. 20", .range = positive},
     {.key = "boundary_layers", .member = &N::boundary_layers,
      .note = "virtual-particle layers; 0 = enough to cover 2h", .range = closed(0, 10)},
+    {.key = "tension_cutoff", .member = &N::tension_cutoff,
+     .note = "granular: the density never falls below rho0, so p >= 0"},
     {.key = "density_bound", .member = &N::density_bound,
      .note = "watchdog: rho in [(1-b) rho0, (1+b) rho0]", .range = open(0, 1)},
 };

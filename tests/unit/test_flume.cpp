@@ -188,8 +188,9 @@ TEST(FlumeGeometry, StripStructuresReportEveryBaffleOfTheWholeFlume) {
   EXPECT_EQ(f.pieces.size(), 3u);
   EXPECT_EQ(d.solids.size(), 3u);
   EXPECT_NEAR(f.extensive_scale, 6.0, 1e-9);
-  // A half baffle (0.01 x 0.02 x 0.12 at 5 mm): 2 x 4 x 24 inside, mirrored once: 384 points.
-  EXPECT_EQ(f.pieces[0].wall_end - f.pieces[0].wall_begin, 384u);
+  // A half baffle (0.01 x 0.02 x 0.12 at 5 mm): 2 x 4 x 24 inside, mirrored once: 384 points;
+  // and the floor under it, 4 along x 4 across (dy = W/42) and 4 layers deep.
+  EXPECT_EQ(f.pieces[0].wall_end - f.pieces[0].wall_begin, 384u + 64u);
   // Its pressure lattice: 10 up and 2 across, on the face x = 0.8.
   EXPECT_EQ(f.pieces[0].lattice.size(), 20u);
   for (const auto& p : f.pieces[0].lattice) EXPECT_DOUBLE_EQ(p[0], 0.8);
