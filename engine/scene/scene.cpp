@@ -831,11 +831,9 @@ void validate_flume(const Context& c, const Scene& s) {
       const double tol = 1e-9 * dx;
       if (std::min(a.x1, b.x1) - std::max(a.x0, b.x0) > tol &&
           std::min(a.y1, b.y1) - std::max(a.y0, b.y0) > tol)
-        c.fail(b.key, fmt::format("x in [{}, {}], y in [{}, {}]", format_double(b.x0),
-                                  format_double(b.x1), format_double(b.y0), format_double(b.y1)),
-               fmt::format("a structure that does not overlap {} (x in [{}, {}], y in [{}, {}])",
-                           a.key, format_double(a.x0), format_double(a.x1), format_double(a.y0),
-                           format_double(a.y1)));
+        c.fail(b.key, fmt::format("x in [{:.6g}, {:.6g}], y in [{:.6g}, {:.6g}]", b.x0, b.x1, b.y0, b.y1),
+               fmt::format("a structure that does not overlap {} (x in [{:.6g}, {:.6g}], y in "
+                           "[{:.6g}, {:.6g}])", a.key, a.x0, a.x1, a.y0, a.y1));
     }
   for (std::size_t i = 0; i < s.gauges.size(); ++i) {
     const double g = s.gauges[i].distance;

@@ -671,6 +671,69 @@ INSTANTIATE_TEST_SUITE_P(SceneGeometry, SceneErrors, testing::ValuesIn(geometry_
                          case_name);
 INSTANTIATE_TEST_SUITE_P(SceneGauges, SceneErrors, testing::ValuesIn(gauge_cases()), case_name);
 
+// The flume: structures outside it or overlapping, baffles too wide or too close, a container
+// too small, a resolution too coarse for a structure, a gauge inside a structure.
+const std::string kFlumeScene = R"(
+[resolution]
+dx = 0.01
+[flume]
+slope = 26.0
+length = 5.0
+width = 0.2
+[container]
+length = 0.8
+volume = 0.0595
+height = 0.6
+)";
+
+std::string baffle_row(const std::string& distance, const std::string& centres,
+                       const std::string& width = "0.02", const std::string& height = "0.12") {
+  return "[[baffles]]\ndistance = " + distance + "\nheight = " + height + "\nwidth = " + width +
+         "\nthickness = 0.02\ncentres = " + centres + "\n";
+}
+
+std::vector<ErrorCase> flume_cases() {
+  const std::string dam = "[[check_dams]]\ndistance = 0.8\nheight = 0.12\nthickness = 0.08\n";
+  return {
+      {"BaffleBeyondTheFlumeEnd", kFlumeScene + baffle_row("4.99", "[0.1]"),
+       "baffles[0].distance = 4.99", "the row must end on the flume"},
+      {"BaffleBeforeTheGate", kFlumeScene + baffle_row("-0.1", "[0.1]"), "baffles[0].distance = -0.1",
+       "a number >= 0"},
+      {"BaffleCentreOutsideTheFlume", kFlumeScene + baffle_row("0.8", "[0.1, 0.25]"),
+       "baffles[0].centres[1] = 0.25", "a number in [0, 0.2]"},
+      {"BafflesWiderThanTheFlume", kFlumeScene + baffle_row("0.8", "[0.1]", "0.3"),
+       "baffles[0].width = 0.3", "at most the flume width 0.2"},
+      {"BaffleCentresCloserThanAWidth", kFlumeScene + baffle_row("0.8", "[0.05, 0.06]"),
+       "baffles[0].centres[1] = 0.06", "at least one width (0.02 m) from centres[0] = 0.05"},
+      {"BaffleTallerThanTheWalls", kFlumeScene + baffle_row("0.8", "[0.1]", "0.02", "0.6"),
+       "baffles[0].height = 0.6", "at most the wall height 0.5"},
+      {"OverlappingRows", kFlumeScene + baffle_row("0.8", "[0.1]") + baffle_row("0.81", "[0.11]"),
+       "baffles[1].centres[0] = x in [0.81, 0.83], y in [0.1, 0.12]", "does not overlap baffles[0].centres[0]"},
+      {"BaffleOnACheckDam", kFlumeScene + dam + baffle_row("0.85", "[0.1]"),
+       "check_dams[0] = x in [0.8, 0.88], y in [0, 0.2]", "does not overlap baffles[0].centres[0]"},
+      {"DamBeyondTheFlumeEnd",
+       kFlumeScene + "[[check_dams]]\ndistance = 4.95\nheight = 0.12\nthickness = 0.08\n",
+       "check_dams[0].distance = 4.95", "the dam must stand on the flume"},
+      {"ContainerTooSmall", kFlumeScene, "container.volume = 0.0595", "at most", {"container.height=0.4"}},
+      {"BaffleTooThinForDx", kFlumeScene + baffle_row("0.8", "[0.1]"), "resolution.dx = 0.015",
+       "baffles[0] is 0.02 m thick, less than 2 particles", {"resolution.dx=0.015"}},
+      {"DamTooThinForDx",
+       kFlumeScene + "[[check_dams]]\ndistance = 0.8\nheight = 0.12\nthickness = 0.015\n",
+       "resolution.dx = 0.01", "check_dams[0] is 0.015 m thick"},
+      {"GaugeInsideAStructure", kFlumeScene + dam + "[[gauges]]\nname = \"g\"\ndistance = 0.82\n",
+       "gauges[0].distance = 0.82", "outside the structures: check_dams[0] spans [0.8, 0.88]"},
+      {"GaugePastTheToe", kFlumeScene + "[[gauges]]\nname = \"g\"\ndistance = 5.5\n",
+       "gauges[0].distance = 5.5", "on the slope"},
+      {"BafflesIn2D", kFlumeScene + baffle_row("0.8", "[0.1]"), "run.dimension = 2",
+       "baffles break the uniformity", {"run.dimension=2"}},
+      {"GravityInAFlume", kFlumeScene + "[gravity]\ng = 9.81\n", "gravity = {g = 9.81}",
+       "no [gravity] in a [flume] scene"},
+      {"CoulombFlumeFloor", kFlumeScene, "flume.floor = \"coulomb\"", "not available in the flume",
+       {"flume.floor=coulomb"}},
+  };
+}
+INSTANTIATE_TEST_SUITE_P(SceneFlume, SceneErrors, testing::ValuesIn(flume_cases()), case_name);
+
 TEST(SceneSyntax, ParserErrorGivesTheLineNumber) {
   const std::string msg = error_of("[run]\nend_time = 1.0\nfoo = = 2\n");
   EXPECT_EQ(msg.rfind("test.toml: line 3, column", 0), 0u) << msg;
