@@ -72,10 +72,21 @@ struct GradientPass {
   }
 };
 
-// Fixed virtual particles (wall w, material and ghost neighbours only): Adami et al. 2012
-// extrapolation with gravity, p_w = (sum p_f W + g . sum rho_f (x_w - x_f) W) / sum W,
-// clamped at zero so that a wall pushes but never pulls; the no-slip velocity
-// v_w = -sum v_f W / sum W; the shear stress as the Shepard average of the material's.
+// Fixed virtual particles (wall w, material and ghost neighbours only), Adami et al. 2012,
+// in two passes around the first material pass:
+//
+// WallPass, before it: p_w = (sum p_f W + g . sum rho_f (x_w - x_f) W) / sum W with
+// p_f = p(rho_f) from the EOS, clamped at zero so that a wall pushes but never pulls, its
+// density through the EOS, and the no-slip velocity v_w = -sum v_f W / sum W. All from the
+// material's state at the mid-increment, the state the first pass differentiates: the
+// velocity gradient of a particle next to a no-slip wall is mostly made of v_f - v_w. With
+// v_w one step old (extrapolated after the first pass, as before), a mode that reverses
+// every step (the chatter of Eq. 20 at rest) sees the wall move *with* it instead of
+// against it; where two or three no-slip walls meet, the walls hold most of the support and
+// that feedback grew without bound (README, "Numerical choices").
+//
+// WallStressPass, after it: the shear stress as the Shepard average of the material's,
+// sigma_w = sum tau_f W / sum W - p_w I.
 template <int D>
 struct WallPass {
   Particles<D>& P;
@@ -86,15 +97,13 @@ struct WallPass {
     double wsum = 0.0, psum = 0.0;
     Vec<D> rho_r = Vec<D>::Zero();
     Vec<D> vsum = Vec<D>::Zero();
-    Mat<D> tau = Mat<D>::Zero();
   };
   Acc init(std::size_t) const { return {}; }
   [[gnu::always_inline]] void interact(Acc& a, std::size_t, std::size_t j, const Pair<D>& pr) const {
     a.wsum += pr.w;
-    a.psum += P.p[j] * pr.w;
+    a.psum += eos.pressure(P.rho[j]) * pr.w;
     a.rho_r += P.rho[j] * pr.w * pr.xij;
     a.vsum += P.v[j] * pr.w;
-    a.tau += (P.sigma[j] + P.p[j] * Mat<D>::Identity()) * pr.w;
   }
   void finish(std::size_t w, Acc& a) const {
     if (a.wsum <= 0.0) {
@@ -106,7 +115,26 @@ struct WallPass {
     P.p[w] = p;
     P.rho[w] = eos.density(p);
     P.v[w] = -a.vsum * inv;
-    P.sigma[w] = a.tau * inv - p * Mat<D>::Identity();
+    P.sigma[w] = -p * Mat<D>::Identity();
+  }
+};
+
+template <int D>
+struct WallStressPass {
+  Particles<D>& P;
+
+  struct Acc {
+    double wsum = 0.0;
+    Mat<D> tau = Mat<D>::Zero();
+  };
+  Acc init(std::size_t) const { return {}; }
+  [[gnu::always_inline]] void interact(Acc& a, std::size_t, std::size_t j, const Pair<D>& pr) const {
+    a.wsum += pr.w;
+    a.tau += (P.sigma[j] + P.p[j] * Mat<D>::Identity()) * pr.w;
+  }
+  void finish(std::size_t w, Acc& a) const {
+    if (a.wsum <= 0.0) return;  // sigma_w = -p_w I from WallPass
+    P.sigma[w] += a.tau / a.wsum;
   }
 };
 

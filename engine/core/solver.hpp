@@ -90,9 +90,10 @@ class Solver {
     predict_half_step();          // Eqs. 22-23, and x at the mid-increment
     update_neighbours();          // images of free-slip and periodic planes (the "halo"),
                                   // cell-linked lists when particles moved half the skin
+    extrapolate_walls();          // virtual particles: v, p, rho from the material (Adami 2012)
     compute_gradients_stress();   // Eqs. 12-13, 15, 20 (first pass)
-    extrapolate_walls();          // virtual particles from the material (Adami 2012)
     refresh_images();             // second exchange: stress and density gradient
+    extrapolate_wall_stress();    // virtual particles: the material's shear stress
     compute_rates();              // Eqs. 9-10 (second pass) and the Eq. 28 sum
     apply_boundary_forces();      // Eq. 21, Coulomb floor
     update_full_step();           // Eqs. 24-26 (ERRATA)
@@ -107,9 +108,10 @@ class Solver {
     for (std::size_t i = 0; i < P.n_material; ++i) { P.x[i] = P.x_n[i]; P.v[i] = P.v_n[i]; P.rho[i] = P.rho_n[i]; }
     rebuild_ = true;
     update_neighbours();
-    compute_gradients_stress();
     extrapolate_walls();
+    compute_gradients_stress();
     refresh_images();
+    extrapolate_wall_stress();
   }
 
  private:
@@ -295,6 +297,14 @@ class Solver {
     if (!P.n_wall) return;
     times_.walls += timed([&] {
       WallPass<D> pass{P, eos_, gravity_};
+      pair_loop<D>(P.x, wall_nl_, kernel_, P.n_material, P.n_owned(), pass);
+    });
+  }
+
+  void extrapolate_wall_stress() {
+    if (!P.n_wall) return;
+    times_.walls += timed([&] {
+      WallStressPass<D> pass{P};
       pair_loop<D>(P.x, wall_nl_, kernel_, P.n_material, P.n_owned(), pass);
     });
   }
