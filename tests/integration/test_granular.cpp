@@ -2,6 +2,7 @@
 // hard cases (fast impact, long static pile, extreme friction angles, cohesion).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -79,9 +80,36 @@ void check_column(double width, double height, double dx, double t_end,
 }  // namespace
 
 TEST(Hydrostatic, Column2D) { check_column<2>(0.2, 0.2, 0.01, 2.0); }
-// Free-slip side walls, as in the paper's flume. With no-slip side walls in 3D the chatter of
-// the unregularised Eq. 20 grows along the vertical edges (README, "Known limitations").
+// Free-slip side walls, as in the paper's flume.
 TEST(Hydrostatic, Column3D) { check_column<3>(0.1, 0.2, 0.02, 2.0, WallKind::free_slip); }
+
+// No-slip side walls in 3D: four vertical edges and four floor corners where two or three
+// no-slip walls meet (a baffle has the same edges). When the walls' no-slip velocity was one
+// step older than the material state the first pass differentiates, the chatter of Eq. 20
+// grew there: 8-9 cm/s from 0.5 s on and a base pressure 13-98% high in this very scene
+// (README, "Numerical choices"). Now the column holds like the free-slip one: the chatter
+// (period two steps) stays below 1.2 cm/s and the base pressure within 1% of rho g H.
+TEST(Hydrostatic, Column3DNoSlipSideWalls) {
+  const double width = 0.1, height = 0.2, dx = 0.02, t_end = 2.0;
+  Scene s = sph::testing::granular_column(3, width, height, dx, t_end);
+  ASSERT_EQ(s.tank.walls, WallKind::no_slip);
+  auto solver = granular_solver<3>(s);
+  const Vec<3> c0 = centre_of_mass<3>(solver);
+  const double m0 = total_mass(solver.P);
+  double v_late = 0.0;  // the largest speed over the second half, sampled every 0.05 s
+  for (double t = 0.05; t < t_end + 1e-9; t += 0.05) {
+    advance<3>(solver, t);
+    if (t > 0.5 * t_end) v_late = std::max(v_late, max_speed(solver.P));
+  }
+  const double rho0 = s.material.density, expected = rho0 * g * height;
+  const double pb = base_pressure<3>(solver, width, dx, rho0);
+  std::printf("3D no-slip box: max speed over [1, 2] s %.4f m/s, base pressure %.4f rho g H\n",
+              v_late, pb / expected);
+  EXPECT_LT(v_late, 2e-2);
+  EXPECT_NEAR(pb, expected, 0.025 * expected);
+  EXPECT_EQ(total_mass(solver.P), m0);
+  EXPECT_LT((centre_of_mass<3>(solver) - c0).norm(), 0.15 * dx);
+}
 TEST(Hydrostatic, Column2DNoDriftOver10s) { check_column<2>(0.1, 0.2, 0.01, 10.0); }
 
 namespace {
