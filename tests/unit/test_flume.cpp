@@ -58,6 +58,17 @@ Scene scene(const std::string& text, std::vector<std::string> set = {}) {
   return parse_scene(text, set, "test.toml");
 }
 
+TEST(FlumeScene, ResolvedSceneReadsBackTheSame) {
+  const Scene s = scene(kFlume + kRows + "[[check_dams]]\ndistance = 2.0\nheight = 0.1\nthickness = 0.05\n"
+                        "[[flow_planes]]\nname = \"p1\"\ndistance = 1.5\n[[gauges]]\nname = \"g\"\ndistance = 0.7\n");
+  const Scene back = parse_scene(to_toml(s), {}, "resolved.toml");
+  EXPECT_TRUE(back == s) << to_toml(s);
+  EXPECT_EQ(s.run.dimension, 3);  // a flume defaults to 3D; the model plan reduces it
+  EXPECT_EQ(s.gravity.angle, 26.0);
+  ASSERT_EQ(back.baffles.size(), 3u);
+  EXPECT_EQ(back.baffles[1].centres.size(), 4u);
+}
+
 TEST(FlumeModel, UniformSceneRunsInPlaneStrain) {
   const ModelPlan m = plan_model(scene(kFlume));
   EXPECT_EQ(m.kind, ModelKind::plane_strain);

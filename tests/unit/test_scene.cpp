@@ -999,7 +999,7 @@ TEST(SceneToToml, WritesEveryKeyInSchemaOrderWithAComment) {
     ASSERT_NE(hash, std::string::npos) << "no comment: " << line;
     EXPECT_GT(line.size(), hash + 3) << "empty comment: " << line;
   }
-  EXPECT_EQ(key_lines, 8 + 2 + 5 + 11 + 2 + 7 + 3);
+  EXPECT_EQ(key_lines, 8 + 2 + 5 + 12 + 2 + 7 + 3);
 }
 
 TEST(SceneToToml, UnitCommentsAreWritten) {
@@ -1046,7 +1046,7 @@ TEST(SceneToToml, EveryWrittenKeyCanBeSetWithAnOverride) {
       overrides.push_back(table + "." + line.substr(0, line.find(" # ")));
     }
   }
-  EXPECT_EQ(overrides.size(), 8u + 2 + 5 + 11 + 2 + 7 + 3 + 2);
+  EXPECT_EQ(overrides.size(), 8u + 2 + 5 + 12 + 2 + 7 + 3 + 2);
   EXPECT_EQ(parse(kMinimal, overrides), changed);
 }
 
