@@ -311,7 +311,7 @@ std::string text(const toml::table& t, const std::string& dotted) {
 TEST(CliCheck, EveryShippedSceneChecks) {
   TempDir dir;
   const auto scenes = shipped_scenes();
-  ASSERT_GE(scenes.size(), 4u);
+  ASSERT_GE(scenes.size(), 8u);
   // Material particles of the validation scenes: block volume / dx^2.
   const std::map<std::string, long> expected_particles = {
       {"hydrostatic-column", 20 * 20}, {"dam-break", 40 * 80}, {"column-collapse", 40 * 20},
@@ -332,6 +332,12 @@ TEST(CliCheck, EveryShippedSceneChecks) {
     EXPECT_GT(*material, 0);
     EXPECT_GT(*boundary, 0);
     EXPECT_TRUE(contains(r.out, "material") && contains(r.out, "boundary")) << r.out;
+    // The flume scenes: the model auto picks ("model only what a scene needs").
+    const std::map<std::string, std::string> expected_model = {
+        {"flume", "2d"}, {"flume-check-dams", "2d"}, {"flume-baffles", "strip"}, {"flume-baffles-tall", "strip"}};
+    if (const auto it = expected_model.find(path.stem().string()); it != expected_model.end()) {
+      EXPECT_TRUE(std::regex_search(r.out, std::regex("model +" + it->second + " "))) << r.out;
+    }
     if (const auto it = expected_particles.find(path.stem().string()); it != expected_particles.end()) {
       ++found;
       EXPECT_EQ(*material, it->second) << r.out;
