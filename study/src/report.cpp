@@ -1,0 +1,514 @@
+#include "report.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include <fmt/format.h>
+#include <toml++/toml.h>
+
+#include "design.hpp"
+#include "error.hpp"
+#include "keys.hpp"
+#include "series.hpp"
+#include "store.hpp"
+
+namespace study {
+
+std::optional<std::size_t> critical_index(const std::vector<double>& xs, const std::vector<double>& ys, double tol) {
+  if (xs.size() != ys.size() || xs.size() < 2) return std::nullopt;
+  std::optional<std::size_t> found;
+  for (std::size_t k = xs.size() - 1; k-- > 0;) {
+    const double drop = ys[k] - ys[k + 1];
+    const bool falling = ys[k] > 0 ? drop > tol * ys[k] : false;
+    if (falling) break;
+    found = k;
+  }
+  if (found && *found == xs.size() - 1) return std::nullopt;
+  return found;
+}
+
+std::optional<Richardson> richardson(double h1, double f1, double h2, double f2, double h3, double f3) {
+  const double r21 = h2 / h1, r32 = h3 / h2;
+  const double e21 = f2 - f1, e32 = f3 - f2;
+  if (!(r21 > 1 && r32 > 1) || e21 == 0 || e32 == 0) return std::nullopt;
+  const double s = e32 / e21 > 0 ? 1.0 : -1.0;
+  double p = std::abs(std::log(std::abs(e32 / e21))) / std::log(r21);
+  for (int it = 0; it < 100; ++it) {  // fixed point of Celik's Eq. for unequal ratios
+    const double q = std::log((std::pow(r21, p) - s) / (std::pow(r32, p) - s));
+    const double next = std::abs(std::log(std::abs(e32 / e21)) + q) / std::log(r21);
+    if (!std::isfinite(next)) return std::nullopt;
+    if (std::abs(next - p) < 1e-12) {
+      p = next;
+      break;
+    }
+    p = next;
+  }
+  if (!(p > 1e-6) || !std::isfinite(p)) return std::nullopt;
+  Richardson r;
+  r.order = p;
+  const double rp = std::pow(r21, p);
+  r.extrapolated = (rp * f1 - f2) / (rp - 1);
+  r.gci_fine = f1 != 0 ? 1.25 * std::abs((f1 - f2) / f1) / (rp - 1) : NAN;
+  r.oscillatory = s < 0;
+  return r;
+}
+
+namespace {
+
+struct CaseData {
+  std::string id, role, status, end_reason, series;
+  int exit_code = 0;
+  double wall = NAN;
+  std::map<std::string, std::string> params;  // axis key -> text
+  std::map<std::string, double> values;       // axis key -> number, when numeric
+  std::map<std::string, double> m;            // numeric metrics
+  std::map<std::string, std::string> text;    // text metrics
+  toml::table scene;
+  std::optional<double> width;
+  std::vector<std::vector<double>> eq34;      // alpha, rho, v, h, w, beta, F, peak, ratio
+  double metric(const std::string& k) const {
+    const auto it = m.find(k);
+    return it == m.end() ? NAN : it->second;
+  }
+};
+
+std::string num(double v) {
+  if (!std::isfinite(v)) return "–";
+  return fmt::format("{:.4g}", v);
+}
+
+void write_text(const std::filesystem::path& p, const std::string& s) {
+  std::filesystem::create_directories(p.parent_path());
+  std::ofstream out(p, std::ios::binary);
+  out << s;
+  if (!out) throw std::runtime_error("cannot write " + p.string());
+}
+
+std::string row_of(const std::string& structure) { return structure.substr(0, structure.find('.')); }
+
+// Peak force per row: max over structure.ROW[.x].peak_force_n.
+std::map<std::string, double> row_forces(const CaseData& c) {
+  std::map<std::string, double> out;
+  for (const auto& [k, v] : c.m)
+    if (k.starts_with("structure.") && k.ends_with(".peak_force_n")) {
+      const std::string name = k.substr(10, k.size() - 10 - 13);
+      auto& f = out[row_of(name)];
+      f = std::max(f, v);
+    }
+  return out;
+}
+
+double max_force(const CaseData& c) {
+  double f = NAN;
+  for (const auto& [row, v] : row_forces(c)) f = std::isfinite(f) ? std::max(f, v) : v;
+  return f;
+}
+
+std::string table_md(const std::vector<std::string>& head, const std::vector<std::vector<std::string>>& rows) {
+  std::string out = "|";
+  for (const auto& h : head) out += " " + h + " |";
+  out += "\n|";
+  for (std::size_t i = 0; i < head.size(); ++i) out += "---|";
+  out += "\n";
+  for (const auto& r : rows) {
+    out += "|";
+    for (const auto& c : r) out += " " + c + " |";
+    out += "\n";
+  }
+  return out;
+}
+
+bool run_gnuplot(const std::filesystem::path& dir, const std::string& script_name) {
+  const std::string cmd = fmt::format("cd '{}' && gnuplot '{}' 2> '{}.err'", dir.string(), script_name, script_name);
+  const bool ok = std::system(cmd.c_str()) == 0;
+  if (ok) std::filesystem::remove(dir / (script_name + ".err"));
+  return ok;
+}
+
+const char* png_terminal = "set terminal png size 800,500 font ',10' noenhanced\n";
+
+// Metrics compared across resolutions: physical results, not bookkeeping.
+bool is_result(const std::string& k) {
+  for (const char* p : {"runout_m", "front_position_m", "time_to_rest_s", "energy.", "gauge.", "structure.", "flow_plane."})
+    if (k.starts_with(p)) return true;
+  return false;
+}
+
+}  // namespace
+
+int cmd_report(const std::filesystem::path& db, const std::string& design_arg, const std::filesystem::path& out_dir) {
+  if (!std::filesystem::exists(db)) fail("study report", "--db", db.string(), "an existing database (run the study first)");
+  Store store(db.string());
+  std::string name = design_arg;
+  if (std::filesystem::path p(design_arg); !store.query("SELECT 1 FROM studies WHERE name = ?1", {design_arg}).rows.size()) {
+    name = load_design(find_design(design_arg, ".")).name;
+  }
+  const Table st = store.query("SELECT description, design_path, design_text, scene_path FROM studies WHERE name = ?1", {name});
+  if (st.rows.empty()) fail("study report", "design", design_arg, fmt::format("a study recorded in {}", db.string()));
+  const Design d = parse_design(st.rows[0][2].s, st.rows[0][1].s, std::filesystem::path(st.rows[0][1].s).parent_path());
+  store.refresh_view(name);
+
+  // Every case with its latest run and its metrics.
+  std::vector<CaseData> cases;
+  const Table base = store.query(
+      "SELECT sc.case_id, sc.role, c.scene_text, c.structure_width_m, c.params_json, r.id, r.status, r.exit_code, "
+      "r.end_reason, r.wall_time_s, s.path FROM study_cases sc JOIN cases c ON c.id = sc.case_id "
+      "LEFT JOIN runs r ON r.id = (SELECT MAX(id) FROM runs WHERE case_id = sc.case_id) "
+      "LEFT JOIN series s ON s.run_id = r.id WHERE sc.study = ?1 ORDER BY sc.ord",
+      {name});
+  for (const auto& row : base.rows) {
+    CaseData c;
+    c.id = row[0].s;
+    c.role = row[1].s;
+    c.scene = toml::parse(row[2].s);
+    c.width = row[3].number();
+    c.status = row[6].kind == Cell::null ? "pending" : row[6].s;
+    c.exit_code = static_cast<int>(row[7].i);
+    c.end_reason = row[8].s;
+    c.wall = row[9].number().value_or(NAN);
+    c.series = row[10].s;
+    for (const auto& key : d.axis_keys()) {
+      const Table v = store.query(fmt::format("SELECT \"{}\" FROM cases WHERE id = ?1", column_name(key)), {c.id});
+      if (!v.rows.empty() && v.rows[0][0].kind != Cell::null) {
+        c.params[key] = v.rows[0][0].kind == Cell::real ? num(v.rows[0][0].d) : v.rows[0][0].str();
+        if (const auto x = v.rows[0][0].number()) c.values[key] = *x;
+      }
+    }
+    if (row[5].kind != Cell::null) {
+      for (const auto& mr : store.query("SELECT key, value, text FROM metrics WHERE run_id = ?1 ORDER BY key", {row[5].str()}).rows) {
+        if (mr[1].kind != Cell::null) c.m[mr[0].s] = *mr[1].number();
+        else c.text[mr[0].s] = mr[2].s;
+      }
+    }
+    for (const auto& er : store.query("SELECT alpha, density_kgpm3, velocity_mps, depth_m, width_m, beta_deg, force_n, "
+                                      "peak_force_n, ratio FROM eq34 WHERE case_id = ?1 ORDER BY alpha", {c.id}).rows) {
+      std::vector<double> v;
+      for (const auto& cell : er) v.push_back(cell.number().value_or(NAN));
+      c.eq34.push_back(v);
+    }
+    cases.push_back(std::move(c));
+  }
+
+  const std::vector<std::string> axes = d.axis_keys();
+  std::vector<const CaseData*> main_cases, companions;
+  for (const auto& c : cases) (c.role == "case" ? main_cases : companions).push_back(&c);
+  const auto count = [&](const char* s) {
+    return std::count_if(cases.begin(), cases.end(), [&](const CaseData& c) { return c.status == s; });
+  };
+
+  std::string md = fmt::format("# Study {}\n\n", name);
+  if (!d.description.empty()) md += d.description + "\n\n";
+  md += fmt::format("Design `{}`, scene `{}`. {} cases and {} Eq. 34 companions: {} done, {} failed, {} pending. "
+                    "Written by `study report` from `{}` alone.\n\n",
+                    d.source, st.rows[0][3].s, main_cases.size(), companions.size(), count("done"), count("failed"),
+                    cases.size() - count("done") - count("failed"), db.filename().string());
+  for (const auto& a : d.sweep) md += fmt::format("- sweep `{}` = {}\n", a.key, format_value(a.values));
+  for (const auto& a : d.zip) md += fmt::format("- zip `{}` = {}\n", a.key, format_value(a.values));
+  for (auto&& [k, v] : d.set) md += fmt::format("- set `{}` = {}\n", k.str(), format_value(v));
+  for (auto&& [k, v] : d.rules) md += fmt::format("- rule `{}` = {}\n", k.str(), format_value(v));
+  md += "\n";
+
+  // ---- the case table
+  std::set<std::string> rows_seen, planes;
+  bool any_runout = false, any_eq34 = false;
+  for (const auto& c : cases) {
+    for (const auto& [r, f] : row_forces(c)) rows_seen.insert(r);
+    for (const auto& [k, v] : c.m) {
+      if (k.starts_with("flow_plane.") && k.ends_with(".peak_m3ps")) planes.insert(k.substr(11, k.size() - 11 - 10));
+      any_runout = any_runout || k == "runout_m";
+    }
+    any_eq34 = any_eq34 || !c.eq34.empty();
+  }
+  std::vector<std::string> head{"case", "role"};
+  for (const auto& a : axes) head.push_back("`" + a + "`");
+  for (const char* h : {"status", "model", "particles", "steps", "particle-steps", "wall (s)"}) head.push_back(h);
+  if (any_runout) head.push_back("run-out (m)");
+  head.push_back("front (m)");
+  for (const auto& r : rows_seen) head.push_back(fmt::format("peak F {} (N)", r));
+  if (any_eq34) {
+    head.push_back("Eq. 34 F (N)");
+    head.push_back("peak / Eq. 34");
+  }
+  for (const char* h : {"E_P0 (J)", "E_K peak (J)", "E_D end (J)", "time to rest (s)"}) head.push_back(h);
+  for (const auto& p : planes) head.push_back(fmt::format("peak Q {} (m3/s)", p));
+  std::vector<std::vector<std::string>> rows;
+  for (const auto& c : cases) {
+    std::vector<std::string> r{"`" + c.id + "`", c.role};
+    for (const auto& a : axes) r.push_back(c.params.count(a) ? c.params.at(a) : "");
+    r.push_back(c.status == "failed" ? fmt::format("failed ({}, exit {})", c.end_reason, c.exit_code) : c.status);
+    r.push_back(c.text.count("model.kind") ? fmt::format("{} ({:.3g} of width)", c.text.at("model.kind"), c.metric("model.width_fraction")) : "–");
+    r.push_back(num(c.metric("particles")));
+    r.push_back(num(c.metric("steps")));
+    r.push_back(num(c.metric("particles") * c.metric("steps")));
+    r.push_back(num(c.wall));
+    if (any_runout) r.push_back(num(c.metric("runout_m")));
+    r.push_back(num(c.metric("front_position_m")));
+    const auto forces = row_forces(c);
+    for (const auto& row : rows_seen) r.push_back(forces.count(row) ? num(forces.at(row)) : "–");
+    if (any_eq34) {
+      r.push_back(c.eq34.size() >= 2 ? fmt::format("{}–{}", num(c.eq34.front()[6]), num(c.eq34.back()[6])) : "–");
+      r.push_back(c.eq34.size() >= 2 ? fmt::format("{}–{}", num(c.eq34.back()[8]), num(c.eq34.front()[8])) : "–");
+    }
+    for (const char* k : {"energy.potential_initial_j", "energy.kinetic_peak_j", "energy.dissipated_final_j", "time_to_rest_s"})
+      r.push_back(num(c.metric(k)));
+    for (const auto& p : planes) r.push_back(num(c.metric("flow_plane." + p + ".peak_m3ps")));
+    rows.push_back(std::move(r));
+  }
+  md += "## Cases\n\nSpeed against error: each row gives the model the run used, its particle-steps and its wall "
+        "time next to its results.\n\n" + table_md(head, rows) + "\n";
+  for (const auto& c : cases)
+    if (c.status == "failed") md += fmt::format("- `{}` failed: {} (exit {})\n", c.id, c.end_reason, c.exit_code);
+
+  // ---- Van Dine / explicit check-dam spacing: where the dams ended up
+  if (d.rules.get("check_dam_spacing")) {
+    md += "\n## Check-dam positions\n\n";
+    std::vector<std::vector<std::string>> pr;
+    for (const auto* c : main_cases) {
+      std::string pos;
+      if (const toml::array* dams = c->scene.get("check_dams") ? c->scene.get("check_dams")->as_array() : nullptr)
+        for (const auto& dam : *dams) pos += (pos.empty() ? "" : ", ") + num(as_number(dam.as_table()->get("distance")).value_or(NAN));
+      std::string params;
+      for (const auto& a : axes) params += (params.empty() ? "" : ", ") + fmt::format("{} = {}", a, c->params.count(a) ? c->params.at(a) : "");
+      pr.push_back({"`" + c->id + "`", params, pos});
+    }
+    md += table_md({"case", "parameters", "dam distances (m)"}, pr);
+    md += "\nVan Dine (Eq. 35): L = H / ((1 − n) tan θ). The paper prints 0.66 m for H = 0.12 m, n = 3/4, θ = 26°; "
+          "the formula gives 0.984 m (0.656 m comes out with H = 0.08 m, the dam's thickness; see ERRATA.md).\n";
+  }
+
+  // ---- critical baffle height
+  std::string height_axis;
+  for (const auto& a : axes)
+    if (a.starts_with("baffles") && a.ends_with(".height")) height_axis = a;
+  if (!height_axis.empty()) {
+    md += "\n## Critical baffle height\n\n";
+    std::map<std::string, std::vector<const CaseData*>> groups;
+    for (const auto* c : main_cases) {
+      if (c->status != "done" || !c->values.count(height_axis)) continue;
+      std::string g;
+      for (const auto& a : axes)
+        if (a != height_axis) g += fmt::format("{}{} = {}", g.empty() ? "" : ", ", a, c->params.count(a) ? c->params.at(a) : "");
+      groups[g].push_back(c);
+    }
+    if (groups.empty()) md += "No finished cases yet.\n";
+    for (auto& [g, list] : groups) {
+      std::sort(list.begin(), list.end(), [&](auto* a, auto* b) { return a->values.at(height_axis) < b->values.at(height_axis); });
+      std::vector<double> xs, ys;
+      for (const auto* c : list) {
+        xs.push_back(c->values.at(height_axis));
+        ys.push_back(std::isfinite(c->metric("runout_m")) ? c->metric("runout_m") : c->metric("front_position_m"));
+      }
+      const double h = list.front()->eq34.empty() ? NAN : list.front()->eq34.front()[3];
+      const auto k = critical_index(xs, ys, d.critical_tolerance);
+      md += fmt::format("- {}: ", g.empty() ? "all cases" : g);
+      if (k) md += fmt::format("critical H = {} m{}: run-out falls by less than {:.0f}% beyond it.\n", num(xs[*k]),
+                               std::isfinite(h) ? fmt::format(" (H/h = {}, h = {} m from the companion's gauge)", num(xs[*k] / h), num(h)) : "",
+                               100 * d.critical_tolerance);
+      else md += fmt::format("not reached: run-out still falls by more than {:.0f}% at the tallest baffles.\n", 100 * d.critical_tolerance);
+    }
+  }
+
+  // ---- baffles against check dams
+  {
+    std::vector<std::vector<std::string>> cr;
+    for (const auto& c : cases) {
+      if (c.status != "done") continue;
+      const bool baffles = c.scene.get("baffles") && c.scene.get("baffles")->as_array() && !c.scene.get("baffles")->as_array()->empty();
+      const bool dams = c.scene.get("check_dams") && c.scene.get("check_dams")->as_array() && !c.scene.get("check_dams")->as_array()->empty();
+      if (!baffles && !dams && c.role != "companion") continue;
+      std::string last_plane;
+      double far = -INFINITY;
+      if (const toml::array* fp = c.scene.get("flow_planes") ? c.scene.get("flow_planes")->as_array() : nullptr)
+        for (const auto& p : *fp)
+          if (const auto dist = as_number(p.as_table()->get("distance")); dist && *dist > far) {
+            far = *dist;
+            last_plane = p.as_table()->get("name")->value_or(std::string());
+          }
+      const double f = max_force(c);
+      cr.push_back({"`" + c.id + "`", baffles ? "baffles" : dams ? "check dams" : "none (companion)",
+                    num(c.metric("runout_m")), num(f), c.width ? num(f / *c.width) : "–",
+                    last_plane.empty() ? "–" : num(c.metric("flow_plane." + last_plane + ".volume_m3")),
+                    num(c.metric("time_to_rest_s"))});
+    }
+    md += "\n## Baffles and check dams\n\n";
+    if (cr.empty()) md += "No case of this study has structures: nothing to compare.\n";
+    else md += table_md({"case", "structures", "run-out (m)", "peak force (N)", "force per width (N/m)",
+                         "volume past the last flow plane (m3)", "time for E_K to reach zero (s)"}, cr);
+  }
+
+  // ---- plots
+  const std::filesystem::path plots = out_dir / "plots";
+  std::filesystem::create_directories(plots);
+  std::vector<std::string> images;
+  std::string trend_axis;
+  for (const auto& a : axes)
+    if (a != "resolution.dx" && std::all_of(main_cases.begin(), main_cases.end(), [&](auto* c) { return c->values.count(a) > 0; })) {
+      trend_axis = a;
+      break;
+    }
+  if (trend_axis.empty() && !axes.empty()) trend_axis = axes.front();
+  if (!trend_axis.empty()) {
+    const std::string ykey = any_runout ? "runout_m" : "front_position_m";
+    std::map<std::string, std::vector<std::pair<double, const CaseData*>>> groups;
+    for (const auto* c : main_cases) {
+      if (c->status != "done" || !c->values.count(trend_axis)) continue;
+      std::string g;
+      for (const auto& a : axes)
+        if (a != trend_axis) g += fmt::format("{}{}={}", g.empty() ? "" : " ", a, c->params.count(a) ? c->params.at(a) : "");
+      groups[g].push_back({c->values.at(trend_axis), c});
+    }
+    if (!groups.empty()) {
+      std::string dat, plot, force_plot;
+      int index = 0;
+      bool forces = false;
+      for (auto& [g, list] : groups) {
+        std::sort(list.begin(), list.end(), [](auto& a, auto& b) { return a.first < b.first; });
+        dat += fmt::format("# {}\n", g.empty() ? "all" : g);
+        for (const auto& [x, c] : list) {
+          const double f = max_force(*c);
+          forces = forces || std::isfinite(f);
+          dat += fmt::format("{} {} {} {} {}\n", x, c->metric(ykey), std::isfinite(f) ? num(f) : "nan",
+                             c->eq34.size() >= 2 ? num(c->eq34.front()[6]) : "nan", c->eq34.size() >= 2 ? num(c->eq34.back()[6]) : "nan");
+        }
+        dat += "\n\n";
+        const std::string title = g.empty() ? "cases" : g;
+        plot += fmt::format("{}'{}-trend.dat' index {} using 1:2 with linespoints title '{}'", index ? ", " : "", name, index, title);
+        force_plot += fmt::format("{}'{}-trend.dat' index {} using 1:4:5 with filledcurves fs transparent solid 0.2 title 'Eq. 34 ({})', "
+                                  "'{}-trend.dat' index {} using 1:3 with linespoints title 'peak force ({})'",
+                                  index ? ", " : "", name, index, title, name, index, title);
+        ++index;
+      }
+      write_text(plots / (name + "-trend.dat"), dat);
+      std::string gp = png_terminal;
+      gp += fmt::format("set output '{}-trend.png'\nset xlabel '{}'\nset ylabel '{}'\nset grid\nset key outside bottom center\n"
+                        "set title '{}: {} against {}'\nplot {}\n", name, trend_axis, ykey, name, ykey, trend_axis, plot);
+      if (forces)
+        gp += fmt::format("set output '{}-force.png'\nset ylabel 'peak force (N)'\nset title '{}: peak force and the Eq. 34 band'\nplot {}\n",
+                          name, name, force_plot);
+      write_text(plots / (name + "-trend.gp"), gp);
+      if (run_gnuplot(plots, name + "-trend.gp")) {
+        images.push_back(fmt::format("{} against {}](plots/{}-trend.png)", ykey, trend_axis, name));
+        if (forces) images.push_back(fmt::format("peak force against {} with the Eq. 34 band](plots/{}-force.png)", trend_axis, name));
+      }
+    }
+  }
+  for (const auto& c : cases) {
+    if (c.series.empty() || !std::filesystem::exists(c.series)) continue;
+    const auto t = read_series(c.series, "time");
+    const auto ek = read_series(c.series, "kinetic_energy"), ep = read_series(c.series, "potential_energy"),
+               ed = read_series(c.series, "dissipated_energy");
+    if (!t || !ek || !ep || !ed) continue;
+    std::string dat = "# time E_K E_P E_D\n";
+    for (std::size_t i = 0; i < t->size() && i < ek->size() && i < ep->size() && i < ed->size(); ++i)
+      dat += fmt::format("{} {} {} {}\n", (*t)[i], (*ek)[i], (*ep)[i], (*ed)[i]);
+    const std::string stem = fmt::format("{}-energy-{}", name, c.id);
+    write_text(plots / (stem + ".dat"), dat);
+    std::string gp = png_terminal;
+    gp += fmt::format("set output '{0}.png'\nset xlabel 'time (s)'\nset ylabel 'energy (J)'\nset grid\n"
+                      "set title 'case {1}: energies'\nplot '{0}.dat' using 1:2 with lines title 'E_K', "
+                      "'{0}.dat' using 1:3 with lines title 'E_P', '{0}.dat' using 1:4 with lines title 'E_D'\n", stem, c.id);
+    const auto planes_here = list_group(c.series, "flow_planes");
+    if (!planes_here.empty()) {
+      std::string fdat, fplot;
+      for (std::size_t p = 0; p < planes_here.size(); ++p) {
+        const auto q = read_series(c.series, "flow_planes/" + planes_here[p] + "/rate");
+        fdat += fmt::format("# {}\n", planes_here[p]);
+        for (std::size_t i = 0; q && i < q->size() && i < t->size(); ++i) fdat += fmt::format("{} {}\n", (*t)[i], (*q)[i]);
+        fdat += "\n\n";
+        fplot += fmt::format("{}'{}-flow-{}.dat' index {} using 1:2 with lines title '{}'", p ? ", " : "", name, c.id, p, planes_here[p]);
+      }
+      write_text(plots / fmt::format("{}-flow-{}.dat", name, c.id), fdat);
+      gp += fmt::format("set output '{}-flow-{}.png'\nset ylabel 'flow rate (m3/s)'\nset title 'case {}: flow rate at each plane'\nplot {}\n",
+                        name, c.id, c.id, fplot);
+    }
+    write_text(plots / (stem + ".gp"), gp);
+    if (run_gnuplot(plots, stem + ".gp")) {
+      images.push_back(fmt::format("energies of case {}](plots/{}.png)", c.id, stem));
+      if (!planes_here.empty()) images.push_back(fmt::format("flow rates of case {}](plots/{}-flow-{}.png)", c.id, name, c.id));
+    }
+  }
+
+  // ---- convergence in dx
+  if (std::find(axes.begin(), axes.end(), "resolution.dx") != axes.end()) {
+    md += "\n## Convergence in Δx\n\n";
+    std::map<std::string, std::vector<const CaseData*>> groups;
+    for (const auto* c : main_cases) {
+      if (c->status != "done" || !c->values.count("resolution.dx")) continue;
+      std::string g;
+      for (const auto& a : axes)
+        if (a != "resolution.dx") g += fmt::format("{}{} = {}", g.empty() ? "" : ", ", a, c->params.count(a) ? c->params.at(a) : "");
+      groups[g].push_back(c);
+    }
+    std::string err_dat, err_plot;
+    int index = 0;
+    for (auto& [g, list] : groups) {
+      std::sort(list.begin(), list.end(), [](auto* a, auto* b) { return a->values.at("resolution.dx") < b->values.at("resolution.dx"); });
+      md += fmt::format("### {}\n\n", g.empty() ? "all cases" : g);
+      if (list.size() < 3) {
+        md += fmt::format("{} finished resolutions: Richardson extrapolation needs 3.\n\n", list.size());
+        continue;
+      }
+      std::vector<std::string> h{"metric"};
+      for (const auto* c : list) h.push_back(fmt::format("Δx = {}", num(c->values.at("resolution.dx"))));
+      for (const char* s : {"order p", "extrapolated", "GCI (finest)"}) h.push_back(s);
+      std::vector<std::vector<std::string>> cr;
+      std::string first_metric;
+      double first_ext = NAN;
+      for (const auto& [k, v] : list.front()->m) {
+        if (!is_result(k) || !std::all_of(list.begin(), list.end(), [&](auto* c) { return c->m.count(k) > 0; })) continue;
+        std::vector<std::string> r{"`" + k + "`"};
+        for (const auto* c : list) r.push_back(num(c->metric(k)));
+        const auto rr = richardson(list[0]->values.at("resolution.dx"), list[0]->metric(k), list[1]->values.at("resolution.dx"),
+                                   list[1]->metric(k), list[2]->values.at("resolution.dx"), list[2]->metric(k));
+        if (rr) {
+          r.push_back(num(rr->order) + (rr->oscillatory ? " (oscillating)" : ""));
+          r.push_back(num(rr->extrapolated));
+          r.push_back(fmt::format("{:.2g}%", 100 * rr->gci_fine));
+          if (first_metric.empty() && std::isfinite(rr->extrapolated) && rr->extrapolated != 0) {
+            first_metric = k;
+            first_ext = rr->extrapolated;
+          }
+        } else {
+          for (int i = 0; i < 3; ++i) r.push_back("–");
+        }
+        cr.push_back(std::move(r));
+      }
+      md += table_md(h, cr) + "\n";
+      if (!first_metric.empty()) {
+        err_dat += fmt::format("# {} ({})\n", g.empty() ? "all" : g, first_metric);
+        for (const auto* c : list) err_dat += fmt::format("{} {}\n", c->wall, std::abs(c->metric(first_metric) - first_ext) / std::abs(first_ext));
+        err_dat += "\n\n";
+        err_plot += fmt::format("{}'{}-error.dat' index {} using 1:2 with linespoints title '{} {}'", index ? ", " : "", name, index,
+                                first_metric, g);
+        ++index;
+      }
+    }
+    if (index > 0) {
+      write_text(plots / (name + "-error.dat"), err_dat);
+      write_text(plots / (name + "-error.gp"),
+                 std::string(png_terminal) +
+                     fmt::format("set output '{}-error.png'\nset logscale xy\nset xlabel 'wall time (s)'\nset ylabel "
+                                 "'relative error against the Richardson value'\nset grid\nset key outside bottom center\n"
+                                 "set title '{}: error against wall time'\nplot {}\n", name, name, err_plot));
+      if (run_gnuplot(plots, name + "-error.gp")) images.push_back(fmt::format("error against wall time](plots/{}-error.png)", name));
+    }
+  }
+
+  md += "\n## Plots\n\n";
+  if (images.empty()) md += "No finished case to plot.\n";
+  for (const auto& i : images) md += "![" + i + "\n";
+  md += "\nNot plotted yet: the pressure profile on row 1 at peak force (it needs the structure pressure "
+        "lattice of series.h5, which flume scenes will write).\n";
+
+  write_text(out_dir / (name + ".md"), md);
+  write_text(out_dir / (name + ".csv"), format_csv(store.query(fmt::format("SELECT * FROM \"v_{}\"", column_name(name)))));
+  std::fprintf(stdout, "%s\n", (out_dir / (name + ".md")).string().c_str());
+  return 0;
+}
+
+}  // namespace study

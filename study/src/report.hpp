@@ -1,0 +1,30 @@
+#pragma once
+// Reports written from the database alone: reports/STUDY.md, STUDY.csv and plots/*.png.
+// The same database gives the same bytes.
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace study {
+
+// Index of the smallest x (xs ascending) beyond which y stops falling by more than `tol`
+// relative to its value: every later step y_k -> y_{k+1} drops by less than tol * y_k.
+// nullopt when y still falls at the last step (the sweep did not reach the critical value).
+std::optional<std::size_t> critical_index(const std::vector<double>& xs, const std::vector<double>& ys, double tol);
+
+// Richardson extrapolation and the grid convergence index (Celik et al. 2008, J Fluids Eng
+// 130): f1, f2, f3 on spacings h1 < h2 < h3. Fails (nullopt) when the differences vanish
+// or the order cannot be found.
+struct Richardson {
+  double order = 0;        // observed order p
+  double extrapolated = 0; // f at h -> 0
+  double gci_fine = 0;     // relative error band of f1, 1.25 |(f1 - f2)/f1| / (r21^p - 1)
+  bool oscillatory = false;
+};
+std::optional<Richardson> richardson(double h1, double f1, double h2, double f2, double h3, double f3);
+
+// `design` is a design file, a name in designs/, or a study name in the database.
+int cmd_report(const std::filesystem::path& db, const std::string& design, const std::filesystem::path& out_dir);
+
+}  // namespace study

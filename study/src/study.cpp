@@ -1,0 +1,530 @@
+#include "study.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <set>
+#include <sstream>
+#include <thread>
+
+#include <fmt/format.h>
+
+#include "error.hpp"
+#include "keys.hpp"
+#include "rules.hpp"
+
+namespace study {
+namespace {
+
+std::string read_file(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  if (!in) return "";
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+void write_file(const std::filesystem::path& p, const std::string& text) {
+  std::filesystem::create_directories(p.parent_path());
+  const std::filesystem::path tmp = p.string() + fmt::format(".tmp{}", getpid());
+  {
+    std::ofstream out(tmp, std::ios::binary);
+    out << text;
+    if (!out) throw std::runtime_error(fmt::format("cannot write {}", p.string()));
+  }
+  std::filesystem::rename(tmp, p);
+}
+
+std::string capture(const std::string& cmd) {
+  std::string out;
+  if (FILE* f = popen(cmd.c_str(), "r")) {
+    char buf[4096];
+    std::size_t n;
+    while ((n = fread(buf, 1, sizeof buf, f)) > 0) out.append(buf, n);
+    pclose(f);
+  }
+  return out;
+}
+
+std::string shell_quote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+std::string tail_lines(const std::string& text, std::size_t lines, std::size_t max_chars) {
+  std::size_t pos = text.size();
+  if (pos > 0 && text[pos - 1] == '\n') --pos;
+  for (std::size_t n = 0; n < lines && pos > 0; ++n) {
+    const std::size_t nl = text.rfind('\n', pos - 1);
+    pos = nl == std::string::npos ? 0 : nl;
+  }
+  std::string t = text.substr(pos == 0 ? 0 : pos + 1);
+  if (t.size() > max_chars) t = t.substr(t.size() - max_chars);
+  return t;
+}
+
+std::string unit_of(const std::string& key) {
+  static const std::pair<const char*, const char*> units[] = {
+      {"_m3ps", "m3/s"}, {"_m3", "m3"}, {"_mps", "m/s"}, {"_m", "m"}, {"_s", "s"},
+      {"_kg", "kg"},     {"_j", "J"},   {"_n", "N"},     {"_pa", "Pa"}};
+  for (const auto& [suffix, unit] : units)
+    if (key.ends_with(suffix)) return unit;
+  return "";
+}
+
+void flatten(const toml::table& t, const std::string& prefix, std::vector<Metric>& out) {
+  for (auto&& [k, v] : t) {
+    const std::string key = prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
+    if (const toml::table* sub = v.as_table()) {
+      flatten(*sub, key, out);
+      continue;
+    }
+    Metric m{key, as_number(&v), "", unit_of(key)};
+    if (!m.value) {
+      if (auto s = v.value<std::string>()) m.text = *s;
+      else if (auto b = v.value<bool>()) m.value = *b ? 1.0 : 0.0;
+      else m.text = format_value(v);
+    }
+    out.push_back(std::move(m));
+  }
+}
+
+std::string sql_literal(const toml::node& v) {
+  if (const auto d = as_number(&v)) return fmt::format("{}", *d);
+  if (const auto s = v.value_exact<std::string>()) return sql_quote(*s);
+  if (const auto b = v.value_exact<bool>()) return *b ? "1" : "0";
+  return sql_quote(format_value(v));
+}
+
+std::string axes_json(const Design& d) {
+  std::string out = "[";
+  const auto keys = d.axis_keys();
+  for (std::size_t i = 0; i < keys.size(); ++i) out += fmt::format("{}\"{}\"", i ? ", " : "", column_name(keys[i]));
+  return out + "]";
+}
+
+unsigned cores() { return std::max(1u, std::thread::hardware_concurrency()); }
+
+std::vector<std::string> mpi_prefix(const Tools& t, int ranks, bool oversubscribe) {
+  std::vector<std::string> a{t.mpirun, "-np", std::to_string(ranks), "--bind-to", "none"};
+  if (geteuid() == 0) a.push_back("--allow-run-as-root");
+  if (oversubscribe || ranks > static_cast<int>(cores())) a.push_back("--oversubscribe");
+  return a;
+}
+
+CaseRecord record_of(const PlannedCase& c) {
+  CaseRecord r;
+  r.id = c.id;
+  r.scene_text = c.canonical;
+  r.params_json = c.params_json;
+  for (const auto& p : c.params) r.typed.emplace_back(p.key, sql_literal(p.value()));
+  r.companion_id = c.companion_id;
+  r.companion_gauge = c.companion_gauge;
+  r.structure_width_m = c.structure_width_m;
+  return r;
+}
+
+void record(Store& store, const Design& d, const std::vector<PlannedCase>& cases) {
+  std::vector<std::pair<CaseRecord, std::string>> rows;
+  for (const auto& c : cases) rows.emplace_back(record_of(c), c.role);
+  store.record_study(d.name, d.description, d.source, d.text, d.scene_path.string(), axes_json(d), rows);
+}
+
+// sph check's answer for one case: model, particle count and estimated time.
+struct CheckInfo {
+  std::string model = "?", particles = "?", time = "?";
+};
+
+CheckInfo sph_check(const Tools& tools, const std::string& canonical, const std::string& id) {
+  char path[] = "/tmp/study-check-XXXXXX";
+  const int fd = mkstemp(path);
+  if (fd < 0) return {};
+  close(fd);
+  write_file(path, canonical);
+  const std::string out = capture(fmt::format("{} check {} 2>&1", shell_quote(tools.sph), shell_quote(path)));
+  std::filesystem::remove(path);
+  CheckInfo info;
+  std::istringstream in(out);
+  std::string line;
+  const auto value = [](const std::string& l) {  // sph check pads its labels to 17 columns
+    const auto p = l.size() > 17 ? l.find_first_not_of(' ', 16) : std::string::npos;
+    return p == std::string::npos ? std::string() : l.substr(p);
+  };
+  while (std::getline(in, line)) {
+    if (line.starts_with("model ")) info.model = value(line);
+    if (line.starts_with("particles ")) info.particles = value(line);
+    if (line.starts_with("run time ")) info.time = value(line);
+  }
+  if (info.model == "?") info.model = "sph check failed (" + id + "): " + tail_lines(out, 1, 120);
+  return info;
+}
+
+}  // namespace
+
+std::filesystem::path case_dir(const std::filesystem::path& db, const std::string& study, const std::string& id) {
+  return std::filesystem::absolute(db).parent_path() / study / id;
+}
+
+std::vector<PlannedCase> plan(const Design& d, const Resolver& resolve) {
+  const std::string base_text = read_file(d.scene_path);
+  if (base_text.empty() && !std::filesystem::is_regular_file(d.scene_path))
+    fail(d.source, "study.scene", fmt::format("\"{}\"", d.scene_path.string()), "a readable scene file");
+  toml::table base;
+  try {
+    base = toml::parse(base_text, d.scene_path.string());
+  } catch (const toml::parse_error& e) {
+    throw DesignError(fmt::format("{}: expected valid TOML ({})", d.scene_path.string(), e.description()));
+  }
+  base = resolve(canonical_toml(base), d.scene_path.string());
+  const std::vector<CaseSpec> specs = expand(d, base);
+
+  std::vector<PlannedCase> companions, cases;
+  std::set<std::string> seen;
+  for (std::size_t i = 0; i < specs.size(); ++i) {
+    const CaseSpec& s = specs[i];
+    const std::string source = fmt::format("{} (case {}: {})", d.source, i + 1, s.params_json());
+    PlannedCase c;
+    c.role = "case";
+    c.canonical = canonical_toml(resolve(canonical_toml(s.scene), source));
+    c.id = case_id(c.canonical);
+    c.params = s.params;
+    c.params_json = s.params_json();
+    if (!d.eq34_alpha.empty()) {
+      std::string gauge;
+      if (const auto comp = companion_scene(s.scene, gauge)) {
+        PlannedCase p;
+        p.role = "companion";
+        p.canonical = canonical_toml(resolve(canonical_toml(*comp), source + " companion"));
+        p.id = case_id(p.canonical);
+        // The companion shares the case's non-structure parameters.
+        for (const auto& param : s.params)
+          if (!param.key.starts_with("baffles") && !param.key.starts_with("check_dams") &&
+              !param.key.starts_with("rules."))
+            p.params.push_back(param);
+        CaseSpec tmp;
+        tmp.params = p.params;
+        p.params_json = tmp.params_json();
+        c.companion_id = p.id;
+        c.companion_gauge = gauge;
+        c.structure_width_m = structure_width(s.scene);
+        if (seen.insert(p.id).second) companions.push_back(std::move(p));
+      }
+    }
+    if (seen.insert(c.id).second) cases.push_back(std::move(c));
+  }
+  companions.insert(companions.end(), std::make_move_iterator(cases.begin()), std::make_move_iterator(cases.end()));
+  return companions;
+}
+
+RunOutcome read_outcome(const std::filesystem::path& dir, int exit_code, double wall_s, bool timed_out) {
+  RunOutcome o;
+  o.exit_code = exit_code;
+  o.wall_time_s = wall_s;
+  o.stderr_tail = tail_lines(read_file(dir / "stderr.txt"), 20, 4000);
+  o.resolved_scene = read_file(dir / "resolved.toml");
+  const std::string summary = read_file(dir / "summary.toml");
+  if (!summary.empty()) {
+    try {
+      flatten(toml::parse(summary, (dir / "summary.toml").string()), "", o.metrics);
+    } catch (const toml::parse_error& e) {
+      o.stderr_tail += fmt::format("\nstudy: summary.toml unreadable: {}", e.description());
+    }
+  }
+  for (const Metric& m : o.metrics)
+    if (m.key == "end_reason") o.end_reason = m.text;
+  if (std::filesystem::exists(dir / "series.h5")) o.series_path = (dir / "series.h5").string();
+  if (timed_out) o.end_reason = "timeout";
+  else if (o.end_reason.empty()) o.end_reason = exit_code == 0 ? "no summary" : fmt::format("exit {}", exit_code);
+  const bool ok = exit_code == 0 && !timed_out && !summary.empty() && o.end_reason != "unstable" &&
+                  o.end_reason != "no summary";
+  o.status = ok ? "done" : "failed";
+  return o;
+}
+
+std::string engine_version(const Tools& t) {
+  std::string v = capture(fmt::format("git -C {} describe --always --dirty --tags 2>/dev/null", shell_quote(t.source_dir)));
+  while (!v.empty() && (v.back() == '\n' || v.back() == ' ')) v.pop_back();
+  return v.empty() ? "unknown" : v;
+}
+
+void update_eq34(Store& store, const std::string& study, const std::vector<double>& alpha, double beta) {
+  if (alpha.empty()) return;
+  const Table cases = store.query(
+      "SELECT c.id, c.companion_id, c.companion_gauge, c.structure_width_m, c.scene_text FROM study_cases sc "
+      "JOIN cases c ON c.id = sc.case_id WHERE sc.study = ?1 AND c.companion_id IS NOT NULL ORDER BY sc.ord",
+      {study});
+  const auto metric = [&](const std::string& case_id, const std::string& like) -> std::optional<double> {
+    const Table t = store.query(
+        "SELECT MAX(m.value) FROM metrics m WHERE m.run_id = (SELECT MAX(id) FROM runs WHERE case_id = ?1 AND "
+        "status = 'done') AND m.key LIKE ?2",
+        {case_id, like});
+    return t.rows.empty() ? std::nullopt : t.rows[0][0].number();
+  };
+  for (const auto& row : cases.rows) {
+    const std::string id = row[0].s, comp = row[1].s, gauge = row[2].s;
+    const auto v = metric(comp, fmt::format("gauge.{}.front_velocity_mps", gauge));
+    const auto h = metric(comp, fmt::format("gauge.{}.max_depth_m", gauge));
+    const auto w = row[3].number();
+    const toml::table scene = toml::parse(row[4].s);
+    const auto rho = as_number(scene.at_path("material.density").node());
+    if (!v || !h || !w || !rho) continue;
+    const auto peak = metric(id, "structure.%.peak_force_n");
+    std::vector<std::vector<double>> rows;
+    for (double a : alpha) {
+      const double f = eq34_force(a, *rho, *v, beta, *h, *w);
+      rows.push_back({a, *rho, *v, *h, *w, beta, f, peak ? *peak : NAN, peak ? *peak / f : NAN});
+    }
+    store.record_eq34(id, rows);
+  }
+}
+
+int cmd_run(const Design& d, const RunOptions& o, const Tools& tools) {
+  const int jobs = o.jobs > 0 ? o.jobs : d.jobs;
+  const int ranks = o.ranks > 0 ? o.ranks : d.ranks;
+  const int threads = o.threads > 0 ? o.threads : d.threads;
+  if (o.launcher != "local" && o.launcher != "slurm")
+    fail("study run", "--launcher", o.launcher, "local or slurm");
+  if (o.launcher == "local" && !o.dry_run && jobs * ranks > static_cast<int>(cores()) && !o.oversubscribe)
+    fail("study run", "--jobs x --ranks", fmt::format("{} x {} = {}", jobs, ranks, jobs * ranks),
+         fmt::format("at most the {} cores of this machine (or --oversubscribe)", cores()));
+
+  const std::vector<PlannedCase> cases = plan(d, resolve_with_engine);
+
+  if (o.dry_run) {
+    Table t;
+    t.columns = {"case", "role"};
+    for (const auto& k : d.axis_keys()) t.columns.push_back(k);
+    for (const char* c : {"model", "particles", "estimated time"}) t.columns.push_back(c);
+    for (const auto& c : cases) {
+      std::vector<Cell> row;
+      const auto text = [](std::string s) { Cell x; x.kind = Cell::text; x.s = std::move(s); return x; };
+      row.push_back(text(c.id));
+      row.push_back(text(c.role));
+      for (const auto& k : d.axis_keys()) {
+        std::string v;
+        for (const auto& p : c.params)
+          if (p.key == k) v = format_value(p.value());
+        row.push_back(text(v));
+      }
+      const CheckInfo info = sph_check(tools, c.canonical, c.id);
+      row.push_back(text(info.model));
+      row.push_back(text(info.particles));
+      row.push_back(text(info.time));
+      t.rows.push_back(std::move(row));
+    }
+    std::cout << fmt::format("study {}: {} cases ({} with Eq. 34 companions), {} ranks each\n", d.name,
+                             cases.size(),
+                             std::count_if(cases.begin(), cases.end(), [](auto& c) { return c.role == "companion"; }),
+                             ranks)
+              << format_table(t);
+    return 0;
+  }
+
+  Store store(o.db.string());
+  record(store, d, cases);
+  const std::string version = engine_version(tools);
+  const auto start_of = [&](const PlannedCase& c, const std::string& launcher) {
+    RunStart s;
+    s.case_id = c.id;
+    s.study = d.name;
+    s.host = "";
+    s.engine_version = version;
+    s.launcher = launcher;
+    s.out_dir = case_dir(o.db, d.name, c.id).string();
+    s.ranks = ranks;
+    s.threads = threads;
+    s.pid = getpid();
+    return s;
+  };
+  const auto prepare = [&](const PlannedCase& c) {
+    const auto dir = case_dir(o.db, d.name, c.id);
+    std::filesystem::create_directories(dir);
+    for (const char* stale : {"summary.toml", "resolved.toml", "slurm.done"}) std::filesystem::remove(dir / stale);
+    write_file(dir / "scene.toml", c.canonical);
+    return dir;
+  };
+
+  if (o.launcher == "slurm") {
+    // One array task per pending case; `study collect` ingests what they leave behind.
+    std::vector<const PlannedCase*> pending;
+    for (const auto& c : cases) {
+      const Table last = store.query("SELECT status FROM runs WHERE case_id = ?1 ORDER BY id DESC LIMIT 1", {c.id});
+      const std::string st = last.rows.empty() ? "" : last.rows[0][0].s;
+      if (st == "running" || st == "submitted") continue;
+      if (!o.force && (st == "done" || (st == "failed" && !o.retry_failed))) continue;
+      if (!o.force && !store.query("SELECT 1 FROM runs WHERE case_id = ?1 AND status = 'done'", {c.id}).rows.empty())
+        continue;
+      pending.push_back(&c);
+    }
+    if (pending.empty()) {
+      std::cout << fmt::format("study {}: nothing to submit ({} cases done or in flight)\n", d.name, cases.size());
+      return 0;
+    }
+    const auto sdir = std::filesystem::absolute(o.db).parent_path() / d.name / "slurm";
+    std::string list;
+    for (const auto* c : pending) list += prepare(*c).string() + "\n";
+    write_file(sdir / "cases.txt", list);
+    std::string script = fmt::format(
+        "#!/bin/bash\n"
+        "# study {}: one array task per pending case; written by `study run --launcher slurm`.\n"
+        "#SBATCH --job-name=study-{}\n#SBATCH --array=0-{}\n#SBATCH --ntasks={}\n"
+        "#SBATCH --output={}/task-%a.out\n",
+        d.name, d.name, pending.size() - 1, ranks, sdir.string());
+    if (threads > 0) script += fmt::format("#SBATCH --cpus-per-task={}\n", threads);
+    script += fmt::format(
+        "DIR=$(sed -n \"$((SLURM_ARRAY_TASK_ID + 1))p\" {})\n"
+        "START=$(date +%s.%N)\n"
+        "srun --ntasks={} {} run \"$DIR/scene.toml\" --out \"$DIR\"{} > \"$DIR/stdout.txt\" 2> \"$DIR/stderr.txt\"\n"
+        "CODE=$?\n"
+        "END=$(date +%s.%N)\n"
+        "echo \"$CODE $(echo \"$END - $START\" | bc -l)\" > \"$DIR/slurm.done.tmp\" && mv \"$DIR/slurm.done.tmp\" \"$DIR/slurm.done\"\n",
+        shell_quote((sdir / "cases.txt").string()), ranks, shell_quote(tools.sph),
+        threads > 0 ? fmt::format(" --threads {}", threads) : "");
+    write_file(sdir / "array.sh", script);
+    std::filesystem::permissions(sdir / "array.sh", std::filesystem::perms::owner_exec, std::filesystem::perm_options::add);
+    std::string job = "";
+    if (o.submit) {
+      job = capture(fmt::format("sbatch --parsable {} 2>&1", shell_quote((sdir / "array.sh").string())));
+      while (!job.empty() && (job.back() == '\n' || job.back() == ' ')) job.pop_back();
+      if (job.empty() || !std::all_of(job.begin(), job.end(), [](char ch) { return std::isdigit(static_cast<unsigned char>(ch)) || ch == ';'; })) {
+        std::cerr << fmt::format("study: sbatch failed: {}\n", job);
+        return 1;
+      }
+    }
+    for (std::size_t i = 0; i < pending.size(); ++i) {
+      RunStart s = start_of(*pending[i], "slurm");
+      s.job_id = job.empty() ? "" : fmt::format("{}_{}", job, i);
+      store.add_submitted(s);
+    }
+    std::cout << fmt::format("study {}: {} cases {} as {} (script {})\n", d.name, pending.size(),
+                             job.empty() ? "written" : "submitted", job.empty() ? "-" : "job " + job,
+                             (sdir / "array.sh").string());
+    return 0;
+  }
+
+  install_stop_handler();
+  std::vector<std::int64_t> run_ids(cases.size(), 0);
+  std::size_t n_done_before = 0, n_failed = 0, n_busy = 0;
+  const bool tty = isatty(STDERR_FILENO);
+  PoolHooks hooks;
+  hooks.start = [&](std::size_t i, Launch& l) {
+    const PlannedCase& c = cases[i];
+    const Store::Claim claim = store.claim(start_of(c, "local"), o.force, o.retry_failed, run_ids[i]);
+    if (claim == Store::Claim::done || claim == Store::Claim::failed) ++n_done_before;
+    if (claim == Store::Claim::busy) ++n_busy;
+    if (claim != Store::Claim::claimed) return false;
+    const auto dir = prepare(c);
+    l.argv = mpi_prefix(tools, ranks, o.oversubscribe);
+    for (const std::string& a : {tools.sph, std::string("run"), (dir / "scene.toml").string(), std::string("--out"), dir.string()})
+      l.argv.push_back(a);
+    if (threads > 0) {
+      l.argv.push_back("--threads");
+      l.argv.push_back(std::to_string(threads));
+    }
+    l.stdout_path = dir / "stdout.txt";
+    l.stderr_path = dir / "stderr.txt";
+    l.timeout_s = d.timeout_s;
+    return true;
+  };
+  hooks.finish = [&](std::size_t i, const ProcResult& r) {
+    const auto dir = case_dir(o.db, d.name, cases[i].id);
+    RunOutcome out = read_outcome(dir, r.exit_code, r.wall_s, r.timed_out);
+    if (r.interrupted) {
+      out.status = "interrupted";
+      out.end_reason = "interrupted";
+    }
+    store.finish(run_ids[i], out);
+    if (out.status == "failed") {
+      ++n_failed;
+      std::cerr << fmt::format("{}study {}: case {} failed ({}, exit {}): {}\n", tty ? "\r\033[K" : "", d.name,
+                               cases[i].id, out.end_reason, r.exit_code, tail_lines(out.stderr_tail, 1, 200));
+    }
+  };
+  hooks.progress = [&](const std::string& line) {
+    if (tty) std::cerr << fmt::format("\r\033[Kstudy {}: {}", d.name, line) << std::flush;
+    else std::cerr << fmt::format("study {}: {}\n", d.name, line);
+  };
+  const bool completed = run_pool(cases.size(), jobs, hooks);
+  if (tty) std::cerr << "\n";
+  update_eq34(store, d.name, d.eq34_alpha, d.eq34_beta);
+  store.refresh_view(d.name);
+  if (!completed) {
+    std::cerr << fmt::format("study {}: interrupted; finished cases are recorded in {}\n", d.name, o.db.string());
+    return 130;
+  }
+  if (n_busy) std::cerr << fmt::format("study {}: {} cases were being run by another process\n", d.name, n_busy);
+  return n_failed ? 1 : 0;
+}
+
+int cmd_collect(const std::filesystem::path& db, const std::string& study) {
+  Store store(db.string());
+  const Table t = store.query(
+      "SELECT id, out_dir, study FROM runs WHERE status = 'submitted' AND (?1 = '' OR study = ?1) ORDER BY id", {study});
+  std::size_t collected = 0, waiting = 0;
+  std::set<std::string> studies;
+  for (const auto& row : t.rows) {
+    const std::filesystem::path dir = row[1].s;
+    std::istringstream done(read_file(dir / "slurm.done"));
+    int code = 0;
+    double wall = 0;
+    if (!(done >> code >> wall)) {
+      ++waiting;
+      continue;
+    }
+    store.finish(row[0].i, read_outcome(dir, code, wall, false));
+    studies.insert(row[2].s);
+    ++collected;
+  }
+  for (const auto& s : studies) {
+    const Table st = store.query("SELECT design_text, design_path FROM studies WHERE name = ?1", {s});
+    if (!st.rows.empty()) {
+      const Design d = parse_design(st.rows[0][0].s, st.rows[0][1].s, std::filesystem::path(st.rows[0][1].s).parent_path());
+      update_eq34(store, s, d.eq34_alpha, d.eq34_beta);
+    }
+    store.refresh_view(s);
+  }
+  std::cout << fmt::format("collected {} runs, {} still queued or running\n", collected, waiting);
+  return 0;
+}
+
+int cmd_status(const std::filesystem::path& db, const std::string& study) {
+  if (!std::filesystem::exists(db)) {
+    std::cout << fmt::format("no database at {}\n", db.string());
+    return 0;
+  }
+  Store store(db.string());
+  const Table t = store.query(
+      "SELECT sc.study AS study, COUNT(*) AS cases, "
+      "SUM(r.status = 'done') AS done, SUM(r.status = 'failed') AS failed, "
+      "SUM(r.status = 'running') AS running, SUM(r.status = 'submitted') AS submitted, "
+      "SUM(r.status IS NULL OR r.status = 'interrupted') AS pending, ROUND(SUM(r.wall_time_s), 1) AS wall_s "
+      "FROM study_cases sc LEFT JOIN runs r ON r.id = (SELECT MAX(id) FROM runs WHERE case_id = sc.case_id) "
+      "WHERE ?1 = '' OR sc.study = ?1 GROUP BY sc.study ORDER BY sc.study",
+      {study});
+  std::cout << format_table(t);
+  if (!study.empty()) {
+    const Table f = store.query(
+        "SELECT sc.case_id AS \"case\", r.status, r.exit_code, r.end_reason, ROUND(r.wall_time_s, 2) AS wall_s, "
+        "r.host, r.started_at FROM study_cases sc LEFT JOIN runs r ON r.id = (SELECT MAX(id) FROM runs WHERE "
+        "case_id = sc.case_id) WHERE sc.study = ?1 ORDER BY sc.ord",
+        {study});
+    std::cout << "\n" << format_table(f);
+  }
+  return 0;
+}
+
+int cmd_query(const std::filesystem::path& db, const std::string& sql, const std::string& format) {
+  Store store(db.string());
+  const Table t = store.query(sql);
+  if (format == "csv") std::cout << format_csv(t);
+  else if (format == "json") std::cout << format_json(t);
+  else std::cout << format_table(t);
+  return 0;
+}
+
+}  // namespace study
