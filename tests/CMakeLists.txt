@@ -54,3 +54,8 @@ foreach(ranks 1 3)
   set_tests_properties(MpiLaunch.SphCheck_np${ranks} PROPERTIES LABELS mpi
                        PASS_REGULAR_EXPRESSION "particles +400 material")
 endforeach()
+
+# study: its pure parts (unit) and the study binary against real sph runs of tiny scenes.
+add_executable(study_unit_tests study/test_study_unit.cpp)
+target_link_libraries(study_unit_tests PRIVATE study_core GTest::gtest_main project_warnings)
+gtest_discover_tests(study_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "unit;study")

@@ -180,8 +180,17 @@ std::vector<PlannedCase> plan(const Design& d, const Resolver& resolve) {
   } catch (const toml::parse_error& e) {
     throw DesignError(fmt::format("{}: expected valid TOML ({})", d.scene_path.string(), e.description()));
   }
-  base = resolve(canonical_toml(base), d.scene_path.string());
+  // Expand on the resolved base (every key, defaults included). A base the engine cannot read
+  // yet (a [flume] scene before the flume exists) still has its design checked against the
+  // keys it writes, so that design errors come first; then the engine's error is raised.
+  std::optional<DesignError> base_error;
+  try {
+    base = resolve(canonical_toml(base), d.scene_path.string());
+  } catch (const DesignError& e) {
+    base_error = e;
+  }
   const std::vector<CaseSpec> specs = expand(d, base);
+  if (base_error) throw *base_error;
 
   std::vector<PlannedCase> companions, cases;
   std::set<std::string> seen;

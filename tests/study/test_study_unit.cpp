@@ -1,0 +1,285 @@
+// study's pure parts: design expansion, the rules (Van Dine, row spacing), Eq. 34, case ids,
+// bad designs, Eq. 34 companions, the critical height and Richardson/GCI. Flume scenes are
+// built here as TOML tables: the rules act on tables, whether or not sph can run them yet.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+
+#include <toml++/toml.h>
+
+#include "case_id.hpp"
+#include "design.hpp"
+#include "error.hpp"
+#include "keys.hpp"
+#include "report.hpp"
+#include "rules.hpp"
+
+using namespace study;
+
+namespace {
+
+// The paper's flume with three baffle rows and two check dams (issue 3's schema).
+const char* flume_scene = R"(
+[run]
+dimension = 3
+[material]
+density = 1680.0
+friction_angle = 27.5
+[resolution]
+dx = 0.01
+[flume]
+slope = 26.0
+length = 5.0
+width = 0.2
+[[baffles]]
+distance = 0.8
+height = 0.12
+width = 0.02
+thickness = 0.02
+centres = [0.05, 0.15]
+[[baffles]]
+distance = 0.9
+height = 0.12
+width = 0.02
+thickness = 0.02
+centres = [0.1]
+[[baffles]]
+distance = 1.0
+height = 0.12
+width = 0.02
+thickness = 0.02
+centres = [0.05, 0.15]
+[[gauges]]
+name = "g1"
+distance = 0.78
+)";
+
+const char* dam_scene = R"(
+[material]
+density = 1680.0
+[flume]
+slope = 26.0
+width = 0.2
+[[check_dams]]
+distance = 0.8
+height = 0.12
+thickness = 0.08
+[[check_dams]]
+distance = 1.5
+height = 0.12
+thickness = 0.08
+)";
+
+Design design(const std::string& body) {
+  return parse_design("[study]\nname = \"t\"\nscene = \"s.toml\"\n" + body, "t.toml", ".");
+}
+
+// The DesignError message of `f`, or "" when it does not throw.
+template <class F>
+std::string error_of(F&& f) {
+  try {
+    f();
+  } catch (const DesignError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+double distance(const toml::table& scene, const char* rows, std::size_t i) {
+  return *as_number(scene.get(rows)->as_array()->get(i)->as_table()->get("distance"));
+}
+
+}  // namespace
+
+TEST(StudyRules, VanDineMatchesTheErrata) {
+  EXPECT_NEAR(van_dine_spacing(0.12, 0.75, 26.0), 0.984, 0.0005);
+  EXPECT_NEAR(van_dine_spacing(0.12, 0.5, 26.0), 0.492, 0.0005);
+  EXPECT_NEAR(van_dine_spacing(0.12, 2.0 / 3.0, 26.0), 0.738, 0.0005);
+  // The paper's printed 0.66 m is the formula with H = 0.08 m (ERRATA).
+  EXPECT_NEAR(van_dine_spacing(0.08, 0.75, 26.0), 0.656, 0.0005);
+  const auto d = van_dine_distances(0.8, {0.12, 0.10, 0.12}, 0.75, 26.0);
+  ASSERT_EQ(d.size(), 3u);
+  EXPECT_DOUBLE_EQ(d[0], 0.8);
+  EXPECT_NEAR(d[1], 0.8 + 0.984, 0.0005);
+  EXPECT_NEAR(d[2] - d[1], 0.10 / (0.25 * std::tan(26.0 * M_PI / 180)), 1e-12);  // dam k's height sets k -> k+1
+}
+
+TEST(StudyRules, Eq34MatchesThePaper) {
+  EXPECT_NEAR(eq34_force(0.5, 1680, 3.2, 90, 0.08, 0.02), 13.76, 0.01);
+  EXPECT_NEAR(eq34_force(2.5, 1680, 3.2, 90, 0.08, 0.02), 68.81, 0.01);
+  EXPECT_NEAR(eq34_force(2.5, 1680, 3.2, 30, 0.08, 0.02), 68.81 / 2, 0.01);  // sin(beta)
+  EXPECT_NEAR(eq34_force(1.0, 1680, 6.4, 90, 0.08, 0.02), 4 * eq34_force(1.0, 1680, 3.2, 90, 0.08, 0.02), 1e-9);  // v squared
+}
+
+TEST(StudyRules, RowSpacingOnAFlumeTable) {
+  toml::table s = toml::parse(flume_scene);
+  apply_rules(s, toml::parse("row_spacing = 0.25"), "t.toml");
+  EXPECT_DOUBLE_EQ(distance(s, "baffles", 0), 0.8);
+  EXPECT_DOUBLE_EQ(distance(s, "baffles", 1), 1.05);
+  EXPECT_DOUBLE_EQ(distance(s, "baffles", 2), 1.3);
+}
+
+TEST(StudyRules, VanDineOnAFlumeTable) {
+  toml::table s = toml::parse(dam_scene);
+  apply_rules(s, toml::parse("check_dam_spacing = { rule = \"van-dine\", n = 0.75 }"), "t.toml");
+  EXPECT_DOUBLE_EQ(distance(s, "check_dams", 0), 0.8);
+  EXPECT_NEAR(distance(s, "check_dams", 1), 0.8 + 0.984, 0.0005);
+  toml::table e = toml::parse(dam_scene);
+  apply_rules(e, toml::parse("check_dam_spacing = 0.7"), "t.toml");
+  EXPECT_NEAR(distance(e, "check_dams", 1), 1.5, 1e-12);
+}
+
+TEST(StudyRules, RulesThatCannotApplyNameTheRule) {
+  toml::table one = toml::parse(dam_scene);
+  one.get("check_dams")->as_array()->erase(one.get("check_dams")->as_array()->begin() + 1);
+  const std::string e = error_of([&] {
+    apply_rules(one, toml::parse("check_dam_spacing = { rule = \"van-dine\", n = 0.75 }"), "t.toml");
+  });
+  EXPECT_NE(e.find("t.toml: rules.check_dam_spacing = "), std::string::npos) << e;
+  EXPECT_NE(e.find("at least 2 [[check_dams]]"), std::string::npos) << e;
+  toml::table no_baffles = toml::parse(dam_scene);
+  EXPECT_NE(error_of([&] { apply_rules(no_baffles, toml::parse("row_spacing = 0.1"), "t.toml"); })
+                .find("rules.row_spacing = 0.1: expected a scene with at least 2 [[baffles]]"),
+            std::string::npos);
+  toml::table dams = toml::parse(dam_scene);
+  EXPECT_NE(error_of([&] { apply_rules(dams, toml::parse("check_dam_spacing = { rule = \"van-dine\", n = 1.0 }"), "t.toml"); })
+                .find("rules.check_dam_spacing.n = 1.0"),
+            std::string::npos);
+  EXPECT_NE(error_of([&] { apply_rules(dams, toml::parse("check_dam_spacing = { rule = \"dine\", n = 0.5 }"), "t.toml"); })
+                .find("rules.check_dam_spacing.rule = \"dine\""),
+            std::string::npos);
+}
+
+TEST(StudyDesign, ExpansionCounts) {
+  const toml::table base = toml::parse(flume_scene);
+  EXPECT_EQ(expand(design("[sweep]\n\"baffles.height\" = [0.08, 0.12, 0.16]\n\"material.friction_angle\" = [26, 28]\n"), base).size(), 6u);
+  EXPECT_EQ(expand(design("[zip]\n\"baffles.height\" = [0.08, 0.12, 0.16]\n\"resolution.dx\" = [0.02, 0.01, 0.005]\n"), base).size(), 3u);
+  const auto both = expand(design("[sweep]\n\"material.friction_angle\" = [26, 27, 28, 29]\n"
+                                  "[zip]\n\"baffles.height\" = [0.08, 0.12]\n\"resolution.dx\" = [0.02, 0.01]\n"), base);
+  ASSERT_EQ(both.size(), 8u);
+  // zip pairs stay paired
+  for (const auto& c : both) {
+    const double h = *as_number(c.scene.at_path("baffles[0].height").node());
+    const double dx = *as_number(c.scene.at_path("resolution.dx").node());
+    EXPECT_EQ(h == 0.08, dx == 0.02);
+  }
+  EXPECT_EQ(expand(design(""), base).size(), 1u);
+}
+
+TEST(StudyDesign, EveryRowOrOneRow) {
+  const toml::table base = toml::parse(flume_scene);
+  const auto all = expand(design("[sweep]\n\"baffles.height\" = [0.2]\n"), base);
+  for (int i = 0; i < 3; ++i)
+    EXPECT_DOUBLE_EQ(*as_number(all[0].scene.get("baffles")->as_array()->get(i)->as_table()->get("height")), 0.2);
+  const auto one = expand(design("[sweep]\n\"baffles[1].height\" = [0.2]\n"), base);
+  EXPECT_DOUBLE_EQ(*as_number(one[0].scene.at_path("baffles[0].height").node()), 0.12);
+  EXPECT_DOUBLE_EQ(*as_number(one[0].scene.at_path("baffles[1].height").node()), 0.2);
+}
+
+TEST(StudyDesign, RuleAsASweepAxis) {
+  const auto cases = expand(design("[sweep]\n\"rules.row_spacing\" = [0.1, 0.3]\n"), toml::parse(flume_scene));
+  ASSERT_EQ(cases.size(), 2u);
+  EXPECT_NEAR(distance(cases[0].scene, "baffles", 2), 1.0, 1e-12);
+  EXPECT_NEAR(distance(cases[1].scene, "baffles", 2), 1.4, 1e-12);
+  const auto dams = expand(design("[rules]\ncheck_dam_spacing = { rule = \"van-dine\", n = 0.75 }\n"
+                                  "[sweep]\n\"rules.check_dam_spacing.n\" = [0.5, 0.75]\n"), toml::parse(dam_scene));
+  ASSERT_EQ(dams.size(), 2u);
+  EXPECT_NEAR(distance(dams[0].scene, "check_dams", 1) - 0.8, 0.492, 0.0005);
+  EXPECT_NEAR(distance(dams[1].scene, "check_dams", 1) - 0.8, 0.984, 0.0005);
+}
+
+TEST(StudyDesign, BadDesignsNameTheKey) {
+  const toml::table base = toml::parse(flume_scene);
+  const auto bad = [&](const std::string& body) {
+    return error_of([&] { expand(design(body), base); });
+  };
+  EXPECT_NE(bad("[sweeps]\n").find("t.toml: sweeps = {}: expected one of the keys study"), std::string::npos);
+  EXPECT_NE(bad("[run]\nrank = 2\n").find("run.rank = 2: expected one of the keys ranks"), std::string::npos);
+  EXPECT_NE(bad("[sweep]\n\"material.friction_angle\" = []\n").find("sweep.\"material.friction_angle\" = []: expected a non-empty"), std::string::npos);
+  EXPECT_NE(bad("[zip]\n\"baffles.height\" = [0.1, 0.2]\n\"resolution.dx\" = [0.01]\n").find("zip.\"resolution.dx\" = [0.01]: expected 2 values"),
+            std::string::npos);
+  EXPECT_NE(bad("[sweep]\n\"material.frction_angle\" = [26]\n").find("sweep.\"material.frction_angle\" = [26]: expected a key of the scene"),
+            std::string::npos);
+  EXPECT_NE(bad("[sweep]\n\"check_dams.height\" = [0.1]\n").find("sweep.\"check_dams.height\""), std::string::npos);
+  EXPECT_NE(bad("[set]\n\"flume.slop\" = 20\n").find("set.\"flume.slop\" = 20: expected a key of the scene"), std::string::npos);
+  EXPECT_NE(bad("[rules]\ncheck_dam_spacing = { rule = \"van-dine\", n = 0.75 }\n")
+                .find("rules.check_dam_spacing = {n = 0.75, rule = \"van-dine\"}: expected a scene with at least 2 [[check_dams]]"),
+            std::string::npos);
+  EXPECT_NE(bad("[rules]\nspacing = 1\n").find("rules.spacing = 1: expected one of the keys row_spacing"), std::string::npos);
+  EXPECT_NE(bad("[eq34]\nalpha = [2.5, 0.5]\n").find("eq34.alpha = [2.5, 0.5]"), std::string::npos);
+  EXPECT_NE(bad("[sweep]\n\"rules.row_spacing.x\" = [1]\n").find("expected a rule given in [rules]"), std::string::npos);
+  EXPECT_NE(error_of([] { parse_design("[study]\nname = \"Bad Name\"\nscene = \"s.toml\"\n", "t.toml", "."); }).find("study.name = \"Bad Name\""),
+            std::string::npos);
+  EXPECT_NE(error_of([] { parse_design("[study]\nname = \"x\"\n", "t.toml", "."); }).find("study.scene = (missing)"), std::string::npos);
+  EXPECT_EQ(bad("[sweep]\n\"material.friction_angle\" = [26]\n"), "");  // and a good one passes
+}
+
+TEST(StudyCaseId, IndependentOfKeyOrderAndSensitiveToValues) {
+  const toml::table a = toml::parse("[material]\ndensity = 1680.0\nfriction_angle = 27.5\n[run]\nend_time = 1.0\n[[blocks]]\nmin = [0.0, 0.0]\n");
+  const toml::table b = toml::parse("[run]\nend_time = 1.0\n[material]\nfriction_angle = 27.5\ndensity = 1680.0\n[[blocks]]\nmin = [0.0, 0.0]\n");
+  EXPECT_EQ(canonical_toml(a), canonical_toml(b));
+  EXPECT_EQ(case_id(canonical_toml(a)), case_id(canonical_toml(b)));
+  EXPECT_EQ(case_id(canonical_toml(a)).size(), 12u);
+  for (const char* change : {"material.density", "material.friction_angle", "run.end_time"}) {
+    toml::table c = a;
+    set_key(c, change, toml::value<double>(*as_number(a.at_path(change).node()) * (1 + 1e-12)));
+    EXPECT_NE(case_id(canonical_toml(c)), case_id(canonical_toml(a))) << change;
+  }
+  toml::table d = a;
+  set_key(d, "blocks.min", toml::array{0.0, 1e-9});
+  EXPECT_NE(case_id(canonical_toml(d)), case_id(canonical_toml(a)));
+  // canonical text reads back to the same table
+  EXPECT_EQ(canonical_toml(toml::parse(canonical_toml(a))), canonical_toml(a));
+}
+
+TEST(StudyCaseId, EngineDefaultsAreApplied) {
+  // A scene that leaves a key at its default and one that writes the default have one id.
+  const std::string base = "[tank]\nlength = 1.0\nheight = 0.2\n[[blocks]]\nmin = [0.0, 0.0]\nmax = [0.2, 0.1]\n";
+  const auto id = [](const std::string& s) { return case_id(canonical_toml(resolve_with_engine(s, "s.toml"))); };
+  EXPECT_EQ(id(base), id(base + "[material]\nfriction_angle = 27.5\n"));
+  EXPECT_NE(id(base), id(base + "[material]\nfriction_angle = 28.0\n"));
+  EXPECT_NE(error_of([] { resolve_with_engine("[material]\nfriction_angle = 95.0\n", "s.toml"); }).find("material.friction_angle"),
+            std::string::npos);
+}
+
+TEST(StudyDesign, CompanionHasNoStructuresAndAGaugeAtTheFirstRow) {
+  std::string gauge;
+  const toml::table s = toml::parse(flume_scene);
+  const auto c = companion_scene(s, gauge);
+  ASSERT_TRUE(c);
+  EXPECT_FALSE(c->get("baffles"));
+  EXPECT_EQ(gauge, "eq34");
+  const toml::array& g = *c->get("gauges")->as_array();
+  ASSERT_EQ(g.size(), 2u);
+  EXPECT_DOUBLE_EQ(*as_number(g.get(1)->as_table()->get("distance")), 0.8);
+  EXPECT_DOUBLE_EQ(*structure_width(s), 0.02);
+  EXPECT_DOUBLE_EQ(*structure_width(toml::parse(dam_scene)), 0.2);  // a dam spans the flume
+  EXPECT_FALSE(companion_scene(*c, gauge));
+}
+
+TEST(StudyReport, CriticalHeight) {
+  // run-out falls 30%, 20%, then 2% and 1%: critical at the third height.
+  EXPECT_EQ(critical_index({0.08, 0.12, 0.16, 0.20, 0.25}, {1.0, 0.7, 0.56, 0.55, 0.545}, 0.05), std::optional<std::size_t>(2));
+  EXPECT_EQ(critical_index({0.08, 0.12, 0.16}, {1.0, 0.7, 0.5}, 0.05), std::nullopt);  // still falling
+  EXPECT_EQ(critical_index({0.08, 0.12, 0.16}, {1.0, 1.0, 1.0}, 0.05), std::optional<std::size_t>(0));
+  // a late fall restarts the search
+  EXPECT_EQ(critical_index({1, 2, 3, 4}, {1.0, 0.99, 0.5, 0.49}, 0.05), std::optional<std::size_t>(2));
+}
+
+TEST(StudyReport, RichardsonRecoversAnExactPowerLaw) {
+  const auto f = [](double h) { return 2.0 + 3.0 * h * h; };
+  const auto r = richardson(0.01, f(0.01), 0.02, f(0.02), 0.04, f(0.04));
+  ASSERT_TRUE(r);
+  EXPECT_NEAR(r->order, 2.0, 1e-9);
+  EXPECT_NEAR(r->extrapolated, 2.0, 1e-9);
+  EXPECT_NEAR(r->gci_fine, 1.25 * std::abs((f(0.01) - f(0.02)) / f(0.01)) / 3.0, 1e-12);
+  EXPECT_FALSE(r->oscillatory);
+  // unequal ratios (Celik's iteration) and first order
+  const auto g = [](double h) { return 1.0 - 0.5 * h; };
+  const auto q = richardson(0.01, g(0.01), 0.015, g(0.015), 0.03, g(0.03));
+  ASSERT_TRUE(q);
+  EXPECT_NEAR(q->order, 1.0, 1e-6);
+  EXPECT_NEAR(q->extrapolated, 1.0, 1e-8);
+  EXPECT_FALSE(richardson(0.01, 1.0, 0.02, 1.0, 0.04, 1.0));  // no differences, no order
+}
