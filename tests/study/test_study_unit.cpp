@@ -263,6 +263,8 @@ TEST(StudyReport, CriticalHeight) {
   EXPECT_EQ(critical_index({0.08, 0.12, 0.16, 0.20, 0.25}, {1.0, 0.7, 0.56, 0.55, 0.545}, 0.05), std::optional<std::size_t>(2));
   EXPECT_EQ(critical_index({0.08, 0.12, 0.16}, {1.0, 0.7, 0.5}, 0.05), std::nullopt);  // still falling
   EXPECT_EQ(critical_index({0.08, 0.12, 0.16}, {1.0, 1.0, 1.0}, 0.05), std::optional<std::size_t>(0));
+  // the tolerance is relative to the run-out, not metres
+  EXPECT_EQ(critical_index({0.08, 0.12, 0.16, 0.20, 0.25}, {10.0, 7.0, 5.6, 5.5, 5.45}, 0.05), std::optional<std::size_t>(2));
   // a late fall restarts the search
   EXPECT_EQ(critical_index({1, 2, 3, 4}, {1.0, 0.99, 0.5, 0.49}, 0.05), std::optional<std::size_t>(2));
 }
