@@ -65,3 +65,9 @@ target_compile_definitions(study_cli_tests PRIVATE SPH_SOURCE_DIR="${PROJECT_SOU
                            STUDY_BINARY="$<TARGET_FILE:study>" STUDY_TEST_DIR="${CMAKE_CURRENT_BINARY_DIR}/study-cli")
 add_dependencies(study_cli_tests study sph)
 gtest_discover_tests(study_cli_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "integration;study" TIMEOUT 300)
+# study --launcher slurm against a real Slurm on localhost (skipped only if the daemons cannot start).
+add_test(NAME StudySlurm.ArrayJobAndCollect
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/study/slurm_test.sh $<TARGET_FILE:study> ${PROJECT_SOURCE_DIR}
+                 ${CMAKE_CURRENT_BINARY_DIR}/study-slurm)
+set_tests_properties(StudySlurm.ArrayJobAndCollect PROPERTIES LABELS "integration;study;slurm" SKIP_RETURN_CODE 77
+                     TIMEOUT 180 RUN_SERIAL TRUE)

@@ -1,0 +1,87 @@
+#!/bin/bash
+# study --launcher slurm against a real Slurm: munged, slurmctld and slurmd started here on
+# localhost (../shared/notes/slurm-on-localhost.md), on their own socket, ports and state
+# folder; stopped again on any exit. Exit 77 (ctest: skipped) only when the daemons cannot
+# start. Usage: slurm_test.sh STUDY SOURCE_DIR WORK_DIR
+set -u
+STUDY=$(realpath "$1"); SRC=$(realpath "$2"); W=$(realpath -m "$3")
+skip() { echo "SKIP: $*"; exit 77; }
+for b in munged slurmctld slurmd sbatch squeue scontrol sinfo; do
+  command -v $b > /dev/null || skip "$b is not installed (make deps installs slurm-wlm and munge)"
+done
+[ "$(id -u)" = 0 ] || skip "the daemons need root here"
+rm -rf "$W"; D=$W/slurm; mkdir -p $D/spool $D/state $D/munge
+chown munge:munge $D/munge 2> /dev/null
+H=$(hostname)
+MUNGE_PID=
+cleanup() {
+  scontrol shutdown > /dev/null 2>&1
+  sleep 1
+  for f in $D/slurmctld.pid $D/slurmd.pid; do [ -f $f ] && kill "$(cat $f)" 2> /dev/null; done
+  [ -f $D/munge/munged.pid ] && kill "$(cat $D/munge/munged.pid)" 2> /dev/null
+}
+trap cleanup EXIT
+SOCK=$D/munge/munge.socket
+runuser -u munge -- /usr/sbin/munged --socket=$SOCK --pid-file=$D/munge/munged.pid \
+  --log-file=$D/munge/munged.log --seed-file=$D/munge/munged.seed --force \
+  || skip "munged did not start: $(tail -1 $D/munge/munged.log 2> /dev/null)"
+cat > $D/slurm.conf <<CONF
+ClusterName=studytest
+SlurmctldHost=$H
+SlurmctldPort=6917
+SlurmdPort=6918
+AuthType=auth/munge
+AuthInfo=socket=$SOCK
+CredType=cred/munge
+ProctrackType=proctrack/linuxproc
+TaskPlugin=task/none
+SlurmctldPidFile=$D/slurmctld.pid
+SlurmdPidFile=$D/slurmd.pid
+SlurmdSpoolDir=$D/spool
+StateSaveLocation=$D/state
+SlurmctldLogFile=$D/ctld.log
+SlurmdLogFile=$D/d.log
+SlurmUser=root
+ReturnToService=2
+SchedulerType=sched/backfill
+SelectType=select/cons_tres
+SelectTypeParameters=CR_Core
+MpiDefault=none
+NodeName=$H CPUs=$(nproc) State=UNKNOWN
+PartitionName=debug Nodes=$H Default=YES MaxTime=INFINITE State=UP
+CONF
+export SLURM_CONF=$D/slurm.conf
+slurmctld -f $SLURM_CONF || skip "slurmctld did not start: $(tail -2 $D/ctld.log)"
+sleep 2
+slurmd -f $SLURM_CONF || skip "slurmd did not start: $(tail -2 $D/d.log)"
+for i in $(seq 40); do sinfo -h -o %T 2> /dev/null | grep -q idle && break; sleep 0.5; done
+sinfo -h -o %T | grep -q idle || skip "the node did not come up idle: $(sinfo 2>&1 | tail -1); $(tail -2 $D/ctld.log)"
+
+fail() { echo "FAIL: $*"; exit 1; }
+cat > $W/slurm.toml <<TOML
+[study]
+name = "slurm"
+scene = "$SRC/designs/scenes/column-collapse.toml"
+[set]
+"resolution.dx" = 0.02
+"run.end_time" = 0.2
+"run.snapshot_interval" = 0.0
+[sweep]
+"material.friction_angle" = [26.0, 30.0, 34.0]
+TOML
+cd $W
+"$STUDY" run slurm.toml --db results/results.db --launcher slurm > submit.txt 2>&1 || fail "study run: $(cat submit.txt)"
+grep -q "3 cases submitted as job" submit.txt || fail "no submission: $(cat submit.txt)"
+[ -f results/slurm/slurm/array.sh ] || fail "no array script"
+grep -q "^srun --ntasks=1 " results/slurm/slurm/array.sh || fail "the script does not launch with srun"
+q() { "$STUDY" query --db results/results.db --format csv "$1" | tail -n +2; }
+[ "$(q "select count(*) from runs where status = 'submitted' and job_id like '%\_%' escape '\\'")" = 3 ] || fail "runs not recorded as submitted"
+# a second run submits nothing while the jobs are in flight
+"$STUDY" run slurm.toml --db results/results.db --launcher slurm | grep -q "nothing to submit" || fail "resubmitted cases in flight"
+for i in $(seq 120); do [ -z "$(squeue -h 2> /dev/null)" ] && break; sleep 0.5; done
+[ -z "$(squeue -h)" ] || fail "jobs still queued after 60 s: $(squeue)"
+"$STUDY" collect --db results/results.db | tee collect.txt | grep -q "collected 3 runs, 0 still" || fail "collect: $(cat collect.txt)"
+[ "$(q "select count(*) from runs where status = 'done' and launcher = 'slurm' and wall_time_s > 0")" = 3 ] || fail "$(q 'select * from runs')"
+[ "$(q "select count(*) from v_slurm where front_position_m > 0")" = 3 ] || fail "the view lacks metrics"
+"$STUDY" collect --db results/results.db | grep -q "collected 0 runs" || fail "collected twice"
+echo "PASS: 3 Slurm array tasks run with srun and collected"
