@@ -1,5 +1,5 @@
 # Two commands do everything on a fresh Debian 12 machine:
-#   make demo   runs the main job (builds first, installs dependencies if needed)
+#   make demo   runs the demo design study and its report (builds first, installs dependencies if needed)
 #   make test   builds everything and runs the whole test suite (ctest)
 .PHONY: deps build test demo bench clean
 
@@ -8,7 +8,7 @@ PACKAGES := cmake g++ make pkg-config libopenmpi-dev openmpi-bin libeigen3-dev \
             libtomlplusplus-dev gnuplot-nox hdf5-tools sqlite3 slurm-wlm munge bc
 BUILD ?= build
 JOBS ?= $(shell nproc)
-DEMO_SCENE ?= designs/scenes/column-collapse.toml
+DEMO_DESIGN ?= collapse-friction
 
 deps:
 	@missing=$$(for p in $(PACKAGES); do dpkg-query -W -f='$${Status}\n' $$p 2>/dev/null | grep -q 'install ok installed' || echo $$p; done); \
@@ -31,11 +31,14 @@ build: deps $(BUILD)/CMakeCache.txt
 test: build
 	cd $(BUILD) && OMP_NUM_THREADS=1 ctest --output-on-failure -j$(JOBS) --timeout 1500
 
+# The demo study: 9 column collapses (3 friction angles x 3 resolutions, about a minute on
+# 2 cores), recorded in results/results.db, then its report. A second `make demo` skips the
+# finished cases and only rewrites the report.
 demo: build
-	@mkdir -p results/demo
-	$(BUILD)/engine/sph run $(DEMO_SCENE) --out results/demo
-	@echo "--- results/demo/summary.toml"
-	@cat results/demo/summary.toml
+	$(BUILD)/study/study run $(DEMO_DESIGN)
+	$(BUILD)/study/study report $(DEMO_DESIGN)
+	@echo "--- reports/$(DEMO_DESIGN).md (plots in reports/plots/)"
+	@sed -n '/^## Cases/,/^## Baffles/p' reports/$(DEMO_DESIGN).md | head -n -1
 
 bench: deps
 	cmake -S . -B build-bench -DCMAKE_BUILD_TYPE=Release -DSPH_NATIVE=ON > /dev/null
