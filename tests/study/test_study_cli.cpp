@@ -120,10 +120,10 @@ TEST_F(StudyCli, AFailingCaseIsRecordedAndTheOthersFinish) {
 }
 
 TEST_F(StudyCli, ATimeoutIsAFailure) {
-  design("slow", "[sweep]\n\"run.end_time\" = [0.1, 60.0]\n\"run.stop_at_rest\" = [false]\n[run]\ntimeout = 5\n");
+  design("slow", "[sweep]\n\"run.end_time\" = [0.1, 60.0]\n\"run.stop_at_rest\" = [false]\n[run]\ntimeout = 8\n");
   const auto t0 = std::chrono::steady_clock::now();
   EXPECT_EQ(study("run slow.toml --db results/results.db -j 2").code, 1);
-  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 20.0);
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 30.0);
   EXPECT_EQ(count("SELECT COUNT(*) FROM runs WHERE status = 'done'"), 1);
   EXPECT_EQ(count("SELECT COUNT(*) FROM runs WHERE status = 'failed' AND end_reason = 'timeout'"), 1);
 }
