@@ -192,7 +192,8 @@ std::string CaseSpec::params_json() const {
     if (v.is_table() || v.is_array()) value = fmt::format("\"{}\"", value);  // JSON keeps TOML text
     else if (v.is_string()) {
       std::string esc = "\"";
-      for (char c : *v.value<std::string>()) esc += (c == '"' || c == '\\') ? std::string("\\") + c : std::string(1, c);
+      const std::string text = *v.value<std::string>();  // a named copy: the optional is a temporary
+      for (char c : text) esc += (c == '"' || c == '\\') ? std::string("\\") + c : std::string(1, c);
       value = esc + "\"";
     }
     out += fmt::format("{}\"{}\": {}", i ? ", " : "", params[i].key, value);
