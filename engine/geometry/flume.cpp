@@ -59,7 +59,7 @@ double fold(double y, double s) {
   return t > s ? 2 * s - t : t;
 }
 
-// Virtual-particle layers and the lattice spacing across a strip of width w.
+// The lattice spacing across a strip of width w: the nearest to dx that fits a whole number.
 double spacing_across(double w, double dx) { return w / std::max(1.0, std::round(w / dx)); }
 
 }  // namespace
@@ -104,7 +104,9 @@ ModelPlan plan_model(const Scene& s) {
   // (images of images across one strip are not made).
   const double h = s.resolution.h_factor * dx;
   const int layers = boundary_layers(s);
-  const double tol = 1e-6 * dx;
+  // Layouts that differ by less than a hundredth of a spacing discretise alike (centres
+  // written as 0.0333 for W/6).
+  const double tol = 1e-2 * dx;
   int best = 1;
   for (int k = 2; W / k >= 2 * dx; ++k) {
     const double sw = W / k, dy = spacing_across(sw, dx);
