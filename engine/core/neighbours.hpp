@@ -19,21 +19,25 @@ class CellGrid {
  public:
   // Bins all points in cells of half the interaction radius; the neighbours of a point lie
   // in the 5^D cells around its own (fewer candidates than 3^D cells of the full radius).
-  void build(const std::vector<Vec<D>>& x, double radius) {
+  // Cells sit on a lattice anchored at the origin, whatever the points' extent, and with
+  // `key` the points of a cell are ordered by it: then the candidates of a point come in the
+  // same order whichever subset of the points (one rank's, with its halo) is binned.
+  void build(const std::vector<Vec<D>>& x, double radius, const std::vector<std::uint64_t>* key = nullptr) {
     cell_size_ = radius / kPerRadius;
     const std::size_t n = x.size();
-    lo_ = Vec<D>::Constant(1e300);
-    Vec<D> hi = Vec<D>::Constant(-1e300);
+    Vec<D> lo = Vec<D>::Constant(1e300), hi = Vec<D>::Constant(-1e300);
     for (std::size_t i = 0; i < n; ++i) {
-      lo_ = lo_.cwiseMin(x[i]);
+      lo = lo.cwiseMin(x[i]);
       hi = hi.cwiseMax(x[i]);
     }
-    if (n == 0) { lo_.setZero(); hi.setZero(); }
+    if (n == 0) { lo.setZero(); hi.setZero(); }
     std::size_t ncell = 1;
     for (int a = 0; a < D; ++a) {
-      const double extent = hi[a] - lo_[a];
-      if (!(extent < 1e6 * cell_size_)) throw std::runtime_error("cell grid: domain too large or not finite");
-      dims_[a] = static_cast<int>(extent / cell_size_) + 1;
+      const double extent = hi[a] - lo[a];
+      if (!(extent < 1e6 * cell_size_) || !(std::abs(lo[a]) < 1e9 * cell_size_))
+        throw std::runtime_error("cell grid: domain too large or not finite");
+      origin_[a] = lattice(lo[a]);
+      dims_[a] = static_cast<int>(lattice(hi[a]) - origin_[a]) + 1;
       ncell *= static_cast<std::size_t>(dims_[a]);
     }
     cell_of_.resize(n);
@@ -46,6 +50,13 @@ class CellGrid {
     sorted_.resize(n);
     std::vector<std::uint32_t> fill(cell_start_.begin(), cell_start_.end() - 1);
     for (std::size_t i = 0; i < n; ++i) sorted_[fill[cell_of_[i]]++] = static_cast<std::uint32_t>(i);
+    if (key) {
+      const auto& k = *key;
+#pragma omp parallel for schedule(static)
+      for (std::size_t c = 0; c < ncell; ++c)
+        std::sort(sorted_.begin() + cell_start_[c], sorted_.begin() + cell_start_[c + 1],
+                  [&](std::uint32_t a, std::uint32_t b) { return k[a] < k[b]; });
+    }
     marked_.clear();
   }
 
@@ -86,8 +97,9 @@ class CellGrid {
  private:
   static constexpr int kPerRadius = 2;
 
+  std::int64_t lattice(double xa) const { return static_cast<std::int64_t>(std::floor(xa / cell_size_)); }
   int coord(const Vec<D>& xi, int a) const {
-    return std::clamp(static_cast<int>((xi[a] - lo_[a]) / cell_size_), 0, dims_[a] - 1);
+    return static_cast<int>(std::clamp<std::int64_t>(lattice(xi[a]) - origin_[a], 0, dims_[a] - 1));
   }
 
   // Calls row(c0, c1) for each run of contiguous cells [c0, c1] of the stencil.
@@ -112,7 +124,7 @@ class CellGrid {
   }
 
   double cell_size_ = 1.0;
-  Vec<D> lo_ = Vec<D>::Zero();
+  std::array<std::int64_t, D> origin_{};
   std::array<int, D> dims_{};
   std::vector<std::uint32_t> cell_of_;
   std::vector<std::uint32_t> cell_start_;

@@ -2,9 +2,12 @@
 // Particles as a struct of arrays. Index ranges:
 //   [0, n_material)                      material particles (integrated)
 //   [n_material, n_material + n_wall)    fixed virtual particles of no-slip walls
-//   [n_owned(), size())                  ghosts: mirror / periodic images of material
+//   [n_owned(), size())                  ghosts: mirror / periodic images of material, then
+//                                        (parallel runs) halo particles of other ranks, whose
+//                                        walls sit last, from halo_wall_begin on
 // The arrays read by the pair loops (the evaluation state) are kept apart from the
 // integrator state (step-start values and derivatives), which exists for material only.
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
@@ -24,6 +27,10 @@ struct Particles {
   std::vector<Vec<D>> grad_rho;  // renormalised density gradient (Eq. 12)
   std::vector<double> volume;       // m / rho, refreshed before the first pass
   std::vector<Mat<D>> sigma_rho2;   // sigma / rho^2, refreshed before the second pass
+  // Global ordering key of every particle (material id << 16, walls after the material, images
+  // (source key | transform)): the neighbour search orders the particles of a cell by it, so
+  // sums over neighbours run in the same order on any number of ranks.
+  std::vector<std::uint64_t> key;
 
   // Computed in the first pass, material only.
   std::vector<Mat<D>> grad_v;       // renormalised velocity gradient
@@ -46,15 +53,29 @@ struct Particles {
 
   std::size_t n_material = 0;
   std::size_t n_wall = 0;
+  std::size_t halo_wall_begin = static_cast<std::size_t>(-1);  // walls of other ranks: [this, size())
 
   std::size_t n_owned() const { return n_material + n_wall; }
   std::size_t size() const { return x.size(); }
-  bool is_wall(std::size_t j) const { return j >= n_material && j < n_owned(); }
+  bool is_wall(std::size_t j) const {
+    return j >= n_material && (j < n_owned() || j >= halo_wall_begin);
+  }
+
+  // Keys from the material ids and the wall order (walls numbered after the largest id).
+  void assign_keys() {
+    std::uint64_t next = 0;
+    for (std::size_t i = 0; i < n_material; ++i) next = std::max<std::uint64_t>(next, id[i] + 1);
+    key.resize(n_owned());
+    for (std::size_t i = 0; i < n_material; ++i) key[i] = static_cast<std::uint64_t>(id[i]) << 16;
+    for (std::size_t w = 0; w < n_wall; ++w) key[n_material + w] = (next + w) << 16;
+  }
 
   // Resize the evaluation arrays to `n` (ghosts are appended or dropped at the end).
   void resize_all(std::size_t n) {
     x.resize(n); v.resize(n); rho.resize(n); p.resize(n); mass.resize(n);
     sigma.resize(n, Mat<D>::Zero()); grad_rho.resize(n, Vec<D>::Zero());
+    key.resize(n);
+    if (n <= n_owned()) halo_wall_begin = static_cast<std::size_t>(-1);
   }
   // Derived per-particle factors that the passes read: m/rho before the first pass, and
   // sigma/rho^2 (with m/rho again, walls having new densities) before the second.

@@ -1,6 +1,7 @@
 #pragma once
-// The time step of Fig. 3 (Sec. 2.4-2.6), serial with threads. No I/O, no MPI: images of
-// boundary planes play the part that halo particles play across ranks.
+// The time step of Fig. 3 (Sec. 2.4-2.6), with threads. No I/O, no MPI: the decomposition
+// over ranks is reached through the Partition hooks (core/partition.hpp; serial by default),
+// and its halo particles follow the images of boundary planes.
 #include <cmath>
 #include <cstdint>
 #include <numeric>
@@ -17,6 +18,7 @@
 #include "core/neighbours.hpp"
 #include "core/pair_loop.hpp"
 #include "core/particles.hpp"
+#include "core/partition.hpp"
 #include "core/passes.hpp"
 #include "core/rheology.hpp"
 
@@ -59,6 +61,7 @@ class Solver {
         rheology_(rheology), gravity_(gravity),
         repulsion_{params.sound_speed * params.sound_speed, 0.25 * params.dx} {
     P.resize_material_state();
+    if (P.key.size() != P.n_owned()) P.assign_keys();
     for (std::size_t i = 0; i < P.n_material; ++i) {
       P.x_n[i] = P.x[i]; P.v_n[i] = P.v[i]; P.rho_n[i] = P.rho[i];
     }
@@ -70,6 +73,8 @@ class Solver {
 
   void add_image_generator(const ImageGenerator<D>& g) { images_.push_back(g); }
   void add_plane(const DomainPlane<D>& p) { planes_.push_back(p); }
+  // The decomposition over ranks (not owned; it must outlive the solver). Null: serial.
+  void set_partition(Partition<D>* p) { partition_ = p; }
 
   double time() const { return time_; }
   std::int64_t steps() const { return step_; }
@@ -91,8 +96,10 @@ class Solver {
     update_neighbours();          // images of free-slip and periodic planes (the "halo"),
                                   // cell-linked lists when particles moved half the skin
     compute_gradients_stress();   // Eqs. 12-13, 15, 20 (first pass)
-    extrapolate_walls();          // virtual particles from the material (Adami 2012)
     refresh_images();             // second exchange: stress and density gradient
+    partition().exchange(P, HaloStage::first_pass);
+    extrapolate_walls();          // virtual particles from the material (Adami 2012)
+    partition().exchange(P, HaloStage::walls);
     compute_rates();              // Eqs. 9-10 (second pass) and the Eq. 28 sum
     apply_boundary_forces();      // Eq. 21, Coulomb floor
     update_full_step();           // Eqs. 24-26 (ERRATA)
@@ -108,8 +115,10 @@ class Solver {
     rebuild_ = true;
     update_neighbours();
     compute_gradients_stress();
-    extrapolate_walls();
     refresh_images();
+    partition().exchange(P, HaloStage::first_pass);
+    extrapolate_walls();
+    partition().exchange(P, HaloStage::walls);
   }
 
  private:
@@ -148,15 +157,19 @@ class Solver {
         const double half_skin = 0.5 * par_.skin * par_.h;
         rebuild_ = d2 > half_skin * half_skin;
       }
+      rebuild_ = partition().any(rebuild_);  // all ranks rebuild together
       if (!rebuild_) {
         copy_image_fields(/*with_stress=*/false);
+        partition().exchange(P, HaloStage::positions);
         return;
       }
+      partition().migrate(P, static_cast<std::size_t>(step_));
       if (par_.reorder_interval > 0 && step_ - last_sort_ >= par_.reorder_interval) {
         sort_material_by_cell();
         last_sort_ = step_;
       }
       make_images();
+      partition().build_halo(P, list_radius());
       find_neighbours();
       x_build_.assign(P.x.begin(), P.x.begin() + P.n_material);
       rebuild_ = false;
@@ -185,6 +198,7 @@ class Solver {
         P.ghost_source.push_back(static_cast<std::uint32_t>(i));
         P.ghost_transform.push_back(static_cast<std::uint16_t>(s));
         P.x.push_back(xg);
+        P.key.push_back(P.key[i] | s);
       }
     }
     const std::size_t n = P.x.size();
@@ -237,13 +251,13 @@ class Solver {
   void find_neighbours() {
     {
       const double radius = list_radius();
-      grid_.build(P.x, radius);
-      const std::size_t nm = P.n_material, no = P.n_owned();
+      grid_.build(P.x, radius, &P.key);
+      const std::size_t nm = P.n_material, no = P.n_owned(), hw = P.halo_wall_begin;
       nl_.build(grid_, P.x, 0, nm, radius, [](std::size_t, std::size_t) { return true; });
-      // Walls list material and image neighbours only: [0, nm) and [n_owned, n); a wall
-      // with no material in reach is not searched.
+      // Walls list material and image neighbours only: [0, nm) and [n_owned, n) but for the
+      // halo's walls; a wall with no material in reach is not searched.
       if (P.n_wall) {
-        auto material = [nm, no](std::size_t j) { return j < nm || j >= no; };
+        auto material = [nm, no, hw](std::size_t j) { return j < nm || (j >= no && j < hw); };
         grid_.mark(material);
         wall_nl_.build(grid_, P.x, nm, no, radius,
                        [&](std::size_t, std::size_t j) { return material(j); },
@@ -272,7 +286,7 @@ class Solver {
     };
     P.resize_all(P.n_owned());
     permute(P.x); permute(P.v); permute(P.rho); permute(P.p); permute(P.mass);
-    permute(P.sigma); permute(P.grad_rho);
+    permute(P.sigma); permute(P.grad_rho); permute(P.key);
     permute(P.grad_v); permute(P.kernel_sum); permute(P.strain_rate);
     permute(P.x_n); permute(P.v_n); permute(P.rho_n); permute(P.dv); permute(P.drho);
     permute(P.shift); permute(P.id); permute(P.unwrap);
@@ -350,7 +364,7 @@ class Solver {
 #pragma omp parallel for reduction(max : vmax2) schedule(static)
     for (std::size_t i = 0; i < P.n_material; ++i) vmax2 = std::max(vmax2, P.v_n[i].squaredNorm());
     const double vmax_old = v_max_;
-    v_max_ = std::sqrt(vmax2);
+    v_max_ = partition().max(std::sqrt(vmax2));
     if (!par_.shifting) return;
     const double h = par_.h;
     const double scale = -par_.shifting_coefficient * (par_.dt * vmax_old / h) * (4.0 * h * h);
@@ -424,6 +438,11 @@ class Solver {
   void set_period(double period) { period_ = period; }
 
  private:
+  Partition<D>& partition() const {
+    static Partition<D> serial;
+    return partition_ ? *partition_ : serial;
+  }
+  Partition<D>* partition_ = nullptr;
   SolverParameters par_;
   WendlandC2<D> kernel_;
   LinearEos eos_;
