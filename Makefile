@@ -9,6 +9,8 @@ PACKAGES := cmake g++ make pkg-config libopenmpi-dev openmpi-bin libeigen3-dev \
 BUILD ?= build
 JOBS ?= $(shell nproc)
 DEMO_SCENE ?= designs/scenes/column-collapse.toml
+# Open MPI refuses to run as root without --allow-run-as-root.
+MPIRUN := mpirun $(if $(filter 0,$(shell id -u)),--allow-run-as-root,)
 
 deps:
 	@missing=$$(for p in $(PACKAGES); do dpkg-query -W -f='$${Status}\n' $$p 2>/dev/null | grep -q 'install ok installed' || echo $$p; done); \
@@ -39,8 +41,11 @@ demo: build
 
 bench: deps
 	cmake -S . -B build-bench -DCMAKE_BUILD_TYPE=Release -DSPH_NATIVE=ON > /dev/null
-	cmake --build build-bench -j$(JOBS) --target bench
+	cmake --build build-bench -j$(JOBS) --target bench bench_mpi
 	./build-bench/tests/bench/bench
+	OMP_NUM_THREADS=1 $(MPIRUN) -np 1 ./build-bench/tests/bench/bench_mpi
+	OMP_NUM_THREADS=1 $(MPIRUN) -np 2 ./build-bench/tests/bench/bench_mpi
+	OMP_NUM_THREADS=2 $(MPIRUN) -np 1 --bind-to none ./build-bench/tests/bench/bench_mpi
 
 clean:
 	rm -rf $(BUILD) build-bench

@@ -17,11 +17,18 @@ target_include_directories(engine_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_include_directories(engine_io PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
 target_link_libraries(engine_io PUBLIC fmt::fmt PRIVATE ${HDF5_C_LIBRARIES} ${HDF5_LIBRARIES} MPI::MPI_CXX project_warnings)
 
+# Parallel layer: the only code that calls MPI (the communicator); ORB, halo and migration
+# are headers over its interface.
+add_library(engine_parallel STATIC parallel/mpi_communicator.cpp)
+add_library(sph::parallel ALIAS engine_parallel)
+target_include_directories(engine_parallel PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(engine_parallel PUBLIC engine_core fmt::fmt PRIVATE MPI::MPI_CXX project_warnings)
+
 # Simulation driver: scene -> particles and boundaries, time loop, probes.
 add_library(engine_sim STATIC sim/simulation.cpp geometry/tank.cpp)
 add_library(sph::sim ALIAS engine_sim)
 target_include_directories(engine_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(engine_sim PUBLIC engine_core engine_scene engine_io fmt::fmt PRIVATE project_warnings)
+target_link_libraries(engine_sim PUBLIC engine_core engine_scene engine_io engine_parallel fmt::fmt PRIVATE project_warnings)
 
 add_executable(sph app/main.cpp)
-target_link_libraries(sph PRIVATE engine_sim CLI11::CLI11 project_warnings)
+target_link_libraries(sph PRIVATE engine_sim engine_parallel CLI11::CLI11 project_warnings)

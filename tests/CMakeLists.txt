@@ -45,8 +45,8 @@ function(sph_mpi_command out ranks)
   set(${out} ${cmd} PARENT_SCOPE)
 endfunction()
 
-# The engine is launched as `mpirun -np R sph ...` (DESIGN.md). Until it is MPI-parallel
-# (issue 5) each rank runs the whole scene; these check that the launch works here.
+# The engine is launched as `mpirun -np R sph ...` (DESIGN.md); these check that the launch
+# works here (rank 0 prints).
 foreach(ranks 1 3)
   sph_mpi_command(launch ${ranks})
   add_test(NAME MpiLaunch.SphCheck_np${ranks}
@@ -54,3 +54,44 @@ foreach(ranks 1 3)
   set_tests_properties(MpiLaunch.SphCheck_np${ranks} PROPERTIES LABELS mpi
                        PASS_REGULAR_EXPRESSION "particles +400 material")
 endforeach()
+
+# --- MPI suite (issue 5): the same scenes on 1, 2, 3 and 4 ranks must agree.
+add_executable(compare_runs mpi/compare_runs.cpp)
+target_include_directories(compare_runs PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
+target_link_libraries(compare_runs PRIVATE tomlplusplus::tomlplusplus ${HDF5_C_LIBRARIES} ${HDF5_LIBRARIES} MPI::MPI_CXX project_warnings)
+
+# Runs: 200 steps of a 3D granular collapse on R ranks (one thread each); np0 is the serial
+# engine without mpirun. Each comparison needs its run and the serial one (fixtures).
+set(SPH_MPI_RUNS ${CMAKE_CURRENT_BINARY_DIR}/mpi-runs)
+add_test(NAME MpiRun.Collapse3D_serial
+         COMMAND ${CMAKE_COMMAND} -E env OMP_NUM_THREADS=1 $<TARGET_FILE:sph> run
+                 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/collapse-3d.toml --out ${SPH_MPI_RUNS}/collapse-np0 --quiet)
+set_tests_properties(MpiRun.Collapse3D_serial PROPERTIES LABELS mpi FIXTURES_SETUP collapse_np0 TIMEOUT 120)
+foreach(ranks 1 2 3 4)
+  sph_mpi_command(launch ${ranks})
+  add_test(NAME MpiRun.Collapse3D_np${ranks}
+           COMMAND ${CMAKE_COMMAND} -E env OMP_NUM_THREADS=1 ${launch} $<TARGET_FILE:sph> run
+                   ${CMAKE_CURRENT_SOURCE_DIR}/mpi/collapse-3d.toml --out ${SPH_MPI_RUNS}/collapse-np${ranks} --quiet)
+  set_tests_properties(MpiRun.Collapse3D_np${ranks} PROPERTIES LABELS mpi FIXTURES_SETUP collapse_np${ranks}
+                       TIMEOUT 180 PROCESSORS ${ranks})
+  # Positions within 1e-8 m, summary within 1e-6 relative, count and mass identical at every
+  # output (in practice the runs agree to the bit: the sums run in a rank-independent order).
+  add_test(NAME Mpi.Collapse3DMatchesSerial_np${ranks}
+           COMMAND $<TARGET_FILE:compare_runs> ${SPH_MPI_RUNS}/collapse-np0 ${SPH_MPI_RUNS}/collapse-np${ranks} 1e-8 1e-6)
+  set_tests_properties(Mpi.Collapse3DMatchesSerial_np${ranks} PROPERTIES LABELS mpi
+                       FIXTURES_REQUIRED "collapse_np0;collapse_np${ranks}")
+endforeach()
+
+# The decomposition itself (ORB, migration, halo completeness by brute force) at 1-4 ranks.
+add_executable(mpi_tests mpi/test_decomposition.cpp)
+target_link_libraries(mpi_tests PRIVATE engine_parallel engine_sim GTest::gtest project_warnings)
+foreach(ranks 1 2 3 4)
+  sph_mpi_command(launch ${ranks})
+  add_test(NAME Mpi.Decomposition_np${ranks} COMMAND ${launch} $<TARGET_FILE:mpi_tests>)
+  set_tests_properties(Mpi.Decomposition_np${ranks} PROPERTIES LABELS mpi TIMEOUT 120 PROCESSORS ${ranks})
+endforeach()
+
+# make bench, MPI part (launched by the Makefile at 1 and 2 ranks; not a test).
+add_executable(bench_mpi bench/bench_mpi.cpp)
+target_link_libraries(bench_mpi PRIVATE engine_sim engine_parallel project_warnings)
+set_target_properties(bench_mpi PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/bench)

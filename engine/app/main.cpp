@@ -10,10 +10,16 @@
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include "parallel/mpi_communicator.hpp"
 #include "scene/scene.hpp"
 #include "sim/simulation.hpp"
 
 int main(int argc, char** argv) {
+  // Every rank parses the same arguments and scene, so bad input fails on all ranks alike
+  // (rank 0 reports it); anything else that fails on one rank aborts them all.
+  sph::parallel::MpiSession mpi(argc, argv);
+  sph::parallel::Communicator& world = mpi.world();
+  const bool root = world.rank() == 0;
   CLI::App app{"sph: SPH engine for dry granular flow (modified Bingham / Mohr-Coulomb)"};
   app.require_subcommand(1);
   std::string scene_path, out_dir;
@@ -35,34 +41,36 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    if (e.get_exit_code() == 0) return app.exit(e);  // --help
-    std::fprintf(stderr, "sph: %s (see sph --help)\n", e.what());
+    if (e.get_exit_code() == 0) return root ? app.exit(e) : 0;  // --help
+    if (root) std::fprintf(stderr, "sph: %s (see sph --help)\n", e.what());
     return 2;
   }
 
   try {
     const sph::Scene scene = sph::load_scene(scene_path, sets);
     if (check->parsed()) {
-      std::fputs(sph::check_scene(scene).c_str(), stdout);
+      if (root) std::fputs(sph::check_scene(scene).c_str(), stdout);
       return 0;
     }
     sph::RunOptions opt;
     opt.out_dir = out_dir;
     opt.threads = threads;
     opt.quiet = quiet;
-    opt.progress = !quiet && isatty(STDERR_FILENO);
+    opt.progress = !quiet && root && isatty(STDERR_FILENO);
+    opt.comm = &world;
     const sph::RunResult r = sph::run_scene(scene, opt);
     if (r.exit_code == 3) {
-      std::fprintf(stderr, "sph: unstable run: %s\n", r.message.c_str());
+      if (root) std::fprintf(stderr, "sph: unstable run: %s\n", r.message.c_str());
       return 3;
     }
-    if (!quiet) std::fprintf(stderr, "sph: %s, summary in %s/summary.toml\n", r.end_reason.c_str(), out_dir.c_str());
+    if (!quiet && root) std::fprintf(stderr, "sph: %s, summary in %s/summary.toml\n", r.end_reason.c_str(), out_dir.c_str());
     return 0;
   } catch (const sph::InputError& e) {
-    std::fprintf(stderr, "sph: %s\n", e.what());
+    if (root) std::fprintf(stderr, "sph: %s\n", e.what());
     return 2;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "sph: error: %s\n", e.what());
+    std::fprintf(stderr, "sph: error on rank %d: %s\n", world.rank(), e.what());
+    if (world.size() > 1) world.abort(1);
     return 1;
   }
 }

@@ -1,5 +1,6 @@
 #include "sim/simulation.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -12,6 +13,8 @@
 
 #include "core/solver.hpp"
 #include "geometry/tank.hpp"
+#include "parallel/decomposition.hpp"
+#include "parallel/collectives.hpp"
 #include "sim/setup.hpp"
 #include "probes/probes.hpp"
 
@@ -56,23 +59,47 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
   namespace fs = std::filesystem;
   const auto wall_start = Clock::now();
   Domain<D> dom = build_tank<D>(s);
+  // --- parallel: every rank builds the scene, keeps its ORB share; probes reduce over ranks.
+  parallel::SerialCommunicator serial_comm;
+  parallel::Communicator& comm = o.comm ? *o.comm : serial_comm;
+  const bool root = comm.rank() == 0;
+  const std::size_t n_material0 = dom.particles.n_material, n_wall = dom.particles.n_wall;
+  parallel::Decomposition<D> decomposition(comm);
+  decomposition.distribute(dom.particles);
+  // --- end parallel
   // Threads: as asked, or all the cores but for small scenes, where the fork-join cost of the
   // dozen parallel loops per step outweighs the work (measured: README, Performance).
   const std::size_t small_scene = D == 2 ? 4000 : 1500;
   const int threads = o.threads > 0 ? o.threads
-                      : dom.particles.n_material < small_scene ? 1 : omp_get_max_threads();
+                      : n_material0 < small_scene ? 1 : omp_get_max_threads();
   omp_set_num_threads(threads);
   const double dx = s.resolution.dx;
   const Vec<D> gravity = dom.gravity, datum = dom.datum;
   const SolverParameters params = dom.params;
   Solver<D, Rheology> solver = make_solver<D>(std::move(dom), rheology);
+  solver.set_partition(&decomposition);
   const auto& P = solver.P;
+  // Probes over all ranks: sums and maxima of each rank's owned material.
+  auto global_energies = [&]() {
+    Energies<D> e = energies(P, gravity, datum);
+    double v[2] = {e.kinetic, e.potential};
+    comm.sum(v);
+    return Energies<D>{v[0], v[1]};
+  };
+  auto global_mass = [&]() { return parallel::exact_sum(comm, P.mass.data(), P.n_material); };
+  auto global_front = [&]() {
+    const bool any = std::any_of(P.kernel_sum.begin(), P.kernel_sum.begin() + P.n_material,
+                                 [](double w) { return w >= continuum_kernel_sum; });
+    const double f = comm.max(any ? front_position(P, dx) : -1e300);
+    return f > -1e299 ? f : 0.0;
+  };
 
   const bool write = !o.out_dir.empty();
+  const bool write_root = write && root;  // rank 0 writes the run folder
   std::unique_ptr<io::SeriesWriter> series_out;
   std::unique_ptr<io::SnapshotWriter> snapshots;
   std::ofstream log;
-  if (write) {
+  if (write_root) {
     fs::create_directories(o.out_dir);
     io::write_text_file(o.out_dir + "/resolved.toml", to_toml(s));
     log.open(o.out_dir + "/log.txt");
@@ -82,13 +109,17 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
   auto say = [&](const std::string& line) {
     if (log) log << line << '\n' << std::flush;
   };
-  const std::size_t n_material0 = P.n_material, n_wall = P.n_wall;
   say(fmt::format("scene {}: {}D, {} material and {} boundary particles, h = {} m, dt = {} s, "
-                  "{} threads", s.name, D, n_material0, n_wall, params.h, solver.dt(), threads));
+                  "{} ranks x {} threads", s.name, D, n_material0, n_wall, params.h, solver.dt(),
+                  comm.size(), threads));
+  auto say_decomposition = [&]() {
+    for (const auto& line : decomposition.take_log()) say(line);
+  };
 
   solver.evaluate();
-  const double mass0 = total_mass(P);
-  const Energies<D> e0 = energies(P, gravity, datum);
+  say_decomposition();
+  const double mass0 = global_mass();
+  const Energies<D> e0 = global_energies();
   const double energy0 = e0.kinetic + e0.potential;
   double ek_peak = e0.kinetic;
   std::optional<double> rest_since, time_to_rest;
@@ -104,48 +135,45 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
   S.gauge_front_velocity.resize(gauges.size());
 
   // Snapshot: positions and velocities in 3D (x, y, z) for ParaView.
+  // Gathered on rank 0 in id order, so that the file is the same on any number of ranks.
   auto snapshot = [&]() {
-    if (!snapshots) return;
-    const std::size_t n = P.n_material;
-    std::vector<double> pos(3 * n), vel(3 * n), rho(n), p(n), gam(n);
-    for (std::size_t i = 0; i < n; ++i) {
-      for (int a = 0; a < 3; ++a) {
-        const int src = D == 2 ? (a == 0 ? 0 : a == 2 ? 1 : -1) : a;
-        pos[3 * i + a] = src < 0 ? 0.0 : P.x_n[i][src];
-        vel[3 * i + a] = src < 0 ? 0.0 : P.v_n[i][src];
-      }
-      rho[i] = P.rho_n[i];
-      p[i] = solver.eos().pressure(P.rho_n[i]);
-      gam[i] = P.strain_rate[i];
-    }
-    snapshots->write(solver.time(), solver.steps(), {pos, vel, rho, p, gam});
+    if (!write) return;
+    const parallel::SnapshotData g = parallel::gather_snapshot<D>(comm, P, solver.eos());
+    if (snapshots) snapshots->write(solver.time(), solver.steps(), {g.pos, g.vel, g.rho, g.p, g.gam});
   };
 
   auto sample = [&]() {
     const double t = solver.time();
-    const Energies<D> e = energies(P, gravity, datum);
-    const double front = front_position(P, dx);
+    const Energies<D> e = global_energies();
+    const double front = global_front();
+    // Conservation across ranks (tests/mpi): every output has the count and the mass.
+    const double particle_count = static_cast<double>(comm.sum(static_cast<std::int64_t>(P.n_material)));
+    const double mass_now = global_mass();
     S.time.push_back(t);
     S.front_position.push_back(front);
     S.kinetic_energy.push_back(e.kinetic);
     S.potential_energy.push_back(e.potential);
     // Eq. 38, with the initial kinetic energy included for scenes that start moving.
     S.dissipated_energy.push_back(energy0 - e.kinetic - e.potential);
-    S.max_speed.push_back(max_speed(P));
+    S.max_speed.push_back(comm.max(max_speed(P)));
     ek_peak = std::max(ek_peak, e.kinetic);
     const std::size_t k = S.time.size() - 1;
     for (std::size_t g = 0; g < gauges.size(); ++g) {
       GaugeTrack& G = gauges[g];
-      const double depth = gauge_depth(P, G.x, dx);
+      const double depth = comm.max(gauge_depth(P, G.x, dx));
       G.max_depth = std::max(G.max_depth, depth);
       // Mean downslope velocity of the material at the gauge (0 when dry).
       double vsum = 0.0;
-      int cnt = 0;
+      double cnt = 0;
       for (std::size_t i = 0; i < P.n_material; ++i)
         if (P.kernel_sum[i] >= continuum_kernel_sum && std::abs(P.x_n[i][0] - G.x) < dx) {
           vsum += P.v_n[i][0];
           ++cnt;
         }
+      double vc[2] = {vsum, cnt};
+      comm.sum(vc);
+      vsum = vc[0];
+      cnt = vc[1];
       S.gauge_depth[g].push_back(depth);
       S.gauge_front_velocity[g].push_back(cnt ? vsum / cnt : 0.0);
       if (!G.arrival_time && k > 0 && S.front_position[k - 1] < G.x && front >= G.x) {
@@ -162,6 +190,8 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
       series_out->append("potential_energy", e.potential);
       series_out->append("dissipated_energy", S.dissipated_energy.back());
       series_out->append("max_speed", S.max_speed.back());
+      series_out->append("particle_count", particle_count);
+      series_out->append("total_mass", mass_now);
       for (std::size_t g = 0; g < gauges.size(); ++g) {
         series_out->append("gauges/" + gauges[g].name + "/depth", S.gauge_depth[g].back());
         series_out->append("gauges/" + gauges[g].name + "/front_velocity",
@@ -190,6 +220,8 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
   const bool progress = o.progress && !o.quiet;
   while (solver.steps() < n_steps) {
     failure = solver.step();
+    failure = parallel::agree_on_failure(comm, failure);  // every rank stops together
+    say_decomposition();
     if (failure) break;
     const long k = solver.steps();
     const bool last = k == n_steps;
@@ -222,7 +254,7 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
   put("steps", static_cast<std::int64_t>(solver.steps()));
   put("sim_time_s", solver.time());
   put("wall_time_s", wall);
-  put("ranks", std::int64_t{1});
+  put("ranks", static_cast<std::int64_t>(comm.size()));
   put("threads", static_cast<std::int64_t>(threads));
   if (failure) {
     // A blown-up run reports why and where, and no metrics that could pass for results.
@@ -240,10 +272,10 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
     result.end_reason = end_reason;
     put("end_reason", end_reason);
     put("mass_initial_kg", mass0);
-    put("mass_final_kg", total_mass(P));
-    put("particles_removed", solver.removed());
-    put("mass_removed_kg", solver.removed_mass());
-    put("max_wall_penetration_m", solver.max_penetration());
+    put("mass_final_kg", global_mass());
+    put("particles_removed", comm.sum(solver.removed()));
+    put("mass_removed_kg", comm.sum(solver.removed_mass()));
+    put("max_wall_penetration_m", comm.max(solver.max_penetration()));
     put("front_position_m", S.front_position.back());
     for (const GaugeTrack& G : gauges) {
       put("gauge." + G.name + ".max_depth_m", G.max_depth);
@@ -267,7 +299,10 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
     if (time_to_rest) put("time_to_rest_s", *time_to_rest);
     say(fmt::format("finished: {} after {} steps, {:.1f} s wall", end_reason, solver.steps(), wall));
   }
-  if (write) io::write_summary(o.out_dir + "/summary.toml", out);
+  say(fmt::format("ranks: {}, rebalances: {}, communication {:.1f}% of the wall time on rank 0",
+                  comm.size(), decomposition.rebalances(),
+                  100.0 * comm.seconds_communicating() / std::max(wall, 1e-9)));
+  if (write_root) io::write_summary(o.out_dir + "/summary.toml", out);
   return result;
 }
 

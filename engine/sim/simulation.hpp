@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "io/output.hpp"
+#include "parallel/communicator.hpp"
 #include "scene/scene.hpp"
 
 namespace sph {
@@ -15,6 +16,8 @@ struct RunOptions {
   int threads = 0;        // 0: OpenMP's default
   bool quiet = false;
   bool progress = false;  // a progress line on stderr (the CLI turns it on for terminals)
+  // The ranks of the run (not owned); null: one process without MPI.
+  parallel::Communicator* comm = nullptr;
 };
 
 // Time series sampled at run.output_interval (the contents of series.h5).

@@ -1,0 +1,135 @@
+// compare_runs A B POS_TOL REL_TOL: checks that run folder B agrees with run folder A
+// (tests/mpi: the same scene on another number of ranks, or a restarted run).
+//   - particles.h5: the same snapshots, each with the same number of particles, positions
+//     (in id order) within POS_TOL m;
+//   - series.h5: particle_count and total_mass identical at every output;
+//   - summary.toml: every numeric key but the run's own (wall time, ranks, threads) within
+//     REL_TOL relative, every string key equal.
+// Prints each disagreement and exits 1 if there is any.
+#include <hdf5.h>
+
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <toml++/toml.h>
+
+namespace {
+
+int failures = 0;
+void fail(const std::string& what) {
+  std::printf("MISMATCH %s\n", what.c_str());
+  ++failures;
+}
+
+std::vector<double> read(hid_t file, const std::string& path, std::vector<hsize_t>* dims = nullptr) {
+  std::vector<double> out;
+  if (H5Lexists(file, path.c_str(), H5P_DEFAULT) <= 0) return out;
+  const hid_t d = H5Dopen2(file, path.c_str(), H5P_DEFAULT);
+  const hid_t s = H5Dget_space(d);
+  const int rank = H5Sget_simple_extent_ndims(s);
+  std::vector<hsize_t> dd(rank);
+  H5Sget_simple_extent_dims(s, dd.data(), nullptr);
+  hsize_t n = 1;
+  for (auto x : dd) n *= x;
+  out.resize(n);
+  if (n) H5Dread(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data());
+  H5Sclose(s);
+  H5Dclose(d);
+  if (dims) *dims = dd;
+  return out;
+}
+
+std::vector<std::string> snapshot_groups(hid_t file) {
+  std::vector<std::string> names;
+  H5Literate(file, H5_INDEX_NAME, H5_ITER_INC, nullptr,
+              [](hid_t, const char* name, const H5L_info_t*, void* op) -> herr_t {
+                if (std::string(name).rfind("step_", 0) == 0) static_cast<std::vector<std::string>*>(op)->push_back(name);
+                return 0;
+              },
+              &names);
+  return names;
+}
+
+void flatten(const toml::table& t, const std::string& prefix, std::map<std::string, toml::node_view<const toml::node>>& out) {
+  for (const auto& [k, v] : t) {
+    const std::string key = prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
+    if (const auto* sub = v.as_table()) flatten(*sub, key, out);
+    else out.emplace(key, toml::node_view<const toml::node>(v));
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc != 5) {
+    std::fprintf(stderr, "usage: compare_runs A B POS_TOL REL_TOL\n");
+    return 2;
+  }
+  const std::string a = argv[1], b = argv[2];
+  const double pos_tol = std::stod(argv[3]), rel_tol = std::stod(argv[4]);
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+
+  // Snapshots.
+  const hid_t fa = H5Fopen((a + "/particles.h5").c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  const hid_t fb = H5Fopen((b + "/particles.h5").c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  if (fa < 0 || fb < 0) { fail("particles.h5 missing"); return 1; }
+  const auto ga = snapshot_groups(fa), gb = snapshot_groups(fb);
+  if (ga != gb) fail("snapshot groups differ: " + std::to_string(ga.size()) + " vs " + std::to_string(gb.size()));
+  if (ga.empty()) fail("no snapshots");
+  double worst = 0.0;
+  for (const auto& g : ga) {
+    const auto xa = read(fa, g + "/position"), xb = read(fb, g + "/position");
+    if (xa.size() != xb.size()) { fail(g + ": " + std::to_string(xa.size() / 3) + " vs " + std::to_string(xb.size() / 3) + " particles"); continue; }
+    for (std::size_t k = 0; k < xa.size(); ++k) worst = std::max(worst, std::abs(xa[k] - xb[k]));
+  }
+  std::printf("snapshots: %zu, largest position difference %.3e m (tolerance %.1e)\n", ga.size(), worst, pos_tol);
+  if (!(worst <= pos_tol)) fail("positions differ by " + std::to_string(worst) + " m");
+  H5Fclose(fa);
+  H5Fclose(fb);
+
+  // Series: particle count and mass at every output.
+  const hid_t sa = H5Fopen((a + "/series.h5").c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  const hid_t sb = H5Fopen((b + "/series.h5").c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  if (sa < 0 || sb < 0) { fail("series.h5 missing"); return 1; }
+  for (const char* name : {"particle_count", "total_mass"}) {
+    const auto va = read(sa, name), vb = read(sb, name);
+    if (va.empty()) fail(std::string(name) + " missing");
+    if (va != vb) fail(std::string(name) + " differs at some output");
+    else std::printf("%s: identical at all %zu outputs\n", name, va.size());
+  }
+  H5Fclose(sa);
+  H5Fclose(sb);
+
+  // Summary.
+  std::map<std::string, toml::node_view<const toml::node>> ka, kb;
+  const toml::table ta = toml::parse_file(a + "/summary.toml"), tb = toml::parse_file(b + "/summary.toml");
+  flatten(ta, "", ka);
+  flatten(tb, "", kb);
+  int compared = 0;
+  double worst_rel = 0.0;
+  for (const auto& [k, va] : ka) {
+    if (k == "wall_time_s" || k == "ranks" || k == "threads") continue;
+    auto it = kb.find(k);
+    if (it == kb.end()) { fail("summary key " + k + " missing in B"); continue; }
+    const auto vb = it->second;
+    if (va.is_string()) {
+      if (va.value<std::string>() != vb.value<std::string>()) fail("summary " + k + " differs");
+      continue;
+    }
+    const auto da = va.value<double>(), db = vb.value<double>();
+    if (!da || !db) continue;
+    const double scale = std::max(std::abs(*da), std::abs(*db));
+    const double rel = scale > 0 ? std::abs(*da - *db) / scale : 0.0;
+    worst_rel = std::max(worst_rel, rel);
+    ++compared;
+    if (!(rel <= rel_tol)) fail("summary " + k + ": " + std::to_string(*da) + " vs " + std::to_string(*db));
+  }
+  for (const auto& [k, v] : kb)
+    if (!ka.count(k)) fail("summary key " + k + " missing in A");
+  std::printf("summary: %d numeric keys, largest relative difference %.3e (tolerance %.1e)\n", compared, worst_rel, rel_tol);
+  std::printf("%s\n", failures ? "FAIL" : "OK");
+  return failures ? 1 : 0;
+}
