@@ -106,10 +106,18 @@ Handle checked(hid_t id, Handle::Closer close, const Where& where, std::string_v
   return Handle(id, close);
 }
 
-// File access properties. Serial (sec2) access for now; the MPI-IO driver
-// (H5Pset_fapl_mpio) goes here when the writers become collective.
-Handle file_access(const Where& where) {
+// File access properties: serial (sec2) access, or the MPI-IO driver over the ranks of
+// `mpi_comm` (an MPI_Comm*, handed over by the parallel layer) for collective files.
+Handle file_access(const Where& where, const void* mpi_comm = nullptr) {
   Handle fapl = checked(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, where, "H5Pcreate(file access)");
+  if (mpi_comm) {
+#ifdef H5_HAVE_PARALLEL
+    check(H5Pset_fapl_mpio(fapl.get(), *static_cast<const MPI_Comm*>(mpi_comm), MPI_INFO_NULL), where,
+          "H5Pset_fapl_mpio");
+#else
+    throw std::runtime_error(fmt::format("'{}': this HDF5 has no parallel (MPI-IO) support", where.file));
+#endif
+  }
   // 1.8 object headers: allows attributes larger than 64 KiB (dense attribute storage).
   check(H5Pset_libver_bounds(fapl.get(), H5F_LIBVER_V18, H5F_LIBVER_V110), where,
         "H5Pset_libver_bounds");
@@ -365,7 +373,10 @@ struct SnapshotWriter::Impl {
   Handle file;
   Handle connectivity;
   hsize_t connectivity_size = 0;
-  hid_t dxpl = H5P_DEFAULT;  // data transfer properties (collective I/O later)
+  hid_t dxpl = H5P_DEFAULT;  // data transfer properties
+  Handle collective_dxpl;    // collective MPI-IO transfers (parallel files)
+  bool parallel = false;
+  int rank = 0;
   std::vector<Snapshot> snapshots;
   std::set<std::int64_t> steps;
 
@@ -403,10 +414,11 @@ void SnapshotWriter::Impl::grow_connectivity(hsize_t n) {
         where, "H5Sselect_hyperslab");
   Handle mem_space = checked(H5Screate_simple(1, count, nullptr), H5Sclose, where,
                              "H5Screate_simple");
+  connectivity_size = n;
+  if (parallel && rank != 0) return;  // the extent is collective; rank 0 writes the values
   check(H5Dwrite(connectivity.get(), H5T_NATIVE_INT64, mem_space.get(), file_space.get(), dxpl,
                  ids.data()),
         where, "H5Dwrite");
-  connectivity_size = n;
 }
 
 std::string SnapshotWriter::Impl::xdmf() const {
@@ -466,7 +478,10 @@ std::string SnapshotWriter::Impl::xdmf() const {
   return out;
 }
 
-SnapshotWriter::SnapshotWriter(const std::string& dir) : impl_(std::make_unique<Impl>()) {
+SnapshotWriter::SnapshotWriter(const std::string& dir, const void* mpi_comm, int rank)
+    : impl_(std::make_unique<Impl>()) {
+  impl_->parallel = mpi_comm != nullptr;
+  impl_->rank = rank;
   silence_hdf5();
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
@@ -483,14 +498,90 @@ SnapshotWriter::SnapshotWriter(const std::string& dir) : impl_(std::make_unique<
     throw std::runtime_error(
         fmt::format("cannot remove old '{}': {}", impl_->xdmf_path, ec.message()));
   }
-  Handle fapl = file_access(Where{impl_->h5_path, "/"});
+  Handle fapl = file_access(Where{impl_->h5_path, "/"}, mpi_comm);
   impl_->file = create_file(impl_->h5_path, fapl.get());
+#ifdef H5_HAVE_PARALLEL
+  if (impl_->parallel) {
+    const Where where{impl_->h5_path, "/"};
+    impl_->collective_dxpl = checked(H5Pcreate(H5P_DATASET_XFER), H5Pclose, where, "H5Pcreate(xfer)");
+    check(H5Pset_dxpl_mpio(impl_->collective_dxpl.get(), H5FD_MPIO_COLLECTIVE), where, "H5Pset_dxpl_mpio");
+  }
+#endif
   impl_->grow_connectivity(0);
 }
 
 SnapshotWriter::~SnapshotWriter() {
   impl_->connectivity.reset();
+  impl_->collective_dxpl.reset();
   impl_->file.reset();
+}
+
+namespace {
+// Rows [offset, offset + n) of a (total x cols) dataset, written collectively by every rank.
+void write_rows(hid_t parent, const std::string& name, hid_t file_type, hid_t mem_type, const void* data,
+                hsize_t total, hsize_t cols, hsize_t offset, hsize_t n, hid_t dxpl, const Where& where) {
+  const hsize_t dims[2] = {total, cols};
+  const int rank = cols == 1 ? 1 : 2;
+  Handle space = checked(H5Screate_simple(rank, dims, nullptr), H5Sclose, where, "H5Screate_simple");
+  Handle dset = checked(H5Dcreate2(parent, name.c_str(), file_type, space.get(), H5P_DEFAULT, H5P_DEFAULT,
+                                   H5P_DEFAULT),
+                        H5Dclose, where, "H5Dcreate2");
+  const hsize_t start[2] = {offset, 0}, count[2] = {n, cols};
+  if (n > 0) {
+    check(H5Sselect_hyperslab(space.get(), H5S_SELECT_SET, start, nullptr, count, nullptr), where,
+          "H5Sselect_hyperslab");
+  } else {
+    check(H5Sselect_none(space.get()), where, "H5Sselect_none");
+  }
+  const hsize_t mem_dims[1] = {n * cols};
+  Handle mem = checked(H5Screate_simple(1, mem_dims, nullptr), H5Sclose, where, "H5Screate_simple");
+  if (n == 0) check(H5Sselect_none(mem.get()), where, "H5Sselect_none");
+  check(H5Dwrite(dset.get(), mem_type, mem.get(), space.get(), dxpl, data), where, "H5Dwrite");
+  dset.close(where, "H5Dclose");
+}
+}  // namespace
+
+void SnapshotWriter::write_collective(double time, std::int64_t step, const ParticleFields& fields,
+                                      std::span<const std::int64_t> ids, std::uint64_t offset,
+                                      std::uint64_t total) {
+  if (!impl_->parallel) {
+    throw std::logic_error("SnapshotWriter::write_collective on a serial file");
+  }
+  const std::string& path = impl_->h5_path;
+  const std::size_t n = ids.size();
+  if (fields.position.size() != 3 * n || fields.velocity.size() != 3 * n || fields.density.size() != n ||
+      fields.pressure.size() != n || fields.strain_rate.size() != n || offset + n > total) {
+    throw std::invalid_argument(fmt::format("collective snapshot in '{}': fields do not match {} ids", path, n));
+  }
+  const std::string group = fmt::format("step_{:09d}", step);
+  if (step < 0 || !std::isfinite(time) || impl_->steps.contains(step)) {
+    throw std::invalid_argument(fmt::format("collective snapshot '{}' in '{}': bad or repeated step or time", group, path));
+  }
+  const std::string object = "/" + group;
+  const Where where{path, object};
+  // Metadata calls are collective: every rank makes them with the same arguments.
+  Handle g = checked(H5Gcreate2(impl_->file.get(), group.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+                     H5Gclose, where, "H5Gcreate2");
+  const hid_t dxpl = impl_->collective_dxpl.get();
+  const auto field = [&](const char* name, hsize_t cols, std::span<const double> values) {
+    write_rows(g.get(), name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, values.data(), total, cols, offset, n, dxpl,
+               Where{path, object + "/" + name});
+  };
+  field("position", 3, fields.position);
+  field("velocity", 3, fields.velocity);
+  field("density", 1, fields.density);
+  field("pressure", 1, fields.pressure);
+  field("strain_rate", 1, fields.strain_rate);
+  write_rows(g.get(), "id", H5T_STD_I64LE, H5T_NATIVE_INT64, ids.data(), total, 1, offset, n, dxpl,
+             Where{path, object + "/id"});
+  impl_->grow_connectivity(total);
+  write_attribute(g.get(), "time", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, &time, 1, true, where);
+  write_attribute(g.get(), "step", H5T_STD_I64LE, H5T_NATIVE_INT64, &step, 1, true, where);
+  g.close(where, "H5Gclose");
+  check(H5Fflush(impl_->file.get(), H5F_SCOPE_GLOBAL), where, "H5Fflush");
+  impl_->snapshots.push_back({time, group, static_cast<std::size_t>(total)});
+  impl_->steps.insert(step);
+  if (impl_->rank == 0) write_text_file(impl_->xdmf_path, impl_->xdmf());
 }
 
 void SnapshotWriter::write(double time, std::int64_t step, const ParticleFields& fields) {

@@ -48,14 +48,22 @@ struct ParticleFields {
   std::span<const double> strain_rate;  // n, |gamma_dot| = sqrt(1/2 gamma:gamma)
 };
 
+//
+// Parallel runs open the file collectively (parallel HDF5, MPI-IO driver): every rank of the
+// communicator constructs the writer with `mpi_comm` (a pointer to the MPI_Comm, from the
+// parallel layer) and calls write_collective with its own particles, rows
+// [offset, offset + n) of `total`; an `id` dataset (int64) says which particle each row is.
+// Rank 0 writes the XDMF file.
 class SnapshotWriter {
  public:
-  explicit SnapshotWriter(const std::string& dir);  // writes DIR/particles.h5, DIR/particles.xdmf
+  explicit SnapshotWriter(const std::string& dir, const void* mpi_comm = nullptr, int rank = 0);
   ~SnapshotWriter();
   SnapshotWriter(const SnapshotWriter&) = delete;
   SnapshotWriter& operator=(const SnapshotWriter&) = delete;
 
   void write(double time, std::int64_t step, const ParticleFields& fields);
+  void write_collective(double time, std::int64_t step, const ParticleFields& fields,
+                        std::span<const std::int64_t> ids, std::uint64_t offset, std::uint64_t total);
 
  private:
   struct Impl;

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <numeric>
 #include <optional>
+#include <utility>
 #include <vector>
 
 #include "core/eos.hpp"
@@ -17,29 +18,46 @@
 
 namespace sph::parallel {
 
-// particles.h5 fields in 3D layout (x, y, z; 2D runs have y = 0), sorted by particle id.
+// particles.h5 fields in 3D layout (x, y, z; 2D runs have y = 0), with the particle ids.
 struct SnapshotData {
+  std::vector<std::int64_t> id;
   std::vector<double> pos, vel, rho, p, gam;
 };
 
+// This rank's particles, in its own order (for collective writes).
+template <int D>
+SnapshotData local_snapshot(const Particles<D>& P, const LinearEos& eos) {
+  SnapshotData out;
+  const std::size_t n = P.n_material;
+  out.id.assign(P.id.begin(), P.id.begin() + n);
+  out.pos.resize(3 * n); out.vel.resize(3 * n); out.rho.resize(n); out.p.resize(n); out.gam.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    for (int a = 0; a < 3; ++a) {
+      const int src = D == 2 ? (a == 0 ? 0 : a == 2 ? 1 : -1) : a;
+      out.pos[3 * i + a] = src < 0 ? 0.0 : P.x_n[i][src];
+      out.vel[3 * i + a] = src < 0 ? 0.0 : P.v_n[i][src];
+    }
+    out.rho[i] = P.rho_n[i];
+    out.p[i] = eos.pressure(P.rho_n[i]);
+    out.gam[i] = P.strain_rate[i];
+  }
+  return out;
+}
+
+// Every rank's particles on rank 0, sorted by id (empty elsewhere).
 template <int D>
 SnapshotData gather_snapshot(Communicator& comm, const Particles<D>& P, const LinearEos& eos) {
   constexpr int W = 10;  // id, x(3), v(3), rho, p, |gamma_dot|
+  const SnapshotData l = local_snapshot<D>(P, eos);
   std::vector<double> mine;
-  mine.reserve(W * P.n_material);
-  for (std::size_t i = 0; i < P.n_material; ++i) {
-    pack(mine, P.id[i]);
-    for (int a = 0; a < 3; ++a) {
-      const int src = D == 2 ? (a == 0 ? 0 : a == 2 ? 1 : -1) : a;
-      mine.push_back(src < 0 ? 0.0 : P.x_n[i][src]);
-    }
-    for (int a = 0; a < 3; ++a) {
-      const int src = D == 2 ? (a == 0 ? 0 : a == 2 ? 1 : -1) : a;
-      mine.push_back(src < 0 ? 0.0 : P.v_n[i][src]);
-    }
-    mine.push_back(P.rho_n[i]);
-    mine.push_back(eos.pressure(P.rho_n[i]));
-    mine.push_back(P.strain_rate[i]);
+  mine.reserve(W * l.id.size());
+  for (std::size_t i = 0; i < l.id.size(); ++i) {
+    pack(mine, l.id[i]);
+    mine.insert(mine.end(), &l.pos[3 * i], &l.pos[3 * i] + 3);
+    mine.insert(mine.end(), &l.vel[3 * i], &l.vel[3 * i] + 3);
+    mine.push_back(l.rho[i]);
+    mine.push_back(l.p[i]);
+    mine.push_back(l.gam[i]);
   }
   const std::vector<double> all = comm.gather(mine, 0);
   SnapshotData out;
@@ -50,9 +68,9 @@ SnapshotData gather_snapshot(Communicator& comm, const Particles<D>& P, const Li
   std::vector<std::size_t> order(n);
   std::iota(order.begin(), order.end(), 0);
   std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return id[a] < id[b]; });
-  out.pos.reserve(3 * n); out.vel.reserve(3 * n); out.rho.reserve(n); out.p.reserve(n); out.gam.reserve(n);
   for (std::size_t k : order) {
     const double* r = &all[W * k];
+    out.id.push_back(id[k]);
     out.pos.insert(out.pos.end(), r + 1, r + 4);
     out.vel.insert(out.vel.end(), r + 4, r + 7);
     out.rho.push_back(r[7]);
@@ -60,6 +78,19 @@ SnapshotData gather_snapshot(Communicator& comm, const Particles<D>& P, const Li
     out.gam.push_back(r[9]);
   }
   return out;
+}
+
+// This rank's first row and the total, for rows written in rank order (collective).
+inline std::pair<std::uint64_t, std::uint64_t> rows_of_rank(Communicator& comm, std::size_t n) {
+  std::vector<double> counts(comm.size(), 0.0);
+  counts[comm.rank()] = static_cast<double>(n);
+  comm.sum(counts);
+  double before = 0.0, total = 0.0;
+  for (int r = 0; r < comm.size(); ++r) {
+    if (r < comm.rank()) before += counts[r];
+    total += counts[r];
+  }
+  return {static_cast<std::uint64_t>(before), static_cast<std::uint64_t>(total)};
 }
 
 // The sum of every rank's values, the same bits on any number of ranks and in any order:

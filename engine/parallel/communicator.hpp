@@ -32,6 +32,9 @@ class Communicator {
   virtual std::vector<double> gather(const std::vector<double>& mine, int root) = 0;
   virtual void broadcast(std::vector<double>& data, int root) = 0;
   [[noreturn]] virtual void abort(int code) = 0;
+  // The MPI_Comm behind this communicator (as const MPI_Comm*), for parallel HDF5 in the I/O
+  // layer; null for the serial stand-in.
+  virtual const void* native_handle() const { return nullptr; }
 
   double seconds_communicating() const { return comm_seconds_; }
 

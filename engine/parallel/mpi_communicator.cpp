@@ -89,6 +89,8 @@ class MpiCommunicator final : public Communicator {
     MPI_Bcast(data.data(), static_cast<int>(n), MPI_DOUBLE, root, comm_);
   }
 
+  const void* native_handle() const override { return &comm_; }
+
   [[noreturn]] void abort(int code) override {
     MPI_Abort(comm_, code);
     std::exit(code);

@@ -104,8 +104,11 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
     io::write_text_file(o.out_dir + "/resolved.toml", to_toml(s));
     log.open(o.out_dir + "/log.txt");
     series_out = std::make_unique<io::SeriesWriter>(o.out_dir + "/series.h5");
-    snapshots = std::make_unique<io::SnapshotWriter>(o.out_dir);
   }
+  if (write && comm.size() > 1)  // particles.h5 is opened by all ranks together
+    snapshots = std::make_unique<io::SnapshotWriter>(o.out_dir, comm.native_handle(), comm.rank());
+  else if (write_root)
+    snapshots = std::make_unique<io::SnapshotWriter>(o.out_dir);
   auto say = [&](const std::string& line) {
     if (log) log << line << '\n' << std::flush;
   };
@@ -135,11 +138,18 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
   S.gauge_front_velocity.resize(gauges.size());
 
   // Snapshot: positions and velocities in 3D (x, y, z) for ParaView.
-  // Gathered on rank 0 in id order, so that the file is the same on any number of ranks.
+  // One rank: in id order. More: every rank writes its rows collectively (parallel HDF5).
   auto snapshot = [&]() {
-    if (!write) return;
-    const parallel::SnapshotData g = parallel::gather_snapshot<D>(comm, P, solver.eos());
-    if (snapshots) snapshots->write(solver.time(), solver.steps(), {g.pos, g.vel, g.rho, g.p, g.gam});
+    if (!snapshots) return;
+    if (comm.size() == 1) {
+      const parallel::SnapshotData g = parallel::gather_snapshot<D>(comm, P, solver.eos());
+      snapshots->write(solver.time(), solver.steps(), {g.pos, g.vel, g.rho, g.p, g.gam});
+      return;
+    }
+    const parallel::SnapshotData l = parallel::local_snapshot<D>(P, solver.eos());
+    const auto [offset, total] = parallel::rows_of_rank(comm, l.id.size());
+    snapshots->write_collective(solver.time(), solver.steps(), {l.pos, l.vel, l.rho, l.p, l.gam}, l.id,
+                                offset, total);
   };
 
   auto sample = [&]() {

@@ -1,15 +1,18 @@
 // compare_runs A B POS_TOL REL_TOL: checks that run folder B agrees with run folder A
 // (tests/mpi: the same scene on another number of ranks, or a restarted run).
 //   - particles.h5: the same snapshots, each with the same number of particles, positions
-//     (in id order) within POS_TOL m;
+//     (matched by particle id) within POS_TOL m;
 //   - series.h5: particle_count and total_mass identical at every output;
 //   - summary.toml: every numeric key but the run's own (wall time, ranks, threads) within
 //     REL_TOL relative, every string key equal.
 // Prints each disagreement and exits 1 if there is any.
 #include <hdf5.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
+#include <iterator>
 #include <map>
 #include <string>
 #include <vector>
@@ -42,6 +45,18 @@ std::vector<double> read(hid_t file, const std::string& path, std::vector<hsize_
   return out;
 }
 
+std::vector<std::int64_t> read_int64(hid_t file, const std::string& path) {
+  std::vector<std::int64_t> out;
+  if (H5Lexists(file, path.c_str(), H5P_DEFAULT) <= 0) return out;
+  const hid_t d = H5Dopen2(file, path.c_str(), H5P_DEFAULT);
+  const hid_t s = H5Dget_space(d);
+  out.resize(H5Sget_simple_extent_npoints(s));
+  if (!out.empty()) H5Dread(d, H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data());
+  H5Sclose(s);
+  H5Dclose(d);
+  return out;
+}
+
 std::vector<std::string> snapshot_groups(hid_t file) {
   std::vector<std::string> names;
   H5Literate(file, H5_INDEX_NAME, H5_ITER_INC, nullptr,
@@ -51,6 +66,24 @@ std::vector<std::string> snapshot_groups(hid_t file) {
               },
               &names);
   return names;
+}
+
+// Rows of a snapshot field in id order: collective (multi-rank) files list their rows in rank
+// order with an `id` dataset; one-rank files are in id order already.
+std::vector<double> by_id(hid_t file, const std::string& group, const std::string& field, std::size_t cols) {
+  const auto v = read(file, group + "/" + field);
+  const auto ids = read_int64(file, group + "/id");
+  if (ids.empty()) return v;
+  if (ids.size() * cols != v.size()) { fail(group + ": id and " + field + " sizes differ"); return v; }
+  std::vector<std::size_t> order(ids.size());
+  for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return ids[a] < ids[b]; });
+  std::vector<double> out;
+  out.reserve(v.size());
+  for (std::size_t k : order) out.insert(out.end(), v.begin() + k * cols, v.begin() + (k + 1) * cols);
+  for (std::size_t k = 1; k < order.size(); ++k)
+    if (ids[order[k]] == ids[order[k - 1]]) fail(group + ": particle id " + std::to_string(ids[order[k]]) + " twice");
+  return out;
 }
 
 void flatten(const toml::table& t, const std::string& prefix, std::map<std::string, toml::node_view<const toml::node>>& out) {
@@ -81,7 +114,7 @@ int main(int argc, char** argv) {
   if (ga.empty()) fail("no snapshots");
   double worst = 0.0;
   for (const auto& g : ga) {
-    const auto xa = read(fa, g + "/position"), xb = read(fb, g + "/position");
+    const auto xa = by_id(fa, g, "position", 3), xb = by_id(fb, g, "position", 3);
     if (xa.size() != xb.size()) { fail(g + ": " + std::to_string(xa.size() / 3) + " vs " + std::to_string(xb.size() / 3) + " particles"); continue; }
     for (std::size_t k = 0; k < xa.size(); ++k) worst = std::max(worst, std::abs(xa[k] - xb[k]));
   }
@@ -89,6 +122,14 @@ int main(int argc, char** argv) {
   if (!(worst <= pos_tol)) fail("positions differ by " + std::to_string(worst) + " m");
   H5Fclose(fa);
   H5Fclose(fb);
+  // particles.xdmf points at every snapshot of particles.h5.
+  for (const std::string& dir : {a, b}) {
+    std::ifstream in(dir + "/particles.xdmf");
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    std::size_t grids = 0;
+    for (std::size_t p = text.find("GridType=\"Uniform\""); p != std::string::npos; p = text.find("GridType=\"Uniform\"", p + 1)) ++grids;
+    if (grids != ga.size()) fail(dir + "/particles.xdmf has " + std::to_string(grids) + " grids for " + std::to_string(ga.size()) + " snapshots");
+  }
 
   // Series: particle count and mass at every output.
   const hid_t sa = H5Fopen((a + "/series.h5").c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
