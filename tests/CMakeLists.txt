@@ -95,3 +95,35 @@ endforeach()
 add_executable(bench_mpi bench/bench_mpi.cpp)
 target_link_libraries(bench_mpi PRIVATE engine_sim engine_parallel project_warnings)
 set_target_properties(bench_mpi PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/bench)
+
+# Rebalancing happens (the thrown block unbalances the boxes) and brings the imbalance under 10%.
+# Not at 3 ranks: this scene's lattice planes of 100 particles stop the ORB at 10.6% there
+# (README, MPI).
+foreach(ranks 4)
+  add_test(NAME Mpi.RebalancesBelowTenPercent_np${ranks}
+           COMMAND ${CMAKE_COMMAND} -DLOG=${SPH_MPI_RUNS}/collapse-np${ranks}/log.txt
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/mpi/check_rebalance.cmake)
+  set_tests_properties(Mpi.RebalancesBelowTenPercent_np${ranks} PROPERTIES LABELS mpi
+                       FIXTURES_REQUIRED collapse_np${ranks})
+endforeach()
+
+# Periodic ends and open walls across rank boundaries (2D, 1 000 steps each): serial, 2 and 3
+# ranks agree as the collapse does.
+foreach(scene incline-periodic open-walls)
+  add_test(NAME MpiRun.${scene}_serial
+           COMMAND ${CMAKE_COMMAND} -E env OMP_NUM_THREADS=1 $<TARGET_FILE:sph> run
+                   ${CMAKE_CURRENT_SOURCE_DIR}/mpi/${scene}.toml --out ${SPH_MPI_RUNS}/${scene}-np0 --quiet)
+  set_tests_properties(MpiRun.${scene}_serial PROPERTIES LABELS mpi FIXTURES_SETUP ${scene}_np0 TIMEOUT 120)
+  foreach(ranks 2 3)
+    sph_mpi_command(launch ${ranks})
+    add_test(NAME MpiRun.${scene}_np${ranks}
+             COMMAND ${CMAKE_COMMAND} -E env OMP_NUM_THREADS=1 ${launch} $<TARGET_FILE:sph> run
+                     ${CMAKE_CURRENT_SOURCE_DIR}/mpi/${scene}.toml --out ${SPH_MPI_RUNS}/${scene}-np${ranks} --quiet)
+    set_tests_properties(MpiRun.${scene}_np${ranks} PROPERTIES LABELS mpi FIXTURES_SETUP ${scene}_np${ranks}
+                         TIMEOUT 180 PROCESSORS ${ranks})
+    add_test(NAME Mpi.${scene}MatchesSerial_np${ranks}
+             COMMAND $<TARGET_FILE:compare_runs> ${SPH_MPI_RUNS}/${scene}-np0 ${SPH_MPI_RUNS}/${scene}-np${ranks} 1e-8 1e-6)
+    set_tests_properties(Mpi.${scene}MatchesSerial_np${ranks} PROPERTIES LABELS mpi
+                         FIXTURES_REQUIRED "${scene}_np0;${scene}_np${ranks}")
+  endforeach()
+endforeach()

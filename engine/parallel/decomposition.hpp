@@ -54,8 +54,9 @@ class Decomposition final : public Partition<D> {
     if (P.key.size() != P.n_owned()) P.assign_keys();
     cut(P, /*stride=*/comm_.size(), /*offset=*/comm_.rank());
     redistribute(P, /*material_state=*/false, /*all_local=*/true);
+    last_imbalance_ = imbalance(P);
     log_.push_back(fmt::format("decomposition: ORB over {} ranks, imbalance {:.1f}%", comm_.size(),
-                               100.0 * imbalance(P)));
+                               100.0 * last_imbalance_));
   }
 
   bool any(bool local) override { return comm_.any(local); }
@@ -65,7 +66,9 @@ class Decomposition final : public Partition<D> {
     if (comm_.size() == 1) return;
     const double before = imbalance_after_migration(P);
     bool rebalanced = false;
-    if (before > opt_.rebalance_threshold) {
+    // Over the threshold, and clearly worse than the last cut could do (lattice planes can
+    // keep a small scene above it: then cutting again at every rebuild would gain nothing).
+    if (before > std::max(opt_.rebalance_threshold, last_imbalance_ + 0.5 * opt_.rebalance_threshold)) {
       cut(P, 1, 0);
       rebalanced = true;
     }

@@ -1,0 +1,16 @@
+# cmake -DLOG=DIR/log.txt -P check_rebalance.cmake: the run rebalanced at least once, and
+# every rebalance left the imbalance below 10% (the log line of each one says so).
+file(STRINGS ${LOG} lines REGEX "rebalanced \\(ORB\\)")
+list(LENGTH lines n)
+if(n EQUAL 0)
+  message(FATAL_ERROR "no rebalance in ${LOG}")
+endif()
+foreach(line IN LISTS lines)
+  if(NOT line MATCHES "rebalanced \\(ORB\\): ([0-9.]+)%")
+    message(FATAL_ERROR "unreadable line: ${line}")
+  endif()
+  if(CMAKE_MATCH_1 GREATER_EQUAL 10)
+    message(FATAL_ERROR "imbalance ${CMAKE_MATCH_1}% after a rebalance: ${line}")
+  endif()
+endforeach()
+message(STATUS "${n} rebalances, each below 10% after")
