@@ -97,9 +97,8 @@ target_link_libraries(bench_mpi PRIVATE engine_sim engine_parallel project_warni
 set_target_properties(bench_mpi PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/bench)
 
 # Rebalancing happens (the thrown block unbalances the boxes) and brings the imbalance under 10%.
-# Not at 3 ranks: this scene's lattice planes of 100 particles stop the ORB at 10.6% there
-# (README, MPI).
-foreach(ranks 4)
+# (At 3 ranks the initial cut of this lattice scene is 10.6%: README, "Running on many ranks".)
+foreach(ranks 3 4)
   add_test(NAME Mpi.RebalancesBelowTenPercent_np${ranks}
            COMMAND ${CMAKE_COMMAND} -DLOG=${SPH_MPI_RUNS}/collapse-np${ranks}/log.txt
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/mpi/check_rebalance.cmake)
