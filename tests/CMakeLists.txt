@@ -126,3 +126,17 @@ foreach(scene incline-periodic open-walls)
                          FIXTURES_REQUIRED "${scene}_np0;${scene}_np${ranks}")
   endforeach()
 endforeach()
+
+# Hybrid: 2 ranks x 2 threads give the serial run's results too (passive OpenMP waits: four
+# threads share two cores here).
+sph_mpi_command(launch 2)
+add_test(NAME MpiRun.Collapse3D_np2_threads2
+         COMMAND ${CMAKE_COMMAND} -E env OMP_WAIT_POLICY=passive
+                 ${launch} --bind-to none $<TARGET_FILE:sph> run ${CMAKE_CURRENT_SOURCE_DIR}/mpi/collapse-3d.toml
+                 --out ${SPH_MPI_RUNS}/collapse-np2-t2 --threads 2 --quiet)
+set_tests_properties(MpiRun.Collapse3D_np2_threads2 PROPERTIES LABELS mpi FIXTURES_SETUP collapse_np2_t2
+                     TIMEOUT 180 PROCESSORS 2)
+add_test(NAME Mpi.Collapse3DHybridMatchesSerial_np2_threads2
+         COMMAND $<TARGET_FILE:compare_runs> ${SPH_MPI_RUNS}/collapse-np0 ${SPH_MPI_RUNS}/collapse-np2-t2 1e-8 1e-6)
+set_tests_properties(Mpi.Collapse3DHybridMatchesSerial_np2_threads2 PROPERTIES LABELS mpi
+                     FIXTURES_REQUIRED "collapse_np0;collapse_np2_t2")
