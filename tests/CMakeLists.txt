@@ -45,8 +45,8 @@ function(sph_mpi_command out ranks)
   set(${out} ${cmd} PARENT_SCOPE)
 endfunction()
 
-# The engine is launched as `mpirun -np R sph ...` (DESIGN.md). Until it is MPI-parallel
-# (issue 5) each rank runs the whole scene; these check that the launch works here.
+# The engine is launched as `mpirun -np R sph ...` (DESIGN.md); these check that the launch
+# works here (rank 0 prints).
 foreach(ranks 1 3)
   sph_mpi_command(launch ${ranks})
   add_test(NAME MpiLaunch.SphCheck_np${ranks}
@@ -71,3 +71,89 @@ add_test(NAME StudySlurm.ArrayJobAndCollect
                  ${CMAKE_CURRENT_BINARY_DIR}/study-slurm)
 set_tests_properties(StudySlurm.ArrayJobAndCollect PROPERTIES LABELS "integration;study;slurm" SKIP_RETURN_CODE 77
                      TIMEOUT 180 RUN_SERIAL TRUE)
+
+# --- MPI suite (issue 5): the same scenes on 1, 2, 3 and 4 ranks must agree.
+add_executable(compare_runs mpi/compare_runs.cpp)
+target_include_directories(compare_runs PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
+target_link_libraries(compare_runs PRIVATE tomlplusplus::tomlplusplus ${HDF5_C_LIBRARIES} ${HDF5_LIBRARIES} MPI::MPI_CXX project_warnings)
+
+# Runs: 200 steps of a 3D granular collapse on R ranks (one thread each); np0 is the serial
+# engine without mpirun. Each comparison needs its run and the serial one (fixtures).
+set(SPH_MPI_RUNS ${CMAKE_CURRENT_BINARY_DIR}/mpi-runs)
+add_test(NAME MpiRun.Collapse3D_serial
+         COMMAND ${CMAKE_COMMAND} -E env OMP_NUM_THREADS=1 $<TARGET_FILE:sph> run
+                 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/collapse-3d.toml --out ${SPH_MPI_RUNS}/collapse-np0 --quiet)
+set_tests_properties(MpiRun.Collapse3D_serial PROPERTIES LABELS mpi FIXTURES_SETUP collapse_np0 TIMEOUT 120)
+foreach(ranks 1 2 3 4)
+  sph_mpi_command(launch ${ranks})
+  add_test(NAME MpiRun.Collapse3D_np${ranks}
+           COMMAND ${CMAKE_COMMAND} -E env OMP_NUM_THREADS=1 ${launch} $<TARGET_FILE:sph> run
+                   ${CMAKE_CURRENT_SOURCE_DIR}/mpi/collapse-3d.toml --out ${SPH_MPI_RUNS}/collapse-np${ranks} --quiet)
+  set_tests_properties(MpiRun.Collapse3D_np${ranks} PROPERTIES LABELS mpi FIXTURES_SETUP collapse_np${ranks}
+                       TIMEOUT 180 PROCESSORS ${ranks})
+  # Positions within 1e-8 m, summary within 1e-6 relative, count and mass identical at every
+  # output (in practice the runs agree to the bit: the sums run in a rank-independent order).
+  add_test(NAME Mpi.Collapse3DMatchesSerial_np${ranks}
+           COMMAND $<TARGET_FILE:compare_runs> ${SPH_MPI_RUNS}/collapse-np0 ${SPH_MPI_RUNS}/collapse-np${ranks} 1e-8 1e-6)
+  set_tests_properties(Mpi.Collapse3DMatchesSerial_np${ranks} PROPERTIES LABELS mpi
+                       FIXTURES_REQUIRED "collapse_np0;collapse_np${ranks}")
+endforeach()
+
+# The decomposition itself (ORB, migration, halo completeness by brute force) at 1-4 ranks.
+add_executable(mpi_tests mpi/test_decomposition.cpp)
+target_link_libraries(mpi_tests PRIVATE engine_parallel engine_sim GTest::gtest project_warnings)
+foreach(ranks 1 2 3 4)
+  sph_mpi_command(launch ${ranks})
+  add_test(NAME Mpi.Decomposition_np${ranks} COMMAND ${launch} $<TARGET_FILE:mpi_tests>)
+  set_tests_properties(Mpi.Decomposition_np${ranks} PROPERTIES LABELS mpi TIMEOUT 120 PROCESSORS ${ranks})
+endforeach()
+
+# make bench, MPI part (launched by the Makefile at 1 and 2 ranks; not a test).
+add_executable(bench_mpi bench/bench_mpi.cpp)
+target_link_libraries(bench_mpi PRIVATE engine_sim engine_parallel project_warnings)
+set_target_properties(bench_mpi PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/bench)
+
+# Rebalancing happens (the thrown block unbalances the boxes) and brings the imbalance under 10%.
+# (At 3 ranks the initial cut of this lattice scene is 10.6%: README, "Running on many ranks".)
+foreach(ranks 3 4)
+  add_test(NAME Mpi.RebalancesBelowTenPercent_np${ranks}
+           COMMAND ${CMAKE_COMMAND} -DLOG=${SPH_MPI_RUNS}/collapse-np${ranks}/log.txt
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/mpi/check_rebalance.cmake)
+  set_tests_properties(Mpi.RebalancesBelowTenPercent_np${ranks} PROPERTIES LABELS mpi
+                       FIXTURES_REQUIRED collapse_np${ranks})
+endforeach()
+
+# Periodic ends and open walls across rank boundaries (2D, 1 000 steps each): serial, 2 and 3
+# ranks agree as the collapse does.
+foreach(scene incline-periodic open-walls)
+  add_test(NAME MpiRun.${scene}_serial
+           COMMAND ${CMAKE_COMMAND} -E env OMP_NUM_THREADS=1 $<TARGET_FILE:sph> run
+                   ${CMAKE_CURRENT_SOURCE_DIR}/mpi/${scene}.toml --out ${SPH_MPI_RUNS}/${scene}-np0 --quiet)
+  set_tests_properties(MpiRun.${scene}_serial PROPERTIES LABELS mpi FIXTURES_SETUP ${scene}_np0 TIMEOUT 120)
+  foreach(ranks 2 3)
+    sph_mpi_command(launch ${ranks})
+    add_test(NAME MpiRun.${scene}_np${ranks}
+             COMMAND ${CMAKE_COMMAND} -E env OMP_NUM_THREADS=1 ${launch} $<TARGET_FILE:sph> run
+                     ${CMAKE_CURRENT_SOURCE_DIR}/mpi/${scene}.toml --out ${SPH_MPI_RUNS}/${scene}-np${ranks} --quiet)
+    set_tests_properties(MpiRun.${scene}_np${ranks} PROPERTIES LABELS mpi FIXTURES_SETUP ${scene}_np${ranks}
+                         TIMEOUT 180 PROCESSORS ${ranks})
+    add_test(NAME Mpi.${scene}MatchesSerial_np${ranks}
+             COMMAND $<TARGET_FILE:compare_runs> ${SPH_MPI_RUNS}/${scene}-np0 ${SPH_MPI_RUNS}/${scene}-np${ranks} 1e-8 1e-6)
+    set_tests_properties(Mpi.${scene}MatchesSerial_np${ranks} PROPERTIES LABELS mpi
+                         FIXTURES_REQUIRED "${scene}_np0;${scene}_np${ranks}")
+  endforeach()
+endforeach()
+
+# Hybrid: 2 ranks x 2 threads give the serial run's results too (passive OpenMP waits: four
+# threads share two cores here).
+sph_mpi_command(launch 2)
+add_test(NAME MpiRun.Collapse3D_np2_threads2
+         COMMAND ${CMAKE_COMMAND} -E env OMP_WAIT_POLICY=passive
+                 ${launch} --bind-to none $<TARGET_FILE:sph> run ${CMAKE_CURRENT_SOURCE_DIR}/mpi/collapse-3d.toml
+                 --out ${SPH_MPI_RUNS}/collapse-np2-t2 --threads 2 --quiet)
+set_tests_properties(MpiRun.Collapse3D_np2_threads2 PROPERTIES LABELS mpi FIXTURES_SETUP collapse_np2_t2
+                     TIMEOUT 180 PROCESSORS 2)
+add_test(NAME Mpi.Collapse3DHybridMatchesSerial_np2_threads2
+         COMMAND $<TARGET_FILE:compare_runs> ${SPH_MPI_RUNS}/collapse-np0 ${SPH_MPI_RUNS}/collapse-np2-t2 1e-8 1e-6)
+set_tests_properties(Mpi.Collapse3DHybridMatchesSerial_np2_threads2 PROPERTIES LABELS mpi
+                     FIXTURES_REQUIRED "collapse_np0;collapse_np2_t2")
