@@ -441,7 +441,20 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
     // far the front moved past where it started.
     const double front_end = S.front_position.back();
     put("runout_m", flume ? std::max(0.0, front_end - flume->toe) : std::max(0.0, front_end - front0));
-    for (const GaugeTrack& G : gauges) {
+    for (GaugeTrack& G : gauges) {
+      // The front velocity at the gauge: the slope of a least-squares line through the front
+      // positions within 0.05 s of the arrival, so that a clump joining the front between
+      // two samples does not pass for speed (the difference quotient read 9.8 m/s once).
+      if (G.arrival_time) {
+        double n = 0, st = 0, sf = 0, stt = 0, stf = 0;
+        for (std::size_t k = 0; k < S.time.size(); ++k)
+          if (std::abs(S.time[k] - *G.arrival_time) <= 0.05 + 1e-12) {
+            const double t = S.time[k] - *G.arrival_time, f = S.front_position[k];
+            n += 1; st += t; sf += f; stt += t * t; stf += t * f;
+          }
+        const double den = n * stt - st * st;
+        if (n >= 3 && den > 0) G.front_velocity = (n * stf - st * sf) / den;
+      }
       put("gauge." + G.name + ".max_depth_m", G.max_depth);
       // Present only when the front reached the gauge.
       if (G.front_velocity) {
