@@ -111,11 +111,13 @@ TEST(FlumeScene, FlowWithoutStructuresMatchesThePaperBands) {
 }
 
 // A smaller release (0.01 m3, a 2 m flume) so that the 3D strip runs in minutes: the baffle
-// array, the same flume without structures, and the two check dams, to t = 1.5 s.
+// array, the same flume without structures, and the two check dams, to t = 1.5 s. The flow
+// plane p2 moves to 1.3 m, past the baffle array and the first dam: within 1.5 s nothing of
+// this release reaches 1.9 m (measured).
 const std::vector<std::string> kSmall = {"container.volume=0.01", "container.length=0.4",
                                          "flume.length=2.0", "run.end_time=1.5",
                                          "run.stop_at_rest=false", "resolution.dx=0.01",
-                                         "flow_planes[1].distance=1.9"};
+                                         "flow_planes[1].distance=1.3"};
 
 TEST(FlumeScene, BafflesTakeTheLoadRowByRowAndHoldTheFlowBack) {
   const RunResult baffles = run_shipped("flume-baffles", kSmall);
@@ -132,7 +134,7 @@ TEST(FlumeScene, BafflesTakeTheLoadRowByRowAndHoldTheFlowBack) {
   EXPECT_GT(baffles.number("structure.row1.peak_force_boundary_n"), 0.0);
   // No particle passes through (or into) a baffle: the watchdog stops a run at dx/2.
   EXPECT_LT(baffles.number("max_wall_penetration_m"), 0.5 * 0.01);
-  // The baffles hold the front back; the dams stop more material before the run-out region.
+  // The baffles hold the front back; the dams stop more of the flow than the baffles do.
   EXPECT_LT(baffles.number("front_position_m"), open.number("front_position_m") - 0.1);
   EXPECT_LT(dams.number("flow_plane.p2.volume_m3"), baffles.number("flow_plane.p2.volume_m3"));
   EXPECT_LT(baffles.number("flow_plane.p2.volume_m3"), open.number("flow_plane.p2.volume_m3"));
