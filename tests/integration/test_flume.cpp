@@ -111,13 +111,13 @@ TEST(FlumeScene, FlowWithoutStructuresMatchesThePaperBands) {
 }
 
 // A smaller release (0.01 m3, a 2 m flume) so that the 3D strip runs in minutes: the baffle
-// array, the same flume without structures, and the two check dams, to t = 1.5 s. The flow
-// plane p2 moves to 1.3 m, past the baffle array and the first dam: within 1.5 s nothing of
-// this release reaches 1.9 m (measured).
+// array, the same flume without structures, and the two check dams, to t = 1.5 s. Within
+// 1.5 s this release puts only a particle or two past 1.3 m with either structure (measured),
+// so the flow plane p2 moves to 0.86 m: past the first baffle row, on top of the first dam.
 const std::vector<std::string> kSmall = {"container.volume=0.01", "container.length=0.4",
                                          "flume.length=2.0", "run.end_time=1.5",
                                          "run.stop_at_rest=false", "resolution.dx=0.01",
-                                         "flow_planes[1].distance=1.3"};
+                                         "flow_planes[1].distance=0.86"};
 
 TEST(FlumeScene, BafflesTakeTheLoadRowByRowAndHoldTheFlowBack) {
   const RunResult baffles = run_shipped("flume-baffles", kSmall);
@@ -136,7 +136,7 @@ TEST(FlumeScene, BafflesTakeTheLoadRowByRowAndHoldTheFlowBack) {
   EXPECT_LT(baffles.number("max_wall_penetration_m"), 0.5 * 0.01);
   // The baffles hold the front back; the dams stop more of the flow than the baffles do.
   EXPECT_LT(baffles.number("front_position_m"), open.number("front_position_m") - 0.1);
-  EXPECT_LT(dams.number("flow_plane.p2.volume_m3"), baffles.number("flow_plane.p2.volume_m3"));
+  EXPECT_LT(dams.number("flow_plane.p2.volume_m3"), 0.5 * baffles.number("flow_plane.p2.volume_m3"));
   EXPECT_LT(baffles.number("flow_plane.p2.volume_m3"), open.number("flow_plane.p2.volume_m3"));
 }
 
