@@ -59,11 +59,6 @@ double front_position(const Particles<D>& P, double dx, Along&& along) {
   return front > -1e299 ? front + 0.5 * dx : 0.0;
 }
 
-template <int D>
-double front_position(const Particles<D>& P, double dx) {
-  return front_position(P, dx, [](const Vec<D>& x) { return x[0]; });
-}
-
 // The bulk volume (m / rho0) of the material past a section: along(x) > distance.
 template <int D, class Along>
 double volume_past(const Particles<D>& P, double rho0, double distance, Along&& along) {

@@ -231,10 +231,15 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
     if (!flume) return;
     const auto& L = *flume;
     std::vector<double> force(L.pieces.size()), force_b(L.pieces.size()), p_peak(L.pieces.size());
+    // All lattices in one interpolation: one cell grid of the material per sample.
+    std::vector<Vec<D>> points;
+    for (const auto& piece : L.pieces) points.insert(points.end(), piece.lattice.begin(), piece.lattice.end());
+    const std::vector<double> all = interpolate_pressure(P, solver.kernel(), points, 0.1);
     std::vector<std::vector<double>> pressure(L.pieces.size());
-    for (std::size_t q = 0; q < L.pieces.size(); ++q) {
+    for (std::size_t q = 0, at = 0; q < L.pieces.size(); ++q) {
       const auto& piece = L.pieces[q];
-      pressure[q] = interpolate_pressure(P, solver.kernel(), piece.lattice, 0.1);
+      pressure[q].assign(all.begin() + at, all.begin() + at + piece.lattice.size());
+      at += piece.lattice.size();
       double f = 0.0, pk = 0.0;
       for (const double p : pressure[q]) {
         f += p * piece.point_area;
