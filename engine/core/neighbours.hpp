@@ -140,6 +140,7 @@ class NeighbourList {
   const std::uint32_t* begin(std::size_t i) const { return &list_[(i - first_) * stride_]; }
   const std::uint32_t* end(std::size_t i) const { return begin(i) + count_[i - first_]; }
   std::size_t size() const { return count_.size(); }
+  std::size_t stride() const { return stride_; }  // no list is longer
   std::size_t total() const {
     std::size_t s = 0;
     for (auto c : count_) s += c;

@@ -49,14 +49,65 @@ struct GradientPass {
     a.v_i = P.v[i];
     return a;
   }
-  [[gnu::always_inline]] void interact(Acc& a, std::size_t, std::size_t j, const Pair<D>& pr) const {
-    const double Vj = P.volume[j];
-    const Vec<D> gw = Vj * pr.grad_w;
-    a.M.noalias() -= pr.xij * gw.transpose();          // x_ji (x) grad W
-    a.g_rho += (P.rho[j] - a.rho_i) * gw;              // Eq. 12, before L
-    a.g_v.noalias() += (P.v[j] - a.v_i) * gw.transpose();
-    a.g_w += gw;
-    a.wsum += Vj * pr.w;
+  // One SIMD lane per pair (as ForcePass::interact_block). M = -sum V_j x_ij (x) x_ij F is
+  // symmetric: its upper triangle is summed and mirrored.
+  [[gnu::always_inline]] void interact_block(Acc& a, std::size_t, const PairBlock<D>& c) const {
+    const double* volume = P.volume.data();
+    const double* rho = P.rho.data();
+    const double* v = P.v[0].data();
+    const double rhoi = a.rho_i;
+    double vi[D];
+    for (int q = 0; q < D; ++q) vi[q] = a.v_i[q];
+    // Scalar accumulators, named so that GCC 12 vectorises the reduction.
+    double m0 = 0, m1 = 0, m2 = 0, m3 = 0, m4 = 0, m5 = 0;               // M, upper triangle
+    double r0 = 0, r1 = 0, r2 = 0;                                       // density gradient
+    double v00 = 0, v01 = 0, v02 = 0, v10 = 0, v11 = 0, v12 = 0, v20 = 0, v21 = 0, v22 = 0;  // dv (x) gw
+    double w0_ = 0, w1_ = 0, w2_ = 0, ws = 0;                            // grad W~, W~
+#pragma omp simd reduction(+ : m0, m1, m2, m3, m4, m5, r0, r1, r2, v00, v01, v02, v10, v11, v12, v20, v21, v22, \
+                               w0_, w1_, w2_, ws)
+    for (int s = 0; s < c.n; ++s) {
+      const std::size_t j = c.j[s];
+      const double Vj = volume[j], drho = rho[j] - rhoi;
+      double x[D], gw[D], dv[D];
+      for (int q = 0; q < D; ++q) {
+        x[q] = c.xij[q][s];
+        gw[q] = Vj * c.f[s] * x[q];
+        dv[q] = v[j * D + q] - vi[q];
+      }
+      m0 -= x[0] * gw[0];
+      m1 -= x[0] * gw[1];
+      m2 -= x[1] * gw[1];
+      r0 += drho * gw[0];
+      r1 += drho * gw[1];
+      v00 += dv[0] * gw[0]; v01 += dv[0] * gw[1];
+      v10 += dv[1] * gw[0]; v11 += dv[1] * gw[1];
+      w0_ += gw[0];
+      w1_ += gw[1];
+      if constexpr (D == 3) {
+        m3 -= x[0] * gw[2];
+        m4 -= x[1] * gw[2];
+        m5 -= x[2] * gw[2];
+        r2 += drho * gw[2];
+        v02 += dv[0] * gw[2]; v12 += dv[1] * gw[2];
+        v20 += dv[2] * gw[0]; v21 += dv[2] * gw[1]; v22 += dv[2] * gw[2];
+        w2_ += gw[2];
+      }
+      ws += Vj * c.w[s];
+    }
+    const double m[6] = {m0, m1, m2, m3, m4, m5};
+    const double gr[3] = {r0, r1, r2}, gws[3] = {w0_, w1_, w2_};
+    const double gv[3][3] = {{v00, v01, v02}, {v10, v11, v12}, {v20, v21, v22}};
+    // Upper triangle in the order (0,0) (0,1) (1,1) (0,2) (1,2) (2,2).
+    constexpr int tri[3][3] = {{0, 1, 3}, {1, 2, 4}, {3, 4, 5}};
+    for (int p = 0; p < D; ++p) {
+      for (int q = 0; q < D; ++q) {
+        a.M(p, q) += m[tri[p][q]];
+        a.g_v(p, q) += gv[p][q];
+      }
+      a.g_rho[p] += gr[p];
+      a.g_w[p] += gws[p];
+    }
+    a.wsum += ws;
   }
   void finish(std::size_t i, Acc& a) const {
     const Mat<D> L = renormalisation<D>(a.M);
@@ -85,8 +136,8 @@ struct GradientPass {
 // against it; where two or three no-slip walls meet, the walls hold most of the support and
 // that feedback grew without bound (README, "Numerical choices").
 //
-// WallStressPass, after it: the shear stress as the Shepard average of the material's,
-// sigma_w = sum tau_f W / sum W - p_w I.
+// WallStressPass, after it: the shear stress, the Shepard average of the material's continued
+// across a floor (see there), sigma_w = tau_w - p_w I.
 template <int D>
 struct WallPass {
   Particles<D>& P;
@@ -119,22 +170,65 @@ struct WallPass {
   }
 };
 
-template <int D>
+// WallStressPass: the deviatoric stress of a wall particle. The Shepard average of the
+// material's tau is the stress at the material's mean position, about one spacing inside;
+// the wall particle sits d further out (d = 0.5-2.5 dx). Where the wall carries a layer's
+// weight along its face (a floor under a flow or a pile on a slope), the shear stress grows
+// across that distance: the tangential balance at rest, -dp/dt + dtau_tn/dn + rho g_t = 0,
+// gives dtau_tn/dn = (grad p - rho g)_t, with grad p = c^2 grad rho (Eq. 15). Without that
+// term the basal shear is short by rho g sin(theta) d, a large share of it under a thin layer,
+// which then creeps down slopes it should hold (README, "Numerical choices"). So, for the
+// granular rheology,
+//   tau_w = <tau> + (G_t (x) n + n (x) G_t) (<x_w - x_f> . n),  G = <c^2 grad rho - rho g>,
+// with <.> the Shepard average over the material, n the unit normal into the material
+// (along -<x_w - x_f>) and G_t the part of G along the wall. It applies to floors only, walls
+// whose normal is within 45 deg of gravity: there the wall carries the layer's weight. On side
+// walls G_t should vanish (a static column's pressure carries its weight), but the noise of
+// c^2 grad rho does not, and in a 3D no-slip box it fed the chatter of the vertical edges
+// (max speed 3.5 cm/s and base pressure +6.9% at 1-2 s; floors only: 1.25 cm/s, -0.1%).
+// The result is capped at the yield stress of the wall's own pressure (Eq. 20: a wall cannot
+// hold more than Coulomb friction).
+template <int D, class Rheology>
 struct WallStressPass {
   Particles<D>& P;
+  LinearEos eos;
+  Rheology rheology;
+  Vec<D> gravity;
+  static constexpr bool kYield = requires(const Rheology& r) { r.yield_stress(0.0); };
+  static constexpr double kFloor = 0.7071;  // cos 45 deg
 
   struct Acc {
     double wsum = 0.0;
     Mat<D> tau = Mat<D>::Zero();
+    Vec<D> r = Vec<D>::Zero();  // sum (x_w - x_f) W
+    Vec<D> G = Vec<D>::Zero();  // sum (c^2 grad rho_f - rho_f g) W
   };
   Acc init(std::size_t) const { return {}; }
   [[gnu::always_inline]] void interact(Acc& a, std::size_t, std::size_t j, const Pair<D>& pr) const {
     a.wsum += pr.w;
     a.tau += (P.sigma[j] + P.p[j] * Mat<D>::Identity()) * pr.w;
+    if constexpr (kYield) {
+      a.r += pr.w * pr.xij;
+      a.G += pr.w * (eos.sound_speed * eos.sound_speed * P.grad_rho[j] - P.rho[j] * gravity);
+    }
   }
   void finish(std::size_t w, Acc& a) const {
     if (a.wsum <= 0.0) return;  // sigma_w = -p_w I from WallPass
-    P.sigma[w] += a.tau / a.wsum;
+    Mat<D> tau = a.tau / a.wsum;
+    if constexpr (kYield) {
+      const double rn = a.r.norm();
+      const double gn = gravity.norm();
+      if (rn > 0.0 && gn > 0.0 && gravity.dot(a.r) / (gn * rn) > kFloor) {
+        const Vec<D> n = -a.r / rn;           // into the material
+        const double depth = -rn / a.wsum;    // <x_w - x_f> . n < 0
+        Vec<D> G = a.G / a.wsum;
+        G -= G.dot(n) * n;                    // along the wall
+        tau += depth * (G * n.transpose() + n * G.transpose());
+      }
+      const double norm = strain_rate_norm<D>(tau), cap = rheology.yield_stress(P.p[w]);
+      if (norm > cap) tau *= cap / norm;
+    }
+    P.sigma[w] += tau;
   }
 };
 
@@ -153,14 +247,37 @@ struct ForceParameters {
 // The acceleration of i due to j: Eq. 8, m_j (sigma_i/rho_i^2 + sigma_j/rho_j^2) . grad_i W,
 // plus Eq. 10 (ERRATA), alpha h c rho0 V_j / rho_i * pi_ij grad_i W on approaching pairs only.
 // m_i times it is antisymmetric in (i, j): the force pairs of Newton's third law.
+// In components, so that a loop over pairs (one SIMD lane per pair) vectorises: GCC 12 keeps
+// small arrays private to a lane in registers when they are passed by value, not by pointer.
 template <int D>
-[[gnu::always_inline]] inline Vec<D> pair_acceleration(double mj, double Vj, const Mat<D>& sigma_rho2_i,
-                                                       const Mat<D>& sigma_rho2_j, double visc_i,
-                                                       const Vec<D>& vij, const Pair<D>& pr, double eta2) {
-  Vec<D> a = mj * ((sigma_rho2_i + sigma_rho2_j) * pr.grad_w);
-  const double vx = vij.dot(pr.xij);
-  if (vx < 0.0) a += (visc_i * Vj * vx / (pr.r2 + eta2)) * pr.grad_w;
-  return a;
+struct Lane {
+  double c[D];
+};
+// S_i, S_j: sigma/rho^2 of i and j (column-major D x D, symmetric); v_ij = v_i - v_j; x_ij = x_i - x_j;
+// g = grad_i W_ij.
+template <int D>
+[[gnu::always_inline]] inline Lane<D> pair_acceleration(double mj, double Vj, const double* Si, const double* Sj,
+                                                        double visc_i, Lane<D> vij, Lane<D> xij, double r2,
+                                                        Lane<D> g, double eta2) {
+  double vx = 0.0;
+  for (int a = 0; a < D; ++a) vx += vij.c[a] * xij.c[a];
+  const double pi = vx < 0.0 ? visc_i * Vj * vx / (r2 + eta2) : 0.0;
+  Lane<D> acc;
+  for (int k = 0; k < D; ++k) {
+    double sg = 0.0;
+    for (int l = 0; l < D; ++l) {
+      const int kl = k <= l ? l * D + k : k * D + l;  // sigma is symmetric: its upper triangle
+      sg += (Si[kl] + Sj[kl]) * g.c[l];
+    }
+    acc.c[k] = mj * sg + pi * g.c[k];
+  }
+  return acc;
+}
+template <int D>
+Lane<D> lane(const Vec<D>& v) {
+  Lane<D> l;
+  for (int a = 0; a < D; ++a) l.c[a] = v[a];
+  return l;
 }
 
 template <int D>
@@ -190,23 +307,68 @@ struct ForcePass {
     a.sigma_rho2_i = P.sigma_rho2[i];
     return a;
   }
-  [[gnu::always_inline]] void interact(Acc& a, std::size_t, std::size_t j, const Pair<D>& pr) const {
-    const bool wall = P.is_wall(j);
-    const double mj = P.mass[j], Vj = P.volume[j], rhoi = a.rho_i, rhoj = P.rho[j];
-    const Vec<D> vij = a.v_i - P.v[j];
-    // Eq. 7: walls are fixed, so the continuity term sees their true (zero) velocity.
-    const Vec<D>& v_rel = wall ? a.v_i : vij;
-    a.drho += rhoi * Vj * v_rel.dot(pr.grad_w);
-    // Eqs. 9, 11: delta-SPH between material particles (and their images).
-    if (!wall) {
-      const Vec<D> psi = (-2.0 * (rhoj - rhoi) / pr.r2) * pr.xij - (a.grad_rho_i + P.grad_rho[j]);
-      a.drho += diffusion * Vj * psi.dot(pr.grad_w);
+  // One SIMD lane per pair: the fields of j are gathered from the particle arrays, and the
+  // sums run in per-lane partial sums (in the same order on any number of ranks).
+  [[gnu::always_inline]] void interact_block(Acc& a, std::size_t, const PairBlock<D>& c) const {
+    const double* rho = P.rho.data();
+    const double* mass = P.mass.data();
+    const double* volume = P.volume.data();
+    const double* v = P.v[0].data();
+    const double* grad_rho = P.grad_rho[0].data();
+    const double* S = P.sigma_rho2[0].data();
+    // Particle indices fit 32 bits (the neighbour lists hold them so).
+    const std::uint32_t n_material = P.n_material, n_owned = P.n_owned(),
+                        halo_walls = std::min<std::size_t>(P.halo_wall_begin, UINT32_MAX);
+    const double rhoi = a.rho_i, visc_i = a.visc_i, diffusion_ = diffusion, eta2_ = eta2, inv_w_dx_ = inv_w_dx;
+    double vi[D], gri[D], Si[D * D];
+    for (int q = 0; q < D; ++q) vi[q] = a.v_i[q], gri[q] = a.grad_rho_i[q];
+    for (int q = 0; q < D * D; ++q) Si[q] = a.sigma_rho2_i.data()[q];
+    // Scalar accumulators (array sections do not vectorise with GCC 12): x, y (3D only), z.
+    double drho = 0.0, dv0 = 0.0, dv1 = 0.0, dv2 = 0.0, sh0 = 0.0, sh1 = 0.0, sh2 = 0.0;
+#pragma omp simd reduction(+ : drho, dv0, dv1, dv2, sh0, sh1, sh2)
+    for (int s = 0; s < c.n; ++s) {
+      const std::uint32_t j = c.j[s];
+      const bool wall = (j >= n_material) & ((j < n_owned) | (j >= halo_walls));  // no branch
+      const double mj = mass[j], Vj = volume[j], rhoj = rho[j];
+      Lane<D> x, g, vij;
+      for (int q = 0; q < D; ++q) {
+        x.c[q] = c.xij[q][s];
+        g.c[q] = x.c[q] * c.f[s];
+        vij.c[q] = vi[q] - v[j * D + q];
+      }
+      // Eq. 7: walls are fixed, so the continuity term sees their true (zero) velocity.
+      // Eqs. 9, 11: delta-SPH between material particles (and their images) only.
+      const double coef = -2.0 * (rhoj - rhoi) / c.r2[s];
+      double vg = 0.0, vig = 0.0, psig = 0.0;
+      for (int q = 0; q < D; ++q) {
+        vg += vij.c[q] * g.c[q];
+        vig += vi[q] * g.c[q];
+        psig += (coef * x.c[q] - (gri[q] + grad_rho[j * D + q])) * g.c[q];
+      }
+      drho += wall ? rhoi * Vj * vig : rhoi * Vj * vg + diffusion_ * Vj * psig;
+      const Lane<D> acc = pair_acceleration<D>(mj, Vj, Si, S + j * D * D, visc_i, vij, x, c.r2[s], g, eta2_);
+      // Eq. 28 sum (ERRATA form).
+      const double ratio = c.w[s] * inv_w_dx_;
+      const double r2 = ratio * ratio;
+      const double sc = (1.0 + 0.2 * r2 * r2) * mj / (rhoi + rhoj);
+      dv0 += acc.c[0];
+      sh0 += sc * g.c[0];
+      if constexpr (D == 3) {
+        dv1 += acc.c[1];
+        sh1 += sc * g.c[1];
+      }
+      dv2 += acc.c[D - 1];
+      sh2 += sc * g.c[D - 1];
     }
-    a.dv.noalias() += pair_acceleration(mj, Vj, a.sigma_rho2_i, P.sigma_rho2[j], a.visc_i, vij, pr, eta2);
-    // Eq. 28 sum (ERRATA form).
-    const double ratio = pr.w * inv_w_dx;
-    const double r2 = ratio * ratio;
-    a.shift += ((1.0 + 0.2 * r2 * r2) * mj / (rhoi + rhoj)) * pr.grad_w;
+    a.drho += drho;
+    a.dv[0] += dv0;
+    a.shift[0] += sh0;
+    if constexpr (D == 3) {
+      a.dv[1] += dv1;
+      a.shift[1] += sh1;
+    }
+    a.dv[D - 1] += dv2;
+    a.shift[D - 1] += sh2;
   }
   void finish(std::size_t i, Acc& a) const {
     P.drho[i] = a.drho;
@@ -233,10 +395,11 @@ struct WallReactionPass {
   Acc init(std::size_t) const { return {}; }
   [[gnu::always_inline]] void interact(Acc& a, std::size_t w, std::size_t i, const Pair<D>& pw) const {
     if (i >= P.n_material) return;
-    const Pair<D> pi{-pw.xij, pw.r2, pw.w, -pw.grad_w};  // seen from i
     const double visc_i = k.alpha * k.h * k.sound_speed * k.rho0 / P.rho[i];
-    a.f -= P.mass[i] * pair_acceleration(P.mass[w], P.volume[w], P.sigma_rho2[i], P.sigma_rho2[w],
-                                         visc_i, Vec<D>(P.v[i] - P.v[w]), pi, eta2);
+    const Lane<D> acc = pair_acceleration<D>(P.mass[w], P.volume[w], P.sigma_rho2[i].data(), P.sigma_rho2[w].data(),
+                                             visc_i, lane<D>(P.v[i] - P.v[w]), lane<D>(-pw.xij), pw.r2,
+                                             lane<D>(-pw.grad_w), eta2);  // seen from i
+    for (int q = 0; q < D; ++q) a.f[q] -= P.mass[i] * acc.c[q];
   }
   void finish(std::size_t w, Acc& a) const { force[w - first] = a.f; }
 };

@@ -337,7 +337,7 @@ class Solver {
   void extrapolate_wall_stress() {
     if (!P.n_wall) return;
     times_.walls += timed([&] {
-      WallStressPass<D> pass{P};
+      WallStressPass<D, Rheology> pass{P, eos_, rheology_, gravity_};
       pair_loop<D>(P.x, wall_nl_, kernel_, P.n_material, P.n_owned(), pass);
     });
   }

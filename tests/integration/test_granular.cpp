@@ -153,6 +153,23 @@ TEST(Incline, HoldsBelowFrictionAngle) {
   EXPECT_LT(max_speed(solver.P), 1e-2);
 }
 
+// The flume's case: its 26 deg slope is below the sand's 27.5 deg, so a thin layer left on it
+// must stay. At dx = 10 mm, 4 and 8 particles deep, it slid at 0.29 and 0.075 m/s after 2 s
+// while the wall's shear stress was the plain Shepard average of the material's, short of
+// the basal value by rho g sin(theta) d (WallStressPass in passes.hpp). With the tangential
+// balance extrapolated: 1.8 and 6.7 mm/s, the chatter of Eq. 20 at rest, not a slide.
+TEST(Incline, ThinLayerHoldsOnTheFlumeSlope) {
+  for (const double depth : {0.04, 0.08}) {
+    Scene s = incline(26.0);
+    s.resolution.dx = 0.01;
+    s.tank.length = 0.2;
+    s.blocks[0].max = {0.2, 0, depth};
+    auto solver = granular_solver<2>(s);
+    advance<2>(solver, 2.0);
+    EXPECT_LT(max_speed(solver.P), 1e-2) << depth << " m deep";
+  }
+}
+
 TEST(Incline, AcceleratesAboveFrictionAngle) {
   const double theta = radians(35.0), phi = radians(27.5);
   const double expected = g * (std::sin(theta) - std::cos(theta) * std::tan(phi));

@@ -6,8 +6,14 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <functional>
+#include <numbers>
+#include <utility>
 #include <vector>
 
+#include "core/neighbours.hpp"
+#include "core/pair_loop.hpp"
+#include "core/passes.hpp"
 #include "geometry/tank.hpp"
 #include "sim/setup.hpp"
 
@@ -71,3 +77,129 @@ void check_walls_current() {
 
 TEST(NoSlipWalls, FirstPassSeesCurrentWallVelocity2D) { check_walls_current<2>(); }
 TEST(NoSlipWalls, FirstPassSeesCurrentWallVelocity3D) { check_walls_current<3>(); }
+
+// WallStressPass: the wall's deviatoric stress continues the material's linear stress field
+// across the wall where the tangential balance needs it (a layer on a slope), and adds no
+// shear where pressure carries it (a column at rest against a vertical wall).
+namespace {
+
+struct WallScene {
+  Particles<2> P;
+  double dx = 0.01, rho0 = 1680.0, c = 35.0;
+};
+
+// Material on a lattice in the half-plane s > 0 of the coordinate `normal_axis`, walls in
+// three layers below s = 0; fields from stress(x), pressure(x) and grad_rho.
+WallScene wall_scene(int normal_axis, const std::function<Mat<2>(const Vec<2>&)>& tau,
+                     const std::function<double(const Vec<2>&)>& pressure, const Vec<2>& grad_rho,
+                     const std::function<double(const Vec<2>&)>& wall_pressure) {
+  WallScene W;
+  auto& P = W.P;
+  std::vector<Vec<2>> xm, xw;
+  const int along = 30, deep = 8;
+  for (int a = 0; a < along; ++a) {
+    for (int k = 0; k < deep; ++k) {
+      Vec<2> x;
+      x[1 - normal_axis] = (a + 0.5) * W.dx;
+      x[normal_axis] = (k + 0.5) * W.dx;
+      xm.push_back(x);
+    }
+    for (int k = 0; k < 3; ++k) {
+      Vec<2> x;
+      x[1 - normal_axis] = (a + 0.5) * W.dx;
+      x[normal_axis] = -(k + 0.5) * W.dx;
+      xw.push_back(x);
+    }
+  }
+  P.n_material = xm.size();
+  P.n_wall = xw.size();
+  P.resize_all(xm.size() + xw.size());
+  for (std::size_t i = 0; i < P.size(); ++i) {
+    const bool wall = i >= P.n_material;
+    const Vec<2> x = wall ? xw[i - P.n_material] : xm[i];
+    P.x[i] = x;
+    P.rho[i] = W.rho0;
+    P.mass[i] = W.rho0 * W.dx * W.dx;
+    P.v[i].setZero();
+    P.p[i] = wall ? wall_pressure(x) : pressure(x);
+    P.sigma[i] = wall ? Mat<2>(-P.p[i] * Mat<2>::Identity()) : Mat<2>(tau(x) - P.p[i] * Mat<2>::Identity());
+    P.grad_rho[i] = wall ? Vec<2>::Zero() : grad_rho;
+  }
+  return W;
+}
+
+// The walls' deviatoric stress after WallStressPass, for the walls away from the lattice ends.
+std::vector<std::pair<Vec<2>, Mat<2>>> wall_stress(WallScene& W, const Vec<2>& gravity, int normal_axis) {
+  auto& P = W.P;
+  const WendlandC2<2> kernel(1.75 * W.dx);
+  CellGrid<2> grid;
+  grid.build(P.x, kernel.support());
+  NeighbourList nl;
+  nl.build(grid, P.x, P.n_material, P.n_owned(), kernel.support(),
+           [&](std::size_t, std::size_t j) { return j < P.n_material; });
+  const BinghamMohrCoulomb rheology{std::tan(27.5 * std::numbers::pi / 180.0), 0.0, 0.0, 1e-3};
+  WallStressPass<2, BinghamMohrCoulomb> pass{P, LinearEos{W.c, W.rho0}, rheology, gravity};
+  pair_loop<2>(P.x, nl, kernel, P.n_material, P.n_owned(), pass);
+  std::vector<std::pair<Vec<2>, Mat<2>>> out;
+  for (std::size_t w = P.n_material; w < P.n_owned(); ++w) {
+    const double t = P.x[w][1 - normal_axis];
+    if (t < 5 * W.dx || t > 25 * W.dx) continue;
+    out.push_back({P.x[w], P.sigma[w] + P.p[w] * Mat<2>::Identity()});
+  }
+  return out;
+}
+
+}  // namespace
+
+// A layer H deep on a 26 deg slope (x downslope, z normal): tau_xz = rho g sin(theta) (H - z)
+// and p = rho g cos(theta) (H - z) are linear, so the wall at depth z_w < 0 must carry
+// rho g sin(theta) (H - z_w), the field continued. The plain Shepard average gives the value
+// at the material's mean position instead, short by rho g sin(theta) |z_w - <z>|.
+TEST(NoSlipWalls, WallShearContinuesTheLayerOnASlope) {
+  const double theta = 26.0 * std::numbers::pi / 180.0, g = 9.81, H = 0.08, rho = 1680.0, c = 35.0;
+  const Vec<2> gravity(g * std::sin(theta), -g * std::cos(theta));
+  auto tau = [&](const Vec<2>& x) {
+    Mat<2> t = Mat<2>::Zero();
+    t(0, 1) = t(1, 0) = rho * g * std::sin(theta) * (H - x[1]);
+    return t;
+  };
+  auto p = [&](const Vec<2>& x) { return rho * g * std::cos(theta) * (H - x[1]); };
+  WallScene W = wall_scene(1, tau, p, Vec<2>(0.0, -rho * g * std::cos(theta) / (c * c)), p);
+  const auto walls = wall_stress(W, gravity, 1);
+  ASSERT_EQ(walls.size(), 3u * 20u);
+  for (const auto& [x, t] : walls) {
+    const double expected = rho * g * std::sin(theta) * (H - x[1]);
+    EXPECT_NEAR(t(0, 1), expected, 1e-9 * expected) << "wall at z = " << x[1];
+    EXPECT_NEAR(t(1, 0), expected, 1e-9 * expected);
+    EXPECT_NEAR(t(0, 0), 0.0, 1e-9 * expected);
+    EXPECT_NEAR(t(1, 1), 0.0, 1e-9 * expected);
+  }
+}
+
+// A column at rest against a vertical wall (wall normal x, gravity -z): the pressure gradient
+// carries the weight, so the wall gets no shear stress; and a wall never holds more than
+// Coulomb friction on its own pressure (the cap of Eq. 20).
+TEST(NoSlipWalls, NoWallShearBesideAColumnAtRestAndCapAtYield) {
+  const double g = 9.81, H = 0.3, rho = 1680.0, c = 35.0;
+  const Vec<2> gravity(0.0, -g);
+  auto zero = [](const Vec<2>&) { return Mat<2>::Zero().eval(); };
+  auto p = [&](const Vec<2>& x) { return rho * g * (H - x[1]); };
+  WallScene W = wall_scene(0, zero, p, Vec<2>(0.0, -rho * g / (c * c)), p);
+  for (const auto& [x, t] : wall_stress(W, gravity, 0)) EXPECT_LT(t.norm(), 1e-9 * rho * g * H) << x.transpose();
+
+  // The slope's layer with its wall pressure a tenth of the material's: capped at tan(phi) p_w.
+  const double theta = 26.0 * std::numbers::pi / 180.0, Hl = 0.08;
+  const Vec<2> slope(g * std::sin(theta), -g * std::cos(theta));
+  auto tau = [&](const Vec<2>& x) {
+    Mat<2> t = Mat<2>::Zero();
+    t(0, 1) = t(1, 0) = rho * g * std::sin(theta) * (Hl - x[1]);
+    return t;
+  };
+  auto pl = [&](const Vec<2>& x) { return rho * g * std::cos(theta) * (Hl - x[1]); };
+  auto weak = [&](const Vec<2>& x) { return 0.1 * pl(x); };
+  WallScene L = wall_scene(1, tau, pl, Vec<2>(0.0, -rho * g * std::cos(theta) / (c * c)), weak);
+  for (const auto& [x, t] : wall_stress(L, slope, 1)) {
+    const double yield = std::tan(27.5 * std::numbers::pi / 180.0) * weak(x);
+    EXPECT_NEAR(strain_rate_norm<2>(t), yield, 1e-9 * yield) << "wall at z = " << x[1];
+  }
+}
