@@ -47,7 +47,8 @@ struct Particles {
   std::vector<std::int64_t> id;  // stable particle id (for messages and output)
   std::vector<Vec<D>> unwrap;    // total periodic shift applied: x_n - unwrap is continuous
 
-  // Ghost bookkeeping: ghost k = size()-n_ghost+k images material particle ghost_source[k].
+  // Ghost bookkeeping: ghost n_owned()+k images this rank's material particle ghost_source[k]
+  // (the halo follows this rank's images).
   std::vector<std::uint32_t> ghost_source;
   std::vector<std::uint16_t> ghost_transform;
 
@@ -55,7 +56,14 @@ struct Particles {
   std::size_t n_wall = 0;
   std::size_t halo_wall_begin = static_cast<std::size_t>(-1);  // walls of other ranks: [this, size())
 
+  // The low 16 bits of a key hold the image transform: 0 for a particle itself.
+  static constexpr std::uint64_t image_bits = 0xFFFF;
+
   std::size_t n_owned() const { return n_material + n_wall; }
+  // This rank's images of its own material: [n_owned(), images_end()).
+  std::size_t images_end() const { return n_owned() + ghost_source.size(); }
+  // An image of a material particle (this rank's, or one in the halo).
+  bool is_image(std::size_t j) const { return (key[j] & image_bits) != 0; }
   std::size_t size() const { return x.size(); }
   bool is_wall(std::size_t j) const {
     return j >= n_material && (j < n_owned() || j >= halo_wall_begin);

@@ -218,7 +218,8 @@ struct ForcePass {
 // The force on each fixed virtual particle w from the material (momentum exchange): minus
 // the sum over material neighbours i of m_i times the acceleration w gives i (Eq. 8, 10).
 // Run on the wall list with the state of the last force pass; images are not counted, so a
-// structure reaches across a mirror by the particles it has on the far side.
+// structure reaches across a mirror by the particles it has on the far side. Material of other
+// ranks (the halo) counts like owned material: each wall is owned by one rank.
 template <int D>
 struct WallReactionPass {
   const Particles<D>& P;
@@ -232,7 +233,7 @@ struct WallReactionPass {
   double eta2 = 0.01 * k.h * k.h;
   Acc init(std::size_t) const { return {}; }
   [[gnu::always_inline]] void interact(Acc& a, std::size_t w, std::size_t i, const Pair<D>& pw) const {
-    if (i >= P.n_material) return;
+    if (P.is_image(i)) return;
     const Pair<D> pi{-pw.xij, pw.r2, pw.w, -pw.grad_w};  // seen from i
     const double visc_i = k.alpha * k.h * k.sound_speed * k.rho0 / P.rho[i];
     a.f -= P.mass[i] * pair_acceleration(P.mass[w], P.volume[w], P.sigma_rho2[i], P.sigma_rho2[w],

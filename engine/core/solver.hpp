@@ -76,18 +76,32 @@ class Solver {
   void add_plane(const DomainPlane<D>& p) { planes_.push_back(p); }
   void add_solid(const SolidBox<D>& b) { solids_.push_back(b); }
 
-  // The force the material exerts on the virtual particles [begin, end) (a structure), by
-  // momentum exchange (WallReactionPass), with the state of the last step's force pass.
-  Vec<D> wall_force(std::size_t begin, std::size_t end) {
-    if (begin >= end) return Vec<D>::Zero();
+  // The force the material exerts on each owned virtual particle (index n_material + k), by
+  // momentum exchange (WallReactionPass), with the state of the last step's force pass. A
+  // structure's force is the sum over its walls (on every rank: walls are owned once).
+  std::vector<Vec<D>> wall_forces() {
+    std::vector<Vec<D>> f(P.n_wall, Vec<D>::Zero());
+    if (!P.n_wall) return f;
     P.refresh_sigma_rho2();  // the same values as in the last force pass (also before one)
     const ForceParameters k = force_parameters();
-    std::vector<Vec<D>> f(end - begin, Vec<D>::Zero());
-    WallReactionPass<D> pass{P, k, f, begin};
-    pair_loop<D>(P.x, wall_nl_, kernel_, begin, end, pass);
-    Vec<D> sum = Vec<D>::Zero();
-    for (const auto& fw : f) sum += fw;
-    return sum;
+    WallReactionPass<D> pass{P, k, f, P.n_material};
+    pair_loop<D>(P.x, wall_nl_, kernel_, P.n_material, P.n_owned(), pass);
+    return f;
+  }
+  // After particles left through an open wall, this rank's images, halo and lists no longer
+  // match its arrays until the next step rebuilds them.
+  bool lists_stale() const { return lists_stale_; }
+  // Rebuilds them at the evaluation state of the last step, for probes that walk them
+  // (wall_forces). Collective: every rank calls it when any rank's lists are stale. The next
+  // step rebuilds as it would have without it.
+  void refresh_lists() {
+    make_images();
+    partition().build_halo(P, list_radius());
+    find_neighbours();
+    refresh_images();
+    partition().exchange(P, HaloStage::first_pass);
+    partition().exchange(P, HaloStage::walls);
+    lists_stale_ = false;
   }
   // The decomposition over ranks (not owned; it must outlive the solver). Null: serial.
   void set_partition(Partition<D>* p) { partition_ = p; }
@@ -194,6 +208,7 @@ class Solver {
       find_neighbours();
       x_build_.assign(P.x.begin(), P.x.begin() + P.n_material);
       rebuild_ = false;
+      lists_stale_ = false;
       ++rebuilds_;
     });
   }
@@ -315,6 +330,7 @@ class Solver {
     P.ghost_source.clear();
     P.ghost_transform.clear();
     rebuild_ = true;
+    lists_stale_ = true;
   }
 
  private:
@@ -500,6 +516,7 @@ class Solver {
   StageTimes times_;
   std::vector<Vec<D>> x_build_;  // material positions at the last list build
   bool rebuild_ = true;
+  bool lists_stale_ = false;
   std::int64_t rebuilds_ = 0, last_sort_ = -1000000;
   double time_ = 0.0;
   std::int64_t step_ = 0;

@@ -2,7 +2,7 @@
 // Measurements on the particle state (Sec. 3-4). Pure functions: no I/O, no MPI.
 #include <algorithm>
 #include <cmath>
-
+#include <cstdint>
 #include <vector>
 
 #include "core/kernel.hpp"
@@ -72,18 +72,23 @@ double volume_past(const Particles<D>& P, double rho0, double distance, Along&& 
 // on a structure's face: p(x) = sum p_j V_j W(x - x_j) / sum V_j W(x - x_j) over material and
 // image particles (evaluation state). A point whose sum V_j W is below `min_support` is dry
 // and reads 0: a few scattered grains do not load a face.
+//
+// On many ranks the two sums are taken over each rank's own material and images (never the
+// halo, which other ranks own), summed over the ranks, and only then divided: sums[2k] is the
+// numerator of point k, sums[2k + 1] its denominator.
 template <int D>
-std::vector<double> interpolate_pressure(const Particles<D>& P, const WendlandC2<D>& kernel,
-                                         const std::vector<Vec<D>>& points, double min_support) {
+std::vector<double> pressure_sums(const Particles<D>& P, const WendlandC2<D>& kernel,
+                                  const std::vector<Vec<D>>& points) {
   std::vector<Vec<D>> xs;
   std::vector<std::uint32_t> idx;
-  for (std::size_t j = 0; j < P.size(); ++j)
-    if (!P.is_wall(j)) {
-      xs.push_back(P.x[j]);
-      idx.push_back(static_cast<std::uint32_t>(j));
-    }
-  std::vector<double> out(points.size(), 0.0);
-  if (xs.empty()) return out;
+  auto own = [&](std::size_t j) {
+    xs.push_back(P.x[j]);
+    idx.push_back(static_cast<std::uint32_t>(j));
+  };
+  for (std::size_t j = 0; j < P.n_material; ++j) own(j);
+  for (std::size_t j = P.n_owned(); j < std::min(P.images_end(), P.size()); ++j) own(j);
+  std::vector<double> sums(2 * points.size(), 0.0);
+  if (xs.empty()) return sums;
   CellGrid<D> grid;
   grid.build(xs, kernel.support());
   const double r2max = kernel.support() * kernel.support();
@@ -97,10 +102,55 @@ std::vector<double> interpolate_pressure(const Particles<D>& P, const WendlandC2
       num += P.p[j] * vw;
       den += vw;
     });
+    sums[2 * k] = num;
+    sums[2 * k + 1] = den;
+  }
+  return sums;
+}
+
+// The pressures from the (rank-summed) sums of pressure_sums().
+inline std::vector<double> shepard_pressure(const std::vector<double>& sums, double min_support) {
+  std::vector<double> out(sums.size() / 2, 0.0);
+  for (std::size_t k = 0; k < out.size(); ++k) {
+    const double num = sums[2 * k], den = sums[2 * k + 1];
     out[k] = den >= min_support ? num / den : 0.0;
   }
   return out;
 }
+
+// One rank's interpolation (serial runs and tests).
+template <int D>
+std::vector<double> interpolate_pressure(const Particles<D>& P, const WendlandC2<D>& kernel,
+                                         const std::vector<Vec<D>>& points, double min_support) {
+  return shepard_pressure(pressure_sums(P, kernel, points), min_support);
+}
+
+// Groups of wall particles found by their keys, on whatever rank they are (walls migrate,
+// their keys travel with them): group g holds the keys [lo, hi) of its ranges.
+class KeyGroups {
+ public:
+  void add(std::uint64_t lo, std::uint64_t hi, std::size_t group) {
+    if (lo >= hi) return;
+    const auto at = std::lower_bound(ranges_.begin(), ranges_.end(), lo,
+                                     [](const Range& r, std::uint64_t k) { return r.lo < k; });
+    ranges_.insert(at, Range{lo, hi, group});
+  }
+  // The group holding `key`, or -1.
+  long find(std::uint64_t key) const {
+    auto at = std::upper_bound(ranges_.begin(), ranges_.end(), key,
+                               [](std::uint64_t k, const Range& r) { return k < r.lo; });
+    if (at == ranges_.begin()) return -1;
+    --at;
+    return key < at->hi ? static_cast<long>(at->group) : -1;
+  }
+
+ private:
+  struct Range {
+    std::uint64_t lo, hi;
+    std::size_t group;
+  };
+  std::vector<Range> ranges_;  // sorted by lo, disjoint
+};
 
 // Flow depth normal to the floor (z = 0) at x = xg: the top of the continuum particles
 // within one spacing of the gauge, or 0 when there are none.

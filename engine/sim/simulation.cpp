@@ -114,12 +114,17 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
   parallel::SerialCommunicator serial_comm;
   parallel::Communicator& comm = o.comm ? *o.comm : serial_comm;
   const bool root = comm.rank() == 0;
-  // The structure and flow-plane probes read piece ranges and the whole material: serial.
-  if (flume && comm.size() > 1)
-    throw InputError(fmt::format("{}: ranks = {}: expected 1 rank for a [flume] scene (the "
-                                 "structure and flow-plane probes are not parallel in this "
-                                 "build; use --threads)", s.name, comm.size()));
   const std::size_t n_material0 = dom.particles.n_material, n_wall = dom.particles.n_wall;
+  // A structure piece's walls by key: the ORB spreads them over the ranks.
+  if (dom.particles.key.size() != dom.particles.n_owned()) dom.particles.assign_keys();
+  KeyGroups piece_walls;
+  if (flume)
+    for (std::size_t q = 0; q < flume->pieces.size(); ++q) {
+      const auto& piece = flume->pieces[q];
+      if (piece.wall_begin == piece.wall_end) continue;
+      const auto& key = dom.particles.key;
+      piece_walls.add(key[n_material0 + piece.wall_begin], key[n_material0 + piece.wall_end - 1] + 1, q);
+    }
   parallel::Decomposition<D> decomposition(comm);
   decomposition.distribute(dom.particles);
   // --- end parallel
@@ -234,7 +239,15 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
     // All lattices in one interpolation: one cell grid of the material per sample.
     std::vector<Vec<D>> points;
     for (const auto& piece : L.pieces) points.insert(points.end(), piece.lattice.begin(), piece.lattice.end());
-    const std::vector<double> all = interpolate_pressure(P, solver.kernel(), points, 0.1);
+    // Each rank's sums over its own material, summed over the ranks, then divided.
+    std::vector<double> sums = pressure_sums(P, solver.kernel(), points);
+    comm.sum(sums);
+    const std::vector<double> all = shepard_pressure(sums, 0.1);
+    // The momentum exchange: each rank sums the walls it owns, by piece.
+    const std::vector<Vec<D>> fw = solver.wall_forces();
+    for (std::size_t k = 0; k < fw.size(); ++k)
+      if (const long q = piece_walls.find(P.key[P.n_material + k]); q >= 0) force_b[q] += fw[k][0];
+    comm.sum(force_b);
     std::vector<std::vector<double>> pressure(L.pieces.size());
     for (std::size_t q = 0, at = 0; q < L.pieces.size(); ++q) {
       const auto& piece = L.pieces[q];
@@ -247,7 +260,6 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
       }
       force[q] = f;
       p_peak[q] = pk;
-      force_b[q] = solver.wall_force(P.n_material + piece.wall_begin, P.n_material + piece.wall_end)[0];
     }
     auto record = [&](StructureTrack& T, double f, double fb, double pk,
                       const std::vector<double>* profile, const std::vector<Vec<D>>* points) {
@@ -289,7 +301,7 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
   // Flow planes: the rate is the change of the volume past the section between samples.
   auto sample_planes = [&](double t) {
     for (auto& F : planes) {
-      const double v = scale * volume_past(P, params.rho0, F.distance, along);
+      const double v = scale * comm.sum(volume_past(P, params.rho0, F.distance, along));
       double rate = 0.0;
       if (S.time.size() == 1) F.volume0 = v;
       else rate = (v - F.last_volume) / (t - F.last_time);
@@ -306,6 +318,8 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
   };
 
   auto sample = [&]() {
+    // Particles removed this step (open end): the structure probes walk the lists.
+    if (comm.any(solver.lists_stale())) solver.refresh_lists();
     const double t = solver.time();
     const Energies<D> e = energies_now();
     const double front = global_front();

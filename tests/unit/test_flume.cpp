@@ -229,4 +229,75 @@ TEST(FlumeProbes, PressureInterpolationIsExactForLinearFields) {
   EXPECT_EQ(p[2], 0.0);  // outside the material: dry
 }
 
+// On many ranks each rank sums over its own material and images only; the sums of the parts
+// must give the whole's interpolation, and a halo (particles past this rank's images) must
+// not count.
+TEST(FlumeProbes, PressureSumsOfTheRanksAddUpToTheWholeAndSkipTheHalo) {
+  const double dx = 0.01;
+  Particles<2> whole, part[2];
+  auto add = [](Particles<2>& P, const Vec<2>& x, double p) {
+    P.x.push_back(x);
+    P.rho.push_back(1000.0 + p / 1000.0);
+    P.mass.push_back(1000.0 * 1e-4);
+    P.p.push_back(p);
+  };
+  for (int i = 0; i < 30; ++i)
+    for (int k = 0; k < 30; ++k) {
+      const Vec<2> x((i + 0.5) * dx, (k + 0.5) * dx);
+      const double p = 300.0 + 1e4 * x[1] + 5e3 * x[0] * x[0];
+      add(whole, x, p);
+      add(part[i < 13 ? 0 : 1], x, p);
+    }
+  for (auto* P : {&whole, &part[0], &part[1]}) {
+    P->n_material = P->x.size();
+    P->key.assign(P->x.size(), 0);
+  }
+  // Rank 0 mirrors its column i = 0 across x = 0 (its images), then holds a halo of rank 1's
+  // first column, which rank 1 counts already.
+  auto image_of_first_column = [&](Particles<2>& P) {
+    for (std::uint32_t j = 0; j < 30; ++j) {
+      add(P, Vec<2>(-P.x[j][0], P.x[j][1]), P.p[j]);
+      P.ghost_source.push_back(j);
+      P.ghost_transform.push_back(1);
+      P.key.push_back(1);
+    }
+  };
+  image_of_first_column(whole);
+  image_of_first_column(part[0]);
+  for (std::size_t j = 0; j < 30; ++j) {
+    add(part[0], part[1].x[j], part[1].p[j]);
+    part[0].key.push_back(0);
+  }
+  const WendlandC2<2> W(1.75 * dx);
+  const std::vector<Vec<2>> pts{Vec<2>(0.0, 0.1), Vec<2>(0.13, 0.15), Vec<2>(0.125, 0.02), Vec<2>(0.2, 0.5)};
+  std::vector<double> sums = pressure_sums(part[0], W, pts);
+  const std::vector<double> s1 = pressure_sums(part[1], W, pts);
+  for (std::size_t k = 0; k < sums.size(); ++k) sums[k] += s1[k];
+  const std::vector<double> parts = shepard_pressure(sums, 0.1);
+  const std::vector<double> one = interpolate_pressure(whole, W, pts, 0.1);
+  for (std::size_t k = 0; k < pts.size(); ++k) {
+    SCOPED_TRACE(k);
+    EXPECT_NEAR(parts[k], one[k], 1e-12 * std::abs(one[k]));
+  }
+  EXPECT_GT(one[0], 0.0);  // on the mirror: the images count
+  EXPECT_EQ(one[3], 0.0);  // dry
+}
+
+TEST(FlumeProbes, KeyGroupsFindTheirWallsByKey) {
+  KeyGroups g;
+  g.add(10 << 16, 20 << 16, 1);
+  g.add(30 << 16, 31 << 16, 0);
+  g.add(20 << 16, 25 << 16, 2);
+  g.add(40 << 16, 40 << 16, 3);  // empty: ignored
+  EXPECT_EQ(g.find(9u << 16), -1);
+  EXPECT_EQ(g.find(10u << 16), 1);
+  EXPECT_EQ(g.find(19u << 16), 1);
+  EXPECT_EQ(g.find(20u << 16), 2);
+  EXPECT_EQ(g.find(24u << 16), 2);
+  EXPECT_EQ(g.find(25u << 16), -1);
+  EXPECT_EQ(g.find(30u << 16), 0);
+  EXPECT_EQ(g.find(31u << 16), -1);
+  EXPECT_EQ(g.find(40u << 16), -1);
+}
+
 }  // namespace
