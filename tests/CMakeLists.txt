@@ -157,3 +157,59 @@ add_test(NAME Mpi.Collapse3DHybridMatchesSerial_np2_threads2
          COMMAND $<TARGET_FILE:compare_runs> ${SPH_MPI_RUNS}/collapse-np0 ${SPH_MPI_RUNS}/collapse-np2-t2 1e-8 1e-6)
 set_tests_properties(Mpi.Collapse3DHybridMatchesSerial_np2_threads2 PROPERTIES LABELS mpi
                      FIXTURES_REQUIRED "collapse_np0;collapse_np2_t2")
+
+# [flume] scenes on many ranks (issue 5): the issue asks for the same run-out and peak forces
+# within 2% on 1 and 3 ranks. The dynamics agree to the bit (the neighbour sums run in key
+# order) and the probes differ only by the order of their sums over ranks, so the comparison
+# asserts much more: positions within 1e-8 m, every summary key (front, run-out, gauges, peak
+# force of every structure and row from the lattice and from the boundary, peak pressures,
+# flow-plane volumes and rates, energies) within 1e-9 relative, count and mass identical.
+# - flume-baffles: the 3D strip at dx = 10 mm, a 0.005 m3 release and the three rows moved up
+#   to 0.3-0.5 m (a 0.4 m container) so that rows 1 and 2 take their peak within 0.5 s
+#   (2 min at one thread);
+# - flume-check-dams in plane strain, 100 kg, a 1.5 m slope with the dams at 0.8 and 1.2 m, to
+#   1.5 s: the front runs out past the toe and particles leave through the open end.
+set(SPH_FLUME_SETS_flume-baffles
+    container.volume=0.005 container.length=0.4 flume.length=0.8 flume.runout_length=0.3 baffles[0].distance=0.3
+    baffles[1].distance=0.4 baffles[2].distance=0.5 gauges[0].distance=0.27
+    flow_planes[0].distance=0.36 flow_planes[1].distance=0.52 run.end_time=0.5 run.snapshot_interval=0.1)
+set(SPH_FLUME_POSITIVE_flume-baffles
+    structure.row1.peak_force_n structure.row1.peak_force_boundary_n structure.row2.peak_force_n
+    structure.row2.peak_force_boundary_n structure.row1.b2.peak_pressure_pa flow_plane.p1.volume_m3
+    gauge.g1.front_velocity_mps front_position_m)
+set(SPH_FLUME_SETS_flume-check-dams
+    flume.length=1.5 flume.runout_length=0.4 check_dams[1].distance=1.2 flow_planes[1].distance=1.3
+    run.end_time=1.5 run.snapshot_interval=0.25)
+set(SPH_FLUME_POSITIVE_flume-check-dams
+    structure.dam1.peak_force_n structure.dam1.peak_force_boundary_n structure.dam2.peak_force_n
+    structure.dam2.peak_force_boundary_n flow_plane.p2.volume_m3 runout_m particles_removed)
+foreach(scene flume-baffles flume-check-dams)
+  set(sets --set run.stop_at_rest=false --set resolution.dx=0.01)
+  foreach(kv IN LISTS SPH_FLUME_SETS_${scene})
+    list(APPEND sets --set ${kv})
+  endforeach()
+  foreach(ranks 1 3)
+    sph_mpi_command(launch ${ranks})
+    add_test(NAME MpiRun.${scene}_np${ranks}
+             COMMAND ${CMAKE_COMMAND} -E env OMP_NUM_THREADS=1 ${launch} $<TARGET_FILE:sph> run
+                     ${PROJECT_SOURCE_DIR}/designs/scenes/${scene}.toml ${sets}
+                     --out ${SPH_MPI_RUNS}/${scene}-np${ranks} --quiet)
+    set_tests_properties(MpiRun.${scene}_np${ranks} PROPERTIES LABELS mpi
+                         FIXTURES_SETUP ${scene}_np${ranks} TIMEOUT 600 PROCESSORS ${ranks})
+  endforeach()
+  # The comparison means something only if the flow loaded the structures and passed the planes.
+  add_test(NAME Mpi.${scene}LoadsItsStructures_np1
+           COMMAND ${CMAKE_COMMAND} -DSUMMARY=${SPH_MPI_RUNS}/${scene}-np1/summary.toml
+                   "-DPOSITIVE=${SPH_FLUME_POSITIVE_${scene}}" -P ${CMAKE_CURRENT_SOURCE_DIR}/mpi/check_summary_positive.cmake)
+  set_tests_properties(Mpi.${scene}LoadsItsStructures_np1 PROPERTIES LABELS mpi FIXTURES_REQUIRED ${scene}_np1)
+  add_test(NAME Mpi.${scene}3RanksMatch1Rank
+           COMMAND $<TARGET_FILE:compare_runs> ${SPH_MPI_RUNS}/${scene}-np1 ${SPH_MPI_RUNS}/${scene}-np3 1e-8 1e-9)
+  set_tests_properties(Mpi.${scene}3RanksMatch1Rank PROPERTIES LABELS mpi
+                       FIXTURES_REQUIRED "${scene}_np1;${scene}_np3")
+  # The flow carries the load downslope: the boxes are cut again, each time back below 10%.
+  add_test(NAME Mpi.${scene}RebalancesBelowTenPercent_np3
+           COMMAND ${CMAKE_COMMAND} -DLOG=${SPH_MPI_RUNS}/${scene}-np3/log.txt
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/mpi/check_rebalance.cmake)
+  set_tests_properties(Mpi.${scene}RebalancesBelowTenPercent_np3 PROPERTIES LABELS mpi
+                       FIXTURES_REQUIRED ${scene}_np3)
+endforeach()

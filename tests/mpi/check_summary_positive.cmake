@@ -1,0 +1,20 @@
+# cmake -DSUMMARY=DIR/summary.toml -DPOSITIVE="key1;key2" -P check_summary_positive.cmake:
+# each key is in the summary (a bare dotted key, `key = value`) with a value above 0.
+file(STRINGS ${SUMMARY} lines)
+foreach(key IN LISTS POSITIVE)
+  string(REPLACE "." "\\." pattern "${key}")
+  set(found "")
+  foreach(line IN LISTS lines)
+    if(line MATCHES "^${pattern} = ([-+0-9.eE]+)$")
+      set(found ${CMAKE_MATCH_1})
+    endif()
+  endforeach()
+  if(found STREQUAL "")
+    message(FATAL_ERROR "${key}: not in ${SUMMARY}")
+  endif()
+  # A number above 0: no minus sign, and some nonzero digit before any exponent.
+  if(found MATCHES "^-" OR NOT found MATCHES "^[+]?[0.]*[1-9]")
+    message(FATAL_ERROR "${key} = ${found}: expected > 0")
+  endif()
+  message(STATUS "${key} = ${found}")
+endforeach()
