@@ -102,6 +102,7 @@ endforeach()
 # The decomposition itself (ORB, migration, halo completeness by brute force) at 1-4 ranks.
 add_executable(mpi_tests mpi/test_decomposition.cpp)
 target_link_libraries(mpi_tests PRIVATE engine_parallel engine_sim GTest::gtest project_warnings)
+target_compile_definitions(mpi_tests PRIVATE SPH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 foreach(ranks 1 2 3 4)
   sph_mpi_command(launch ${ranks})
   add_test(NAME Mpi.Decomposition_np${ranks} COMMAND ${launch} $<TARGET_FILE:mpi_tests>)

@@ -2,7 +2,9 @@
 // (tests/mpi: the same scene on another number of ranks, or a restarted run).
 //   - particles.h5: the same snapshots, each with the same number of particles, positions
 //     (matched by particle id) within POS_TOL m;
-//   - series.h5: particle_count and total_mass identical at every output;
+//   - series.h5: particle_count and total_mass identical at every output; every other series
+//     (probes, structure forces and pressure profiles, flow planes, gauges) within REL_TOL of
+//     its largest magnitude;
 //   - summary.toml: every numeric key but the run's own (wall time, ranks, threads) within
 //     REL_TOL relative, every string key equal.
 // Prints each disagreement and exits 1 if there is any.
@@ -86,6 +88,22 @@ std::vector<double> by_id(hid_t file, const std::string& group, const std::strin
   return out;
 }
 
+// Every dataset of a file, by path.
+std::vector<std::string> datasets(hid_t file) {
+  std::vector<std::string> names;
+  H5Lvisit(file, H5_INDEX_NAME, H5_ITER_INC,
+           [](hid_t g, const char* name, const H5L_info_t*, void* op) -> herr_t {
+             const hid_t d = H5Dopen2(g, name, H5P_DEFAULT);
+             if (d >= 0) {
+               static_cast<std::vector<std::string>*>(op)->push_back(name);
+               H5Dclose(d);
+             }
+             return 0;
+           },
+           &names);
+  return names;
+}
+
 void flatten(const toml::table& t, const std::string& prefix, std::map<std::string, toml::node_view<const toml::node>>& out) {
   for (const auto& [k, v] : t) {
     const std::string key = prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
@@ -141,6 +159,23 @@ int main(int argc, char** argv) {
     if (va != vb) fail(std::string(name) + " differs at some output");
     else std::printf("%s: identical at all %zu outputs\n", name, va.size());
   }
+  const auto names_a = datasets(sa), names_b = datasets(sb);
+  if (names_a != names_b) fail("series.h5 datasets differ: " + std::to_string(names_a.size()) + " vs " + std::to_string(names_b.size()));
+  double worst_series = 0.0;
+  for (const auto& name : names_a) {
+    const auto va = read(sa, name), vb = read(sb, name);
+    if (va.size() != vb.size()) { fail("series " + name + ": " + std::to_string(va.size()) + " vs " + std::to_string(vb.size()) + " values"); continue; }
+    double scale = 0.0, diff = 0.0;
+    for (std::size_t k = 0; k < va.size(); ++k) {
+      scale = std::max({scale, std::abs(va[k]), std::abs(vb[k])});
+      diff = std::max(diff, std::abs(va[k] - vb[k]));
+    }
+    const double rel = scale > 0 ? diff / scale : 0.0;
+    worst_series = std::max(worst_series, rel);
+    if (!(rel <= rel_tol)) fail("series " + name + " differs by " + std::to_string(rel) + " of its largest value");
+  }
+  std::printf("series: %zu datasets, largest difference %.3e of a dataset's largest value (tolerance %.1e)\n",
+              names_a.size(), worst_series, rel_tol);
   H5Fclose(sa);
   H5Fclose(sb);
 

@@ -1,6 +1,7 @@
 // The decomposition under mpirun (registered at 1, 2, 3 and 4 ranks): ORB balance and
 // ownership, migration that loses and duplicates nothing, and a halo that holds every
-// particle within reach of an owned one (checked against all particles, gathered: brute force).
+// particle within reach of an owned one (checked against all particles, gathered: brute force),
+// and the momentum exchange with the walls summed over ranks as on one.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -10,6 +11,9 @@
 #include "parallel/collectives.hpp"
 #include "parallel/decomposition.hpp"
 #include "parallel/mpi_communicator.hpp"
+#include "probes/probes.hpp"
+#include "scene/scene.hpp"
+#include "sim/setup.hpp"
 
 namespace {
 
@@ -144,6 +148,53 @@ TEST(ExactSum, SameBitsInAnyOrder) {
   double naive_rev = 0.0;
   for (double x : reversed) naive_rev += x;
   EXPECT_NE(naive, naive_rev) << "the data do not exercise the order";
+}
+
+// The force of the material on the walls (WallReactionPass) summed over each rank's own walls
+// and then over the ranks is the serial one, per group of walls found by key: the walls near a
+// cut see material of the other rank (the halo), which must count. The 3D collapse of
+// tests/mpi: its floor is cut by every ORB plane under the block.
+TEST(WallForces, SummedOverRanksByKeyAreTheSerialOnes) {
+  const Scene s = load_scene(std::string(SPH_SOURCE_DIR) + "/tests/mpi/collapse-3d.toml", {});
+  Domain<3> whole = build_tank<3>(s);
+  whole.particles.assign_keys();
+  const std::size_t nm = whole.particles.n_material, nw = whole.particles.n_wall;
+  ASSERT_GT(nw, 100u);
+  // Three groups of walls by key: the first third of the wall order, the second, the rest.
+  KeyGroups groups;
+  const auto& key = whole.particles.key;
+  groups.add(key[nm], key[nm + nw / 3], 0);
+  groups.add(key[nm + nw / 3], key[nm + 2 * nw / 3], 1);
+  groups.add(key[nm + 2 * nw / 3], key[nm + nw - 1] + 1, 2);
+  auto forces = [&](auto& solver) {
+    for (int k = 0; k < 30; ++k) EXPECT_FALSE(solver.step());
+    std::vector<double> f(9, 0.0);
+    const auto fw = solver.wall_forces();
+    for (std::size_t k = 0; k < fw.size(); ++k) {
+      const long g = groups.find(solver.P.key[solver.P.n_material + k]);
+      EXPECT_GE(g, 0);
+      for (int a = 0; a < 3; ++a) f[3 * g + a] += fw[k][a];
+    }
+    return f;
+  };
+  auto serial = make_solver<3>(whole, granular_rheology(s));
+  serial.evaluate();
+  const std::vector<double> expected = forces(serial);
+
+  Decomposition<3> d(*world);
+  d.distribute(whole.particles);
+  auto parallel = make_solver<3>(std::move(whole), granular_rheology(s));
+  parallel.set_partition(&d);
+  parallel.evaluate();
+  std::vector<double> got = forces(parallel);
+  world->sum(got);
+  double scale = 0.0;
+  for (double x : expected) scale = std::max(scale, std::abs(x));
+  ASSERT_GT(scale, 1.0);  // N: the block's weight and its push on the floor
+  for (std::size_t k = 0; k < got.size(); ++k) EXPECT_NEAR(got[k], expected[k], 1e-12 * scale) << "component " << k;
+  if (world->size() > 1) {
+    EXPECT_GT(world->sum(static_cast<double>(d.halo_particles())), 0.0);
+  }
 }
 
 }  // namespace
