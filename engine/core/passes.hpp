@@ -380,7 +380,8 @@ struct ForcePass {
 // The force on each fixed virtual particle w from the material (momentum exchange): minus
 // the sum over material neighbours i of m_i times the acceleration w gives i (Eq. 8, 10).
 // Run on the wall list with the state of the last force pass; images are not counted, so a
-// structure reaches across a mirror by the particles it has on the far side.
+// structure reaches across a mirror by the particles it has on the far side. Material of other
+// ranks (the halo) counts like owned material: each wall is owned by one rank.
 template <int D>
 struct WallReactionPass {
   const Particles<D>& P;
@@ -394,7 +395,7 @@ struct WallReactionPass {
   double eta2 = 0.01 * k.h * k.h;
   Acc init(std::size_t) const { return {}; }
   [[gnu::always_inline]] void interact(Acc& a, std::size_t w, std::size_t i, const Pair<D>& pw) const {
-    if (i >= P.n_material) return;
+    if (P.is_image(i)) return;
     const double visc_i = k.alpha * k.h * k.sound_speed * k.rho0 / P.rho[i];
     const Lane<D> acc = pair_acceleration<D>(P.mass[w], P.volume[w], P.sigma_rho2[i].data(), P.sigma_rho2[w].data(),
                                              visc_i, lane<D>(P.v[i] - P.v[w]), lane<D>(-pw.xij), pw.r2,
