@@ -57,7 +57,7 @@ endforeach()
 
 # study: its pure parts (unit) and the study binary against real sph runs of tiny scenes.
 add_executable(study_unit_tests study/test_study_unit.cpp)
-target_link_libraries(study_unit_tests PRIVATE study_core GTest::gtest_main project_warnings)
+target_link_libraries(study_unit_tests PRIVATE study_core engine_io GTest::gtest_main project_warnings)
 gtest_discover_tests(study_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "unit;study")
 add_executable(study_cli_tests study/test_study_cli.cpp)
 target_link_libraries(study_cli_tests PRIVATE study_core GTest::gtest_main project_warnings)

@@ -1,5 +1,6 @@
 #include "design.hpp"
 
+#include <algorithm>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -68,6 +69,7 @@ int read_int(const toml::table& t, const char* k, int lo, const std::string& sou
 
 std::vector<std::string> Design::axis_keys() const {
   std::vector<std::string> out;
+  if (scene_paths.size() > 1) out.push_back("scene");
   for (const auto& a : sweep) out.push_back(a.key);
   for (const auto& a : zip) out.push_back(a.key);
   return out;
@@ -98,11 +100,26 @@ Design parse_design(const std::string& text, const std::string& source,
     fail(source, "study.name", st->get("name") ? format_value(*st->get("name")) : "(missing)",
          "a name of lower-case letters, digits, '-' and '_'");
   d.name = *name;
-  const auto scene = st->get("scene") ? st->get("scene")->value_exact<std::string>() : std::nullopt;
-  if (!scene || scene->empty())
-    fail(source, "study.scene", st->get("scene") ? format_value(*st->get("scene")) : "(missing)",
-         "a scene file path relative to the design's folder");
-  d.scene_path = design_dir / *scene;
+  // One base scene, or several: then every case runs on each, and `scene` is the first axis.
+  const toml::node* scene_node = st->get("scene");
+  const auto bad_scene = [&]() {
+    fail(source, "study.scene", scene_node ? format_value(*scene_node) : "(missing)",
+         "a scene file path relative to the design's folder, or an array of distinct paths");
+  };
+  if (const toml::array* list = scene_node ? scene_node->as_array() : nullptr) {
+    if (list->empty()) bad_scene();
+    for (const auto& e : *list) {
+      const auto v = e.value_exact<std::string>();
+      if (!v || v->empty() || std::find(d.scene_names.begin(), d.scene_names.end(), *v) != d.scene_names.end()) bad_scene();
+      d.scene_names.push_back(*v);
+    }
+  } else {
+    const auto v = scene_node ? scene_node->value_exact<std::string>() : std::nullopt;
+    if (!v || v->empty()) bad_scene();
+    d.scene_names.push_back(*v);
+  }
+  for (const auto& n : d.scene_names) d.scene_paths.push_back(design_dir / n);
+  d.scene_path = d.scene_paths.front();
   if (const toml::node* n = st->get("description")) {
     const auto s = n->value_exact<std::string>();
     if (!s) fail(source, "study.description", format_value(*n), "a string");

@@ -19,7 +19,9 @@ struct Design {
   std::string text;          // the design file's text (stored with the study)
   std::string name;          // [study] name
   std::string description;
-  std::filesystem::path scene_path;  // [study] scene, relative to the design's folder
+  std::filesystem::path scene_path;  // [study] scene, relative to the design's folder (the first of several)
+  std::vector<std::filesystem::path> scene_paths;  // [study] scene = [...]: every case runs on each
+  std::vector<std::string> scene_names;            // as written in the design: the values of the `scene` axis
   toml::table set;           // "key" = value, every case
   std::vector<Axis> sweep;   // cartesian product
   std::vector<Axis> zip;     // vary together
@@ -30,6 +32,7 @@ struct Design {
   double timeout_s = 0;            // 0: none
   double critical_tolerance = 0.05;  // [report]: relative run-out change below which it stops falling
 
+  // The swept keys in order: "scene" first when there are several base scenes, then [sweep], [zip].
   std::vector<std::string> axis_keys() const;
 };
 

@@ -58,6 +58,55 @@ std::optional<Richardson> richardson(double h1, double f1, double h2, double f2,
   return r;
 }
 
+std::optional<PressureProfile> pressure_profile(const std::string& file, const std::string& structure) {
+  const std::string base = "structures/" + structure;
+  const auto t = read_series(file, "time");
+  const auto f = read_series(file, base + "/force");
+  const auto p = read_matrix(file, base + "/pressure");
+  const auto xyz = read_attribute(file, base + "/pressure", "points_xyz_m");
+  if (!t || !f || !p || !xyz || f->empty() || p->rows != f->size() || t->size() != f->size() || p->cols == 0 ||
+      xyz->size() != 3 * p->cols)
+    return std::nullopt;
+  PressureProfile out;
+  out.structure = structure;
+  out.sample = static_cast<std::size_t>(std::max_element(f->begin(), f->end()) - f->begin());
+  out.time = (*t)[out.sample];
+  out.force = (*f)[out.sample];
+  // Heights of the lattice rows; the points of one row share z up to rounding.
+  std::vector<double> zs;
+  for (std::size_t c = 0; c < p->cols; ++c) zs.push_back((*xyz)[3 * c + 2]);
+  std::vector<double> levels = zs;
+  std::sort(levels.begin(), levels.end());
+  const double tol = 1e-9 * std::max(1.0, std::abs(levels.back()));
+  levels.erase(std::unique(levels.begin(), levels.end(), [&](double a, double b) { return b - a <= tol; }), levels.end());
+  std::vector<double> sum(levels.size(), 0.0), n(levels.size(), 0.0);
+  for (std::size_t c = 0; c < p->cols; ++c) {
+    const auto k = static_cast<std::size_t>(std::lower_bound(levels.begin(), levels.end(), zs[c] - tol) - levels.begin());
+    sum[k] += p->at(out.sample, c);
+    n[k] += 1;
+  }
+  for (std::size_t k = 0; k < levels.size(); ++k) {
+    out.height.push_back(levels[k]);
+    out.pressure.push_back(sum[k] / n[k]);
+  }
+  return out;
+}
+
+std::string profiled_structure(const std::string& file) {
+  std::vector<std::string> with_lattice;
+  for (const auto& n : list_group(file, "structures")) {
+    const auto members = list_group(file, "structures/" + n);
+    if (std::find(members.begin(), members.end(), "pressure") != members.end()) with_lattice.push_back(n);
+  }
+  const auto has = [&](const std::string& n) { return std::find(with_lattice.begin(), with_lattice.end(), n) != with_lattice.end(); };
+  for (const char* preferred : {"row1.b1", "dam1"})
+    if (has(preferred)) return preferred;
+  for (const char* prefix : {"row1.", "dam"})
+    for (const auto& n : with_lattice)
+      if (n.starts_with(prefix)) return n;
+  return with_lattice.empty() ? "" : with_lattice.front();
+}
+
 namespace {
 
 struct CaseData {
@@ -224,6 +273,11 @@ int cmd_report(const std::filesystem::path& db, const std::string& design_arg, c
     }
     any_eq34 = any_eq34 || !c.eq34.empty();
   }
+  // The trend metric: run-out past the toe, or the front's final distance from the gate when no
+  // case has material in the run-out region (a tank scene, or a flow that stops on the slope).
+  const bool runout_reached = std::any_of(main_cases.begin(), main_cases.end(), [](auto* c) { return c->metric("runout_m") > 0; });
+  const std::string ykey = runout_reached ? "runout_m" : "front_position_m";
+  const std::string ylabel = runout_reached ? "run-out" : "front position";
   std::vector<std::string> head{"case", "role"};
   for (const auto& a : axes) head.push_back("`" + a + "`");
   for (const char* h : {"status", "model", "particles", "steps", "particle-steps", "wall (s)"}) head.push_back(h);
@@ -286,7 +340,8 @@ int cmd_report(const std::filesystem::path& db, const std::string& design_arg, c
   for (const auto& a : axes)
     if (a.starts_with("baffles") && a.ends_with(".height")) height_axis = a;
   if (!height_axis.empty()) {
-    md += "\n## Critical baffle height\n\n";
+    md += fmt::format("\n## Critical baffle height\n\nFrom `{}`{}.\n\n", ykey,
+                      runout_reached ? "" : " (no case put material past the toe, so the front's final distance from the gate stands for run-out)");
     std::map<std::string, std::vector<const CaseData*>> groups;
     for (const auto* c : main_cases) {
       if (c->status != "done" || !c->values.count(height_axis)) continue;
@@ -301,15 +356,15 @@ int cmd_report(const std::filesystem::path& db, const std::string& design_arg, c
       std::vector<double> xs, ys;
       for (const auto* c : list) {
         xs.push_back(c->values.at(height_axis));
-        ys.push_back(std::isfinite(c->metric("runout_m")) ? c->metric("runout_m") : c->metric("front_position_m"));
+        ys.push_back(c->metric(ykey));
       }
       const double h = list.front()->eq34.empty() ? NAN : list.front()->eq34.front()[3];
       const auto k = critical_index(xs, ys, d.critical_tolerance);
       md += fmt::format("- {}: ", g.empty() ? "all cases" : g);
-      if (k) md += fmt::format("critical H = {} m{}: run-out falls by less than {:.0f}% beyond it.\n", num(xs[*k]),
+      if (k) md += fmt::format("critical H = {} m{}: {} falls by less than {:.0f}% beyond it.\n", num(xs[*k]),
                                std::isfinite(h) ? fmt::format(" (H/h = {}, h = {} m from the companion's gauge)", num(xs[*k] / h), num(h)) : "",
-                               100 * d.critical_tolerance);
-      else md += fmt::format("not reached: run-out still falls by more than {:.0f}% at the tallest baffles.\n", 100 * d.critical_tolerance);
+                               ylabel, 100 * d.critical_tolerance);
+      else md += fmt::format("not reached: {} still falls by more than {:.0f}% at the tallest baffles.\n", ylabel, 100 * d.critical_tolerance);
     }
   }
 
@@ -353,7 +408,6 @@ int cmd_report(const std::filesystem::path& db, const std::string& design_arg, c
     }
   if (trend_axis.empty() && !axes.empty()) trend_axis = axes.front();
   if (!trend_axis.empty()) {
-    const std::string ykey = any_runout ? "runout_m" : "front_position_m";
     std::map<std::string, std::vector<std::pair<double, const CaseData*>>> groups;
     for (const auto* c : main_cases) {
       if (c->status != "done" || !c->values.count(trend_axis)) continue;
@@ -363,7 +417,7 @@ int cmd_report(const std::filesystem::path& db, const std::string& design_arg, c
       groups[g].push_back({c->values.at(trend_axis), c});
     }
     if (!groups.empty()) {
-      std::string dat, plot, force_plot;
+      std::string dat, plot, force_plot, volume_plot;
       int index = 0;
       bool forces = false;
       for (auto& [g, list] : groups) {
@@ -372,8 +426,13 @@ int cmd_report(const std::filesystem::path& db, const std::string& design_arg, c
         for (const auto& [x, c] : list) {
           const double f = max_force(*c);
           forces = forces || std::isfinite(f);
-          dat += fmt::format("{} {} {} {} {}\n", x, c->metric(ykey), std::isfinite(f) ? num(f) : "nan",
+          dat += fmt::format("{} {} {} {} {}", x, c->metric(ykey), std::isfinite(f) ? num(f) : "nan",
                              c->eq34.size() >= 2 ? num(c->eq34.front()[6]) : "nan", c->eq34.size() >= 2 ? num(c->eq34.back()[6]) : "nan");
+          for (const auto& p : planes) {  // columns 6, 7, ...: the volume past each flow plane
+            const double v = c->metric("flow_plane." + p + ".volume_m3");
+            dat += " " + (std::isfinite(v) ? num(v) : std::string("nan"));
+          }
+          dat += "\n";
         }
         dat += "\n\n";
         const std::string title = g.empty() ? "cases" : g;
@@ -381,6 +440,10 @@ int cmd_report(const std::filesystem::path& db, const std::string& design_arg, c
         force_plot += fmt::format("{}'{}-trend.dat' index {} using 1:4:5 with filledcurves fs transparent solid 0.2 title 'Eq. 34 ({})', "
                                   "'{}-trend.dat' index {} using 1:3 with linespoints title 'peak force ({})'",
                                   index ? ", " : "", name, index, title, name, index, title);
+        int column = 6;
+        for (const auto& p : planes)
+          volume_plot += fmt::format("{}'{}-trend.dat' index {} using 1:{} with linespoints title 'past {} ({})'",
+                                     volume_plot.empty() ? "" : ", ", name, index, column++, p, title);
         ++index;
       }
       write_text(plots / (name + "-trend.dat"), dat);
@@ -390,10 +453,15 @@ int cmd_report(const std::filesystem::path& db, const std::string& design_arg, c
       if (forces)
         gp += fmt::format("set output '{}-force.png'\nset ylabel 'peak force (N)'\nset title '{}: peak force and the Eq. 34 band'\nplot {}\n",
                           name, name, force_plot);
+      if (!volume_plot.empty())
+        gp += fmt::format("set output '{}-volume.png'\nset ylabel 'volume past the plane at the end (m3)'\n"
+                          "set title '{}: volume past each flow plane'\nplot {}\n", name, name, volume_plot);
       write_text(plots / (name + "-trend.gp"), gp);
       if (run_gnuplot(plots, name + "-trend.gp")) {
         images.push_back(fmt::format("{} against {}](plots/{}-trend.png)", ykey, trend_axis, name));
         if (forces) images.push_back(fmt::format("peak force against {} with the Eq. 34 band](plots/{}-force.png)", trend_axis, name));
+        if (!volume_plot.empty())
+          images.push_back(fmt::format("volume past each flow plane against {}](plots/{}-volume.png)", trend_axis, name));
       }
     }
   }
@@ -499,11 +567,62 @@ int cmd_report(const std::filesystem::path& db, const std::string& design_arg, c
     }
   }
 
+  // ---- the pressure profile on row 1 (its first baffle, or the first dam) at peak force
+  {
+    std::string dat, plot;
+    std::vector<std::vector<std::string>> pr;
+    std::vector<std::string> unloaded;
+    int index = 0;
+    for (const auto& c : cases) {
+      if (c.status != "done" || c.series.empty() || !std::filesystem::exists(c.series)) continue;
+      const std::string structure = profiled_structure(c.series);
+      if (structure.empty()) continue;
+      const auto prof = pressure_profile(c.series, structure);
+      if (!prof) continue;
+      if (!(prof->force > 0)) {  // nothing reached it: no profile to show
+        unloaded.push_back(fmt::format("`{}` ({})", c.id, structure));
+        continue;
+      }
+      std::string params;
+      for (const auto& a : axes)
+        if (c.params.count(a)) params += fmt::format("{}{}={}", params.empty() ? "" : " ", a, c.params.at(a));
+      dat += fmt::format("# case {} {} {} t={}\n# pressure_kpa height_m\n", c.id, params, structure, prof->time);
+      std::size_t top = 0;
+      for (std::size_t k = 0; k < prof->height.size(); ++k) {
+        dat += fmt::format("{:.6g} {:.6g}\n", prof->pressure[k] / 1000.0, prof->height[k]);
+        if (prof->pressure[k] > prof->pressure[top]) top = k;
+      }
+      dat += "\n\n";
+      plot += fmt::format("{}'{}-pressure.dat' index {} using 1:2 with linespoints title '{} {} (t = {} s)'", index ? ", " : "",
+                          name, index, c.id, params, num(prof->time));
+      pr.push_back({"`" + c.id + "`", params.empty() ? c.role : params, "`" + structure + "`", num(prof->time), num(prof->force),
+                    num(prof->pressure[top] / 1000.0), num(prof->height[top]), num(prof->height.back())});
+      ++index;
+    }
+    if (index > 0 || !unloaded.empty()) {
+      md += "\n## Pressure on row 1 at peak force\n\nThe pressure lattice on the upstream face of row 1's first baffle "
+            "(or of the first check dam), averaged across the face at each height, at the sample of that structure's "
+            "largest force (series.h5).\n\n";
+      if (index > 0)
+        md += table_md({"case", "parameters", "structure", "time of peak force (s)", "force (N)", "largest pressure (kPa)",
+                        "at height (m)", "top lattice point (m)"}, pr);
+      for (const auto& u : unloaded) md += fmt::format("- {}: no load at any sample (the flow did not reach it).\n", u);
+    }
+    if (index > 0) {
+      write_text(plots / (name + "-pressure.dat"), dat);
+      write_text(plots / (name + "-pressure.gp"),
+                 std::string(png_terminal) +
+                     fmt::format("set output '{}-pressure.png'\nset xlabel 'pressure (kPa)'\nset ylabel 'height above the bed (m)'\n"
+                                 "set grid\nset key outside bottom center\nset title '{}: pressure on row 1 at peak force'\nplot {}\n",
+                                 name, name, plot));
+      if (run_gnuplot(plots, name + "-pressure.gp"))
+        images.push_back(fmt::format("pressure profile on row 1 at peak force](plots/{}-pressure.png)", name));
+    }
+  }
+
   md += "\n## Plots\n\n";
   if (images.empty()) md += "No finished case to plot.\n";
   for (const auto& i : images) md += "![" + i + "\n";
-  md += "\nNot plotted yet: the pressure profile on row 1 at peak force (it needs the structure pressure "
-        "lattice of series.h5, which flume scenes will write).\n";
 
   write_text(out_dir / (name + ".md"), md);
   write_text(out_dir / (name + ".csv"), format_csv(store.query(fmt::format("SELECT * FROM \"v_{}\"", column_name(name)))));

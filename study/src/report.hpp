@@ -24,6 +24,22 @@ struct Richardson {
 };
 std::optional<Richardson> richardson(double h1, double f1, double h2, double f2, double h3, double f3);
 
+// The pressure profile on a structure's upstream face at the sample of its peak force, from
+// series.h5 (structures/NAME/force, structures/NAME/pressure: samples x lattice points with
+// their (x, y, z) in the attribute points_xyz_m, and time): the pressure averaged across the face
+// at each height z above the bed. nullopt when a dataset is missing or their sizes disagree.
+struct PressureProfile {
+  std::string structure;
+  std::size_t sample = 0;               // index of the first sample with the largest force
+  double time = 0, force = 0;           // s, N
+  std::vector<double> height, pressure;  // m (ascending), Pa
+};
+std::optional<PressureProfile> pressure_profile(const std::string& series_file, const std::string& structure);
+
+// The structure the report profiles: row 1's first baffle (row1.b1), else the first check dam,
+// else the first structure with a pressure lattice; empty when there is none.
+std::string profiled_structure(const std::string& series_file);
+
 // `design` is a design file, a name in designs/, or a study name in the database.
 int cmd_report(const std::filesystem::path& db, const std::string& design, const std::filesystem::path& out_dir);
 

@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -132,13 +133,38 @@ CaseRecord record_of(const PlannedCase& c) {
 void record(Store& store, const Design& d, const std::vector<PlannedCase>& cases) {
   std::vector<std::pair<CaseRecord, std::string>> rows;
   for (const auto& c : cases) rows.emplace_back(record_of(c), c.role);
-  store.record_study(d.name, d.description, d.source, d.text, d.scene_path.string(), axes_json(d), rows);
+  std::string scenes;
+  for (const auto& p : d.scene_paths) scenes += (scenes.empty() ? "" : ", ") + p.string();
+  store.record_study(d.name, d.description, d.source, d.text, scenes, axes_json(d), rows);
 }
 
 // sph check's answer for one case: model, particle count and estimated time.
 struct CheckInfo {
   std::string model = "?", particles = "?", time = "?";
+  double material = NAN, boundary = NAN, steps = NAN, seconds = NAN;  // parsed from the same lines
 };
+
+std::string format_hms(double s) {
+  const long t = std::lround(s);
+  if (t >= 86400) return fmt::format("{}d {:02}:{:02}:{:02}", t / 86400, (t / 3600) % 24, (t / 60) % 60, t % 60);
+  return fmt::format("{}:{:02}:{:02}", t / 3600, (t / 60) % 60, t % 60);
+}
+
+// "~1:28 on 2 cores ..." or "~2:03:15 ..." -> seconds; NAN otherwise.
+double parse_duration(const std::string& text) {
+  std::string t = text.starts_with("~") ? text.substr(1) : text;
+  t = t.substr(0, t.find(' '));
+  double total = 0;
+  int parts = 0;
+  std::istringstream in(t);
+  std::string part;
+  while (std::getline(in, part, ':')) {
+    if (part.empty() || !std::all_of(part.begin(), part.end(), [](char c) { return c >= '0' && c <= '9'; })) return NAN;
+    total = 60 * total + std::stod(part);
+    ++parts;
+  }
+  return parts >= 2 ? total : NAN;
+}
 
 CheckInfo sph_check(const Tools& tools, const std::string& canonical, const std::string& id) {
   char path[] = "/tmp/study-check-XXXXXX";
@@ -159,7 +185,10 @@ CheckInfo sph_check(const Tools& tools, const std::string& canonical, const std:
     if (line.starts_with("model ")) info.model = value(line);
     if (line.starts_with("particles ")) info.particles = value(line);
     if (line.starts_with("run time ")) info.time = value(line);
+    if (line.starts_with("steps ")) std::sscanf(value(line).c_str(), "%lf", &info.steps);
   }
+  std::sscanf(info.particles.c_str(), "%lf material, %lf boundary", &info.material, &info.boundary);
+  info.seconds = parse_duration(info.time);
   if (info.model == "?") info.model = "sph check failed (" + id + "): " + tail_lines(out, 1, 120);
   return info;
 }
@@ -170,61 +199,72 @@ std::filesystem::path case_dir(const std::filesystem::path& db, const std::strin
   return std::filesystem::absolute(db).parent_path() / study / id;
 }
 
-std::vector<PlannedCase> plan(const Design& d, const Resolver& resolve) {
-  const std::string base_text = read_file(d.scene_path);
-  if (base_text.empty() && !std::filesystem::is_regular_file(d.scene_path))
-    fail(d.source, "study.scene", fmt::format("\"{}\"", d.scene_path.string()), "a readable scene file");
-  toml::table base;
-  try {
-    base = toml::parse(base_text, d.scene_path.string());
-  } catch (const toml::parse_error& e) {
-    throw DesignError(fmt::format("{}: expected valid TOML ({})", d.scene_path.string(), e.description()));
-  }
-  // Expand on the resolved base (every key, defaults included). A base the engine cannot read
-  // yet (a [flume] scene before the flume exists) still has its design checked against the
-  // keys it writes, so that design errors come first; then the engine's error is raised.
-  std::optional<DesignError> base_error;
-  try {
-    base = resolve(canonical_toml(base), d.scene_path.string());
-  } catch (const DesignError& e) {
-    base_error = e;
-  }
-  const std::vector<CaseSpec> specs = expand(d, base);
-  if (base_error) throw *base_error;
-
+std::vector<PlannedCase> plan(const Design& design, const Resolver& resolve) {
   std::vector<PlannedCase> companions, cases;
   std::set<std::string> seen;
-  for (std::size_t i = 0; i < specs.size(); ++i) {
-    const CaseSpec& s = specs[i];
-    const std::string source = fmt::format("{} (case {}: {})", d.source, i + 1, s.params_json());
-    PlannedCase c;
-    c.role = "case";
-    c.canonical = canonical_toml(resolve(canonical_toml(s.scene), source));
-    c.id = case_id(c.canonical);
-    c.params = s.params;
-    c.params_json = s.params_json();
-    if (!d.eq34_alpha.empty()) {
-      std::string gauge;
-      if (const auto comp = companion_scene(s.scene, gauge)) {
-        PlannedCase p;
-        p.role = "companion";
-        p.canonical = canonical_toml(resolve(canonical_toml(*comp), source + " companion"));
-        p.id = case_id(p.canonical);
-        // The companion shares the case's non-structure parameters.
-        for (const auto& param : s.params)
-          if (!param.key.starts_with("baffles") && !param.key.starts_with("check_dams") &&
-              !param.key.starts_with("rules."))
-            p.params.push_back(param);
-        CaseSpec tmp;
-        tmp.params = p.params;
-        p.params_json = tmp.params_json();
-        c.companion_id = p.id;
-        c.companion_gauge = gauge;
-        c.structure_width_m = structure_width(s.scene);
-        if (seen.insert(p.id).second) companions.push_back(std::move(p));
-      }
+  for (std::size_t scene_index = 0; scene_index < design.scene_paths.size(); ++scene_index) {
+    Design d = design;
+    d.scene_path = design.scene_paths[scene_index];
+    const std::string base_text = read_file(d.scene_path);
+    if (base_text.empty() && !std::filesystem::is_regular_file(d.scene_path))
+      fail(d.source, "study.scene", fmt::format("\"{}\"", d.scene_path.string()), "a readable scene file");
+    toml::table base;
+    try {
+      base = toml::parse(base_text, d.scene_path.string());
+    } catch (const toml::parse_error& e) {
+      throw DesignError(fmt::format("{}: expected valid TOML ({})", d.scene_path.string(), e.description()));
     }
-    if (seen.insert(c.id).second) cases.push_back(std::move(c));
+    // Expand on the resolved base (every key, defaults included). A base the engine cannot read
+    // yet (a [flume] scene before the flume exists) still has its design checked against the
+    // keys it writes, so that design errors come first; then the engine's error is raised.
+    std::optional<DesignError> base_error;
+    try {
+      base = resolve(canonical_toml(base), d.scene_path.string());
+    } catch (const DesignError& e) {
+      base_error = e;
+    }
+    std::vector<CaseSpec> specs = expand(d, base);
+    if (base_error) throw *base_error;
+    if (design.scene_paths.size() > 1)  // the `scene` axis comes first
+      for (CaseSpec& s : specs) {
+        CaseSpec::Param p{"scene", {}};
+        p.holder.push_back(design.scene_names[scene_index]);
+        s.params.insert(s.params.begin(), std::move(p));
+      }
+
+    for (std::size_t i = 0; i < specs.size(); ++i) {
+      const CaseSpec& s = specs[i];
+      const std::string source = fmt::format("{} (case {}: {})", d.source, i + 1, s.params_json());
+      PlannedCase c;
+      c.role = "case";
+      c.canonical = canonical_toml(resolve(canonical_toml(s.scene), source));
+      c.id = case_id(c.canonical);
+      c.params = s.params;
+      c.params_json = s.params_json();
+      if (!d.eq34_alpha.empty()) {
+        std::string gauge;
+        if (const auto comp = companion_scene(s.scene, gauge)) {
+          PlannedCase p;
+          p.role = "companion";
+          p.canonical = canonical_toml(resolve(canonical_toml(*comp), source + " companion"));
+          p.id = case_id(p.canonical);
+          // The companion shares the case's non-structure parameters (not the scene: the
+          // companions of several scenes are often one case).
+          for (const auto& param : s.params)
+            if (!param.key.starts_with("baffles") && !param.key.starts_with("check_dams") &&
+                !param.key.starts_with("rules.") && param.key != "scene")
+              p.params.push_back(param);
+          CaseSpec tmp;
+          tmp.params = p.params;
+          p.params_json = tmp.params_json();
+          c.companion_id = p.id;
+          c.companion_gauge = gauge;
+          c.structure_width_m = structure_width(s.scene);
+          if (seen.insert(p.id).second) companions.push_back(std::move(p));
+        }
+      }
+      if (seen.insert(c.id).second) cases.push_back(std::move(c));
+    }
   }
   companions.insert(companions.end(), std::make_move_iterator(cases.begin()), std::make_move_iterator(cases.end()));
   return companions;
@@ -309,6 +349,8 @@ int cmd_run(const Design& d, const RunOptions& o, const Tools& tools) {
     t.columns = {"case", "role"};
     for (const auto& k : d.axis_keys()) t.columns.push_back(k);
     for (const char* c : {"model", "particles", "estimated time"}) t.columns.push_back(c);
+    double material = 0, boundary = 0, particle_steps = 0, seconds = 0;
+    std::size_t unknown = 0;
     for (const auto& c : cases) {
       std::vector<Cell> row;
       const auto text = [](std::string s) { Cell x; x.kind = Cell::text; x.s = std::move(s); return x; };
@@ -325,12 +367,25 @@ int cmd_run(const Design& d, const RunOptions& o, const Tools& tools) {
       row.push_back(text(info.particles));
       row.push_back(text(info.time));
       t.rows.push_back(std::move(row));
+      if (std::isfinite(info.material) && std::isfinite(info.boundary) && std::isfinite(info.steps) && std::isfinite(info.seconds)) {
+        material += info.material;
+        boundary += info.boundary;
+        particle_steps += info.material * info.steps;
+        seconds += info.seconds;
+      } else {
+        ++unknown;
+      }
     }
     std::cout << fmt::format("study {}: {} cases ({} with Eq. 34 companions), {} ranks each\n", d.name,
                              cases.size(),
                              std::count_if(cases.begin(), cases.end(), [](auto& c) { return c.role == "companion"; }),
                              ranks)
               << format_table(t);
+    // The cost: sph check's estimates summed (its rates were measured on 2 cores of this machine).
+    std::cout << fmt::format("total: {:.0f} material + {:.0f} boundary particles, {:.3g} material particle-steps; "
+                             "about {} on 2 cores, {:.3g} core-hours at sph check's rates{}\n",
+                             material, boundary, particle_steps, format_hms(seconds), 2 * seconds / 3600,
+                             unknown ? fmt::format(" ({} cases sph check could not estimate)", unknown) : "");
     return 0;
   }
 

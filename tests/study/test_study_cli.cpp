@@ -1,6 +1,7 @@
 // The study binary against real sph runs of tiny column-collapse scenes (Δx = 20 mm, 50
 // particles, a fraction of a second each): resume, --force, a failing case, a timeout,
-// Ctrl-C, two concurrent processes on one database, query formats, report bytes, bad input.
+// Ctrl-C, two concurrent processes on one database, query formats, report bytes, bad input;
+// every shipped design dry-runs; a tiny flume study's report (pressure profile, plots); several scenes.
 #include <gtest/gtest.h>
 #include <fcntl.h>
 #include <signal.h>
@@ -15,6 +16,9 @@
 #include <sstream>
 #include <string>
 #include <thread>
+#include <vector>
+
+#include <fmt/format.h>
 
 #include "store.hpp"
 
@@ -246,4 +250,158 @@ TEST_F(StudyCli, DryRunShowsTheEnginesChoice) {
   EXPECT_NE(r.out.find("3 cases"), std::string::npos);
   EXPECT_NE(r.out.find("2d (2D)  50 material, 232 boundary"), std::string::npos) << r.out;
   EXPECT_FALSE(fs::exists(db()));
+}
+
+namespace {
+
+// A tiny 2D flume (plane strain: check dams span the width): 0.001 m3 of sand, a 0.6 m flume,
+// one check dam at 0.15 m (the front reaches 0.26 m by 0.4 s), two flow planes; dx = 5 mm,
+// 0.4 s. A few seconds per run.
+const char* tiny_flume = R"(
+[run]
+dimension = 3
+end_time = 0.4
+output_interval = 0.01
+snapshot_interval = 0.0
+stop_at_rest = false
+[resolution]
+dx = 0.005
+[flume]
+slope = 26.0
+length = 0.6
+width = 0.2
+runout_length = 0.2
+[container]
+length = 0.15
+volume = 0.001
+height = 0.15
+[[check_dams]]
+distance = 0.15
+height = 0.03
+thickness = 0.02
+[[gauges]]
+name = "g1"
+distance = 0.12
+[[flow_planes]]
+name = "p1"
+distance = 0.17
+[[flow_planes]]
+name = "p2"
+distance = 0.4
+)";
+
+// The cell of `md`'s table row that starts with `row_start`, column `col` (0-based).
+std::string cell(const std::string& md, const std::string& row_start, std::size_t col) {
+  const auto at = md.find("\n" + row_start);
+  if (at == std::string::npos) return "";
+  const std::string line = md.substr(at + 1, md.find('\n', at + 1) - at - 1);
+  std::vector<std::string> cells;
+  std::size_t p = 1;
+  while (p < line.size()) {
+    const auto q = line.find('|', p);
+    if (q == std::string::npos) break;
+    std::string c = line.substr(p, q - p);
+    c.erase(0, c.find_first_not_of(' '));
+    c.erase(c.find_last_not_of(' ') + 1);
+    cells.push_back(c);
+    p = q + 1;
+  }
+  return col < cells.size() ? cells[col] : "";
+}
+
+}  // namespace
+
+// Every shipped design expands and dry-runs: sph check reads every case, nothing runs.
+TEST_F(StudyCli, EveryShippedDesignDryRuns) {
+  std::size_t n = 0;
+  for (const auto& e : fs::directory_iterator(fs::path(SPH_SOURCE_DIR) / "designs")) {
+    if (e.path().extension() != ".toml") continue;
+    ++n;
+    const Result r = study("run '" + e.path().string() + "' --db results/results.db --dry-run");
+    EXPECT_EQ(r.code, 0) << e.path() << ": " << r.err;
+    EXPECT_NE(r.out.find("total: "), std::string::npos) << e.path() << ": " << r.out;
+    EXPECT_EQ(r.out.find("sph check failed"), std::string::npos) << e.path() << ": " << r.out;
+    EXPECT_EQ(r.out.find(" ? "), std::string::npos) << e.path() << ": " << r.out;
+  }
+  EXPECT_GE(n, 8u);
+  EXPECT_FALSE(fs::exists(db()));
+  // paper.toml: the four scenes of the paper at dx = 2.5 mm, each with its particle count, and the cost
+  const Result p = study("run paper --dry-run");
+  ASSERT_EQ(p.code, 0) << p.err;
+  EXPECT_NE(p.out.find("study paper: 5 cases (1 with Eq. 34 companions)"), std::string::npos) << p.out;
+  for (const char* s : {"scenes/flume.toml", "scenes/flume-baffles.toml", "scenes/flume-baffles-tall.toml", "scenes/flume-check-dams.toml"})
+    EXPECT_NE(p.out.find(s), std::string::npos) << s;
+  EXPECT_NE(p.out.find("618813 material"), std::string::npos) << p.out;  // the baffle strip W/6 at 2.5 mm
+  EXPECT_NE(p.out.find("core-hours at sph check's rates"), std::string::npos) << p.out;
+}
+
+// The report of a real (tiny) flume study: the pressure profile on the first dam at the sample
+// of its peak force, agreeing with the summary's peak; the volume, flow, energy and force plots.
+TEST_F(StudyCli, FlumeReportHasThePressureProfileAtPeakForce) {
+  std::ofstream(dir / "tiny-flume.toml") << tiny_flume;
+  std::ofstream(dir / "dam.toml") << "[study]\nname = \"dam\"\nscene = \"tiny-flume.toml\"\n"
+                                     "[sweep]\n\"check_dams.height\" = [0.02, 0.04]\n"
+                                     "[eq34]\nalpha = [0.5, 2.5]\n";
+  const Result r = study("run dam.toml --db results/results.db -j 2");
+  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_EQ(study("report dam.toml --db results/results.db --out reports").code, 0);
+  const std::string md = slurp(dir / "reports" / "dam.md");
+  ASSERT_NE(md.find("## Pressure on row 1 at peak force"), std::string::npos) << md;
+  const auto cases = sql("SELECT c.id, c.check_dams_height FROM cases c JOIN study_cases sc ON sc.case_id = c.id "
+                         "WHERE sc.role = 'case' ORDER BY c.check_dams_height");
+  ASSERT_EQ(cases.rows.size(), 2u);
+  const std::string after = md.substr(md.find("## Pressure on row 1 at peak force"));
+  for (const auto& row : cases.rows) {
+    const std::string id = row[0].s, start = "| `" + id + "` |";
+    const auto m = sql("SELECT key, value FROM metrics WHERE run_id = (SELECT MAX(id) FROM runs WHERE case_id = '" + id +
+                       "') AND key IN ('structure.dam1.peak_force_time_s', 'structure.dam1.peak_force_n', "
+                       "'structure.dam1.peak_pressure_pa') ORDER BY key");
+    ASSERT_EQ(m.rows.size(), 3u);
+    EXPECT_EQ(cell(after, start, 2), "`dam1`");
+    // the profile is taken at the sample of the summary's peak force, and has that force
+    EXPECT_EQ(cell(after, start, 3), fmt::format("{:.4g}", m.rows[1].at(1).d)) << after;
+    EXPECT_EQ(cell(after, start, 4), fmt::format("{:.4g}", m.rows[0].at(1).d)) << after;
+    EXPECT_GT(m.rows[0].at(1).d, 0.0);
+    // the largest face-averaged pressure is at most the summary's peak pressure (a maximum over all samples)
+    EXPECT_LE(std::stod(cell(after, start, 5)), 1.0001 * m.rows[2].at(1).d / 1000.0) << after;
+    // 10 lattice heights, the top one at 0.95 H
+    EXPECT_EQ(cell(after, start, 7), fmt::format("{:.4g}", 0.95 * row[1].d)) << after;
+  }
+  const std::string dat = slurp(dir / "reports" / "plots" / "dam-pressure.dat");
+  std::size_t points = 0;
+  std::istringstream in(dat);
+  for (std::string line; std::getline(in, line);) points += !line.empty() && line[0] != '#';
+  EXPECT_EQ(points, 20u) << dat;
+  for (const char* p : {"dam-pressure.png", "dam-volume.png", "dam-force.png", "dam-trend.png"})
+    EXPECT_TRUE(fs::exists(dir / "reports" / "plots" / p)) << p;
+  const std::string id = cases.rows[0][0].s;
+  for (const std::string& p : {"dam-flow-" + id + ".png", "dam-energy-" + id + ".png"})
+    EXPECT_TRUE(fs::exists(dir / "reports" / "plots" / p)) << p;
+  EXPECT_NE(md.find("![pressure profile on row 1 at peak force](plots/dam-pressure.png)"), std::string::npos);
+  EXPECT_EQ(md.find("Not plotted yet"), std::string::npos);
+  // and the same bytes again
+  const std::string png = slurp(dir / "reports" / "plots" / "dam-pressure.png");
+  ASSERT_EQ(study("report dam --db results/results.db --out reports").code, 0);
+  EXPECT_EQ(slurp(dir / "reports" / "dam.md"), md);
+  EXPECT_TRUE(slurp(dir / "reports" / "plots" / "dam-pressure.png") == png);
+}
+
+// [study] scene = [...]: every case runs on each scene, and `scene` is the first axis.
+TEST_F(StudyCli, SeveralScenesAreAnAxis) {
+  std::ofstream(dir / "two.toml") << "[study]\nname = \"two\"\nscene = [\"" SPH_SOURCE_DIR "/designs/scenes/column-collapse.toml\", \"" SPH_SOURCE_DIR
+                                     "/designs/scenes/hydrostatic-column.toml\"]\n"
+                                     "[set]\n\"resolution.dx\" = 0.02\n\"run.end_time\" = 0.1\n\"run.snapshot_interval\" = 0.0\n"
+                                     "[sweep]\n\"material.friction_angle\" = [26.0, 30.0]\n";
+  const Result dry = study("run two.toml --db results/results.db --dry-run");
+  ASSERT_EQ(dry.code, 0) << dry.err;
+  EXPECT_NE(dry.out.find("4 cases"), std::string::npos) << dry.out;
+  ASSERT_EQ(study("run two.toml --db results/results.db -j 2").code, 0);
+  const auto v = sql("SELECT scene, material_friction_angle, status FROM v_two ORDER BY scene, material_friction_angle");
+  ASSERT_EQ(v.rows.size(), 4u);
+  EXPECT_EQ(v.rows[0][0].s, SPH_SOURCE_DIR "/designs/scenes/column-collapse.toml");
+  EXPECT_EQ(v.rows[3][0].s, SPH_SOURCE_DIR "/designs/scenes/hydrostatic-column.toml");
+  for (const auto& row : v.rows) EXPECT_EQ(row[2].s, "done");
+  EXPECT_EQ(count("SELECT COUNT(DISTINCT particles) FROM runs"), 2) << "two scenes, two particle counts";
+  ASSERT_EQ(study("report two --db results/results.db --out reports").code, 0);
+  EXPECT_NE(slurp(dir / "reports" / "two.md").find("| `scene` | `material.friction_angle` |"), std::string::npos);
 }

@@ -1,15 +1,18 @@
 // study's pure parts: design expansion, the rules (Van Dine, row spacing), Eq. 34, case ids,
-// bad designs, Eq. 34 companions, the critical height and Richardson/GCI. Flume scenes are
+// bad designs, Eq. 34 companions, the critical height, Richardson/GCI and the pressure profile. Flume scenes are
 // built here as TOML tables: the rules act on tables, whether or not sph can run them yet.
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <string>
+#include <vector>
 
 #include <toml++/toml.h>
 
 #include "case_id.hpp"
 #include "design.hpp"
+#include "io/output.hpp"
 #include "error.hpp"
 #include "keys.hpp"
 #include "report.hpp"
@@ -284,4 +287,84 @@ TEST(StudyReport, RichardsonRecoversAnExactPowerLaw) {
   EXPECT_NEAR(q->order, 1.0, 1e-6);
   EXPECT_NEAR(q->extrapolated, 1.0, 1e-8);
   EXPECT_FALSE(richardson(0.01, 1.0, 0.02, 1.0, 0.04, 1.0));  // no differences, no order
+}
+
+namespace {
+
+// A series.h5 as sph writes it (the engine's own writer): time, a structure's force and its
+// pressure lattice, 2 points across x 3 heights, with their (x, y, z).
+std::string write_lattice_series(const std::string& name) {
+  const std::string path = testing::TempDir() + name;
+  sph::io::SeriesWriter w(path);
+  const double times[] = {0.0, 0.01, 0.02, 0.03};
+  const double force[] = {0.0, 2.0, 5.0, 5.0};  // the first of two equal peaks counts
+  for (int k = 0; k < 4; ++k) {
+    w.append("time", times[k]);
+    w.append("structures/row1.b1/force", force[k]);
+    w.append("structures/row1/force", 10 * force[k]);  // a row: no lattice of its own
+    // points ordered height-major as the engine writes them; pressure = 1000 k + 100 z_index + y_index
+    std::vector<double> row;
+    for (int z = 0; z < 3; ++z)
+      for (int y = 0; y < 2; ++y) row.push_back(1000.0 * k + 100.0 * z + y);
+    w.append_row("structures/row1.b1/pressure", row);
+  }
+  std::vector<double> xyz;
+  for (int z = 0; z < 3; ++z)
+    for (int y = 0; y < 2; ++y) xyz.insert(xyz.end(), {0.8, 0.01 + 0.02 * y, 0.02 * z + 0.01});
+  w.set_attribute("structures/row1.b1/pressure", "points_xyz_m", xyz);
+  return path;
+}
+
+}  // namespace
+
+TEST(StudyReport, PressureProfileAtThePeakForceSample) {
+  const std::string file = write_lattice_series("profile.h5");
+  EXPECT_EQ(profiled_structure(file), "row1.b1");
+  const auto p = pressure_profile(file, "row1.b1");
+  ASSERT_TRUE(p);
+  EXPECT_EQ(p->sample, 2u);
+  EXPECT_DOUBLE_EQ(p->time, 0.02);
+  EXPECT_DOUBLE_EQ(p->force, 5.0);
+  ASSERT_EQ(p->height.size(), 3u);
+  for (int z = 0; z < 3; ++z) {
+    EXPECT_NEAR(p->height[z], 0.02 * z + 0.01, 1e-15);
+    EXPECT_DOUBLE_EQ(p->pressure[z], 2000.0 + 100.0 * z + 0.5);  // the mean across the face
+  }
+  EXPECT_FALSE(pressure_profile(file, "row1"));      // no lattice
+  EXPECT_FALSE(pressure_profile(file, "row2.b1"));   // no such structure
+  EXPECT_FALSE(pressure_profile(testing::TempDir() + "missing.h5", "row1.b1"));
+}
+
+TEST(StudyReport, ProfiledStructureIsRowOneOrTheFirstDam) {
+  const std::string file = testing::TempDir() + "dams.h5";
+  {
+    sph::io::SeriesWriter w(file);
+    w.append("time", 0.0);
+    for (const char* s : {"dam2", "dam1"}) {
+      w.append(std::string("structures/") + s + "/force", 1.0);
+      w.append_row(std::string("structures/") + s + "/pressure", std::vector<double>{1.0, 2.0});
+    }
+  }
+  EXPECT_EQ(profiled_structure(file), "dam1");
+  EXPECT_EQ(profiled_structure(testing::TempDir() + "missing.h5"), "");
+}
+
+TEST(StudyDesign, SeveralScenesMakeASceneAxis) {
+  const Design d = parse_design("[study]\nname = \"p\"\nscene = [\"a.toml\", \"b.toml\"]\n"
+                                "[sweep]\n\"material.friction_angle\" = [26.0, 28.0]\n",
+                                "p.toml", "designs");
+  ASSERT_EQ(d.scene_paths.size(), 2u);
+  EXPECT_EQ(d.scene_paths[1], std::filesystem::path("designs/b.toml"));
+  EXPECT_EQ(d.scene_path, d.scene_paths[0]);
+  EXPECT_EQ(d.axis_keys(), (std::vector<std::string>{"scene", "material.friction_angle"}));
+  // one scene: no scene axis
+  EXPECT_EQ(design("[sweep]\n\"material.friction_angle\" = [26.0]\n").axis_keys(),
+            std::vector<std::string>{"material.friction_angle"});
+  for (const char* bad : {"[]", "[\"a.toml\", \"a.toml\"]", "[\"a.toml\", 3]", "3", "[\"\"]"}) {
+    const std::string msg = error_of([&] {
+      parse_design(std::string("[study]\nname = \"p\"\nscene = ") + bad + "\n", "p.toml", ".");
+    });
+    EXPECT_NE(msg.find(std::string("p.toml: study.scene = ") + bad + ": expected a scene file path"), std::string::npos)
+        << bad << ": " << msg;
+  }
 }
