@@ -14,6 +14,7 @@
 #include "design.hpp"
 #include "error.hpp"
 #include "keys.hpp"
+#include "rules.hpp"
 #include "series.hpp"
 #include "store.hpp"
 
@@ -152,11 +153,9 @@ std::map<std::string, double> row_forces(const CaseData& c) {
   return out;
 }
 
-double max_force(const CaseData& c) {
-  double f = NAN;
-  for (const auto& [row, v] : row_forces(c)) f = std::isfinite(f) ? std::max(f, v) : v;
-  return f;
-}
+// The largest load on one structure (a baffle or a dam; not a row's total), which Eq. 34 with
+// w = one structure's width predicts.
+double max_force(const CaseData& c) { return single_structure_peak_force(c.m).value_or(NAN); }
 
 std::string table_md(const std::vector<std::string>& head, const std::vector<std::vector<std::string>>& rows) {
   std::string out = "|";
@@ -314,7 +313,8 @@ int cmd_report(const std::filesystem::path& db, const std::string& design_arg, c
     rows.push_back(std::move(r));
   }
   md += "## Cases\n\nSpeed against error: each row gives the model the run used, its particle-steps and its wall "
-        "time next to its results.\n\n" + table_md(head, rows) + "\n";
+        "time next to its results. Peak F of a row is the row's total (all its baffles, whole flume width); Eq. 34 "
+        "and its ratio are for one structure (w = one baffle's width, or the flume's for a dam).\n\n" + table_md(head, rows) + "\n";
   for (const auto& c : cases)
     if (c.status == "failed") md += fmt::format("- `{}` failed: {} (exit {})\n", c.id, c.end_reason, c.exit_code);
 
@@ -392,7 +392,7 @@ int cmd_report(const std::filesystem::path& db, const std::string& design_arg, c
     }
     md += "\n## Baffles and check dams\n\n";
     if (cr.empty()) md += "No case of this study has structures: nothing to compare.\n";
-    else md += table_md({"case", "structures", "run-out (m)", "peak force (N)", "force per width (N/m)",
+    else md += table_md({"case", "structures", "run-out (m)", "peak force on one structure (N)", "its force per width (N/m)",
                          "volume past the last flow plane (m3)", "time for E_K to reach zero (s)"}, cr);
   }
 
@@ -451,7 +451,7 @@ int cmd_report(const std::filesystem::path& db, const std::string& design_arg, c
       gp += fmt::format("set output '{}-trend.png'\nset xlabel '{}'\nset ylabel '{}'\nset grid\nset key outside bottom center\n"
                         "set title '{}: {} against {}'\nplot {}\n", name, trend_axis, ykey, name, ykey, trend_axis, plot);
       if (forces)
-        gp += fmt::format("set output '{}-force.png'\nset ylabel 'peak force (N)'\nset title '{}: peak force and the Eq. 34 band'\nplot {}\n",
+        gp += fmt::format("set output '{}-force.png'\nset ylabel 'peak force on one baffle or dam (N)'\nset title '{}: peak force on one structure and the Eq. 34 band'\nplot {}\n",
                           name, name, force_plot);
       if (!volume_plot.empty())
         gp += fmt::format("set output '{}-volume.png'\nset ylabel 'volume past the plane at the end (m3)'\n"

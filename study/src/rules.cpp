@@ -1,5 +1,6 @@
 #include "rules.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -110,6 +111,22 @@ void apply_rules(toml::table& scene, const toml::table& rules, const std::string
       fail(source, key, format_value(v), "one of the rules row_spacing, check_dam_spacing");
     }
   }
+}
+
+bool is_row_total(std::string_view structure) {
+  return structure.size() > 3 && structure.starts_with("row") &&
+         std::all_of(structure.begin() + 3, structure.end(), [](char c) { return c >= '0' && c <= '9'; });
+}
+
+std::optional<double> single_structure_peak_force(const std::map<std::string, double>& metrics) {
+  std::optional<double> out;
+  constexpr std::string_view head = "structure.", tail = ".peak_force_n";
+  for (const auto& [k, v] : metrics) {
+    if (!k.starts_with(head) || !k.ends_with(tail) || k.size() <= head.size() + tail.size()) continue;
+    if (is_row_total(std::string_view(k).substr(head.size(), k.size() - head.size() - tail.size()))) continue;
+    out = out ? std::max(*out, v) : v;
+  }
+  return out;
 }
 
 }  // namespace study

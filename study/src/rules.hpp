@@ -1,6 +1,9 @@
 #pragma once
 // Design rules: pure functions of numbers (no I/O), and their application to a scene table.
+#include <map>
+#include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <toml++/toml.h>
@@ -16,6 +19,15 @@ double van_dine_spacing(double height, double n, double slope_deg);
 // kg/m3, v in m/s, beta in deg, h and w in m.
 double eq34_force(double alpha, double density, double velocity, double beta_deg, double depth,
                   double width);
+
+// A baffle row's total in summary.toml ("row1": structure.row1.peak_force_n, the sum over its
+// baffles), as against a single structure ("row1.b2", "dam1").
+bool is_row_total(std::string_view structure);
+
+// The largest structure.NAME.peak_force_n of a single structure (a baffle or a dam), leaving out
+// the row totals: Eq. 34 with w = one baffle's width is the load on one baffle (the paper's
+// 10.9 N on a first-row baffle against 13.8-68.8 N). nullopt without structures.
+std::optional<double> single_structure_peak_force(const std::map<std::string, double>& metrics);
 
 // Distances of rows placed by a constant spacing: row k at first + k * spacing.
 std::vector<double> row_distances(double first, double spacing, std::size_t rows);

@@ -322,7 +322,13 @@ void update_eq34(Store& store, const std::string& study, const std::vector<doubl
     const toml::table scene = toml::parse(row[4].s);
     const auto rho = as_number(scene.at_path("material.density").node());
     if (!v || !h || !w || !rho) continue;
-    const auto peak = metric(id, "structure.%.peak_force_n");
+    // One structure's load (a baffle, a dam), not a row's total: w is one structure's width.
+    std::map<std::string, double> forces;
+    for (const auto& r : store.query("SELECT m.key, m.value FROM metrics m WHERE m.run_id = (SELECT MAX(id) FROM runs "
+                                     "WHERE case_id = ?1 AND status = 'done') AND m.key LIKE 'structure.%.peak_force_n'",
+                                     {id}).rows)
+      if (const auto x = r[1].number()) forces[r[0].s] = *x;
+    const auto peak = single_structure_peak_force(forces);
     std::vector<std::vector<double>> rows;
     for (double a : alpha) {
       const double f = eq34_force(a, *rho, *v, beta, *h, *w);

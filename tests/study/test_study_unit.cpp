@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -367,4 +368,19 @@ TEST(StudyDesign, SeveralScenesMakeASceneAxis) {
     EXPECT_NE(msg.find(std::string("p.toml: study.scene = ") + bad + ": expected a scene file path"), std::string::npos)
         << bad << ": " << msg;
   }
+}
+
+TEST(StudyRules, Eq34ComparesOneStructureNotARowTotal) {
+  EXPECT_TRUE(is_row_total("row1"));
+  EXPECT_TRUE(is_row_total("row12"));
+  EXPECT_FALSE(is_row_total("row1.b2"));
+  EXPECT_FALSE(is_row_total("dam1"));
+  EXPECT_FALSE(is_row_total("row"));
+  const std::map<std::string, double> baffles{{"structure.row1.peak_force_n", 12.1}, {"structure.row1.b1.peak_force_n", 4.0},
+                                              {"structure.row1.b2.peak_force_n", 4.2}, {"structure.row2.peak_force_n", 7.0},
+                                              {"structure.row2.b1.peak_force_n", 3.1}, {"structure.row1.b2.peak_pressure_pa", 9e3},
+                                              {"runout_m", 0.3}};
+  EXPECT_DOUBLE_EQ(*single_structure_peak_force(baffles), 4.2);
+  EXPECT_DOUBLE_EQ(*single_structure_peak_force({{"structure.dam1.peak_force_n", 80.0}, {"structure.dam2.peak_force_n", 20.0}}), 80.0);
+  EXPECT_FALSE(single_structure_peak_force({{"structure.row1.peak_force_n", 12.1}, {"front_position_m", 1.0}}));
 }
