@@ -8,7 +8,7 @@ PACKAGES := cmake g++ make pkg-config libopenmpi-dev openmpi-bin libeigen3-dev \
             libtomlplusplus-dev gnuplot-nox hdf5-tools sqlite3 slurm-wlm munge bc
 BUILD ?= build
 JOBS ?= $(shell nproc)
-DEMO_DESIGN ?= collapse-friction
+DEMO_DESIGN ?= quick
 # Open MPI refuses to run as root without --allow-run-as-root.
 MPIRUN := mpirun $(if $(filter 0,$(shell id -u)),--allow-run-as-root,)
 
@@ -33,9 +33,11 @@ build: deps $(BUILD)/CMakeCache.txt
 test: build
 	cd $(BUILD) && OMP_NUM_THREADS=1 ctest --output-on-failure -j$(JOBS) --timeout 1500
 
-# The demo study: 9 column collapses (3 friction angles x 3 resolutions, about a minute on
-# 2 cores), recorded in results/results.db, then its report. A second `make demo` skips the
-# finished cases and only rewrites the report.
+# The demo study (designs/quick.toml): baffle height on a scaled-down flume, 4 baffle cases
+# in the 3D strip and their plane-strain companion, 2 at a time on 2 cores (about 400 s of CPU
+# in all, so about 4 minutes on 2 idle cores), recorded in results/results.db, then its report.
+# A second `make demo` skips the finished cases and only rewrites the report.
+# `make demo DEMO_DESIGN=collapse-friction` runs the 1-minute column-collapse study instead.
 demo: build
 	$(BUILD)/study/study run $(DEMO_DESIGN)
 	$(BUILD)/study/study report $(DEMO_DESIGN)
