@@ -547,6 +547,9 @@ int cmd_report(const std::filesystem::path& db, const std::string& design_arg, c
         cr.push_back(std::move(r));
       }
       md += table_md(h, cr) + "\n";
+      if (std::any_of(cr.begin(), cr.end(), [](const auto& r) { return r[r.size() - 3].find("oscillating") != std::string::npos; }))
+        md += "Oscillating: the differences change sign between the resolutions; the order, the Richardson value and "
+              "the GCI are then not reliable (Celik et al. 2008). A structure the flow did not reach at one Δx has 0 there.\n\n";
       if (!first_metric.empty()) {
         err_dat += fmt::format("# {} ({})\n", g.empty() ? "all" : g, first_metric);
         for (const auto* c : list) err_dat += fmt::format("{} {}\n", c->wall, std::abs(c->metric(first_metric) - first_ext) / std::abs(first_ext));

@@ -326,7 +326,7 @@ TEST_F(StudyCli, EveryShippedDesignDryRuns) {
   EXPECT_GE(n, 8u);
   EXPECT_FALSE(fs::exists(db()));
   // paper.toml: the four scenes of the paper at dx = 2.5 mm, each with its particle count, and the cost
-  const Result p = study("run paper --dry-run");
+  const Result p = study("run '" SPH_SOURCE_DIR "/designs/paper.toml' --dry-run");
   ASSERT_EQ(p.code, 0) << p.err;
   EXPECT_NE(p.out.find("study paper: 5 cases (1 with Eq. 34 companions)"), std::string::npos) << p.out;
   for (const char* s : {"scenes/flume.toml", "scenes/flume-baffles.toml", "scenes/flume-baffles-tall.toml", "scenes/flume-check-dams.toml"})
