@@ -251,9 +251,9 @@ int cmd_report(const std::filesystem::path& db, const std::string& design_arg, c
 
   std::string md = fmt::format("# Study {}\n\n", name);
   if (!d.description.empty()) md += d.description + "\n\n";
-  md += fmt::format("Design `{}`, scene `{}`. {} cases and {} Eq. 34 companions: {} done, {} failed, {} pending. "
+  md += fmt::format("Design `{}`, {} `{}`. {} cases and {} Eq. 34 companions: {} done, {} failed, {} pending. "
                     "Written by `study report` from `{}` alone.\n\n",
-                    d.source, st.rows[0][3].s, main_cases.size(), companions.size(), count("done"), count("failed"),
+                    d.source, d.scene_paths.size() > 1 ? "scenes" : "scene", st.rows[0][3].s, main_cases.size(), companions.size(), count("done"), count("failed"),
                     cases.size() - count("done") - count("failed"), db.filename().string());
   for (const auto& a : d.sweep) md += fmt::format("- sweep `{}` = {}\n", a.key, format_value(a.values));
   for (const auto& a : d.zip) md += fmt::format("- zip `{}` = {}\n", a.key, format_value(a.values));

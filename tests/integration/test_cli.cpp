@@ -334,7 +334,8 @@ TEST(CliCheck, EveryShippedSceneChecks) {
     EXPECT_TRUE(contains(r.out, "material") && contains(r.out, "boundary")) << r.out;
     // The flume scenes: the model auto picks ("model only what a scene needs").
     const std::map<std::string, std::string> expected_model = {
-        {"flume", "2d"}, {"flume-check-dams", "2d"}, {"flume-baffles", "strip"}, {"flume-baffles-tall", "strip"}};
+        {"flume", "2d"}, {"flume-check-dams", "2d"}, {"flume-baffles", "strip"}, {"flume-baffles-tall", "strip"},
+        {"flume-baffles-quick", "strip"}};
     if (const auto it = expected_model.find(path.stem().string()); it != expected_model.end()) {
       EXPECT_TRUE(std::regex_search(r.out, std::regex("model +" + it->second + " "))) << r.out;
     }
