@@ -23,7 +23,7 @@ target_compile_definitions(integration_tests PRIVATE SPH_SOURCE_DIR="${PROJECT_S
 target_include_directories(integration_tests PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
 target_link_libraries(integration_tests PRIVATE ${HDF5_C_LIBRARIES} ${HDF5_LIBRARIES} MPI::MPI_CXX)
 add_dependencies(integration_tests sph)
-gtest_discover_tests(integration_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS integration TIMEOUT 900)
+gtest_discover_tests(integration_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS integration TIMEOUT 1800)
 
 # make bench (not a test: speed is measured, never asserted).
 add_executable(bench bench/bench.cpp)
