@@ -49,6 +49,19 @@ struct Failure {
   std::string cause;
 };
 
+// What a step reads from the steps before it, besides the material's integrator state in
+// Particles (x_n, v_n, rho_n, dv, drho, unwrap, mass, id) and the positions of the last list
+// build: the whole of a checkpoint's solver part (README, "Checkpoint and restart").
+struct SolverState {
+  std::int64_t step = 0;
+  double v_max = 0.0;  // the largest |v_n| of the last step: the next shifting scale (Eq. 28)
+  std::int64_t removed = 0;
+  double removed_mass = 0.0;
+  double max_penetration = 0.0;
+  std::int64_t last_sort = 0;  // the step of the last sort by cell
+  bool rebuild = false;        // the next step rebuilds the lists (a wrap or a removal)
+};
+
 // Wall time of each stage, accumulated (for `make bench`).
 struct StageTimes {
   double neighbours = 0, gradients = 0, walls = 0, forces = 0, update = 0;
@@ -61,9 +74,11 @@ class Solver {
       : P(std::move(particles)), par_(params), kernel_(params.h), eos_{params.sound_speed, params.rho0},
         rheology_(rheology), gravity_(gravity),
         repulsion_{params.sound_speed * params.sound_speed, 0.25 * params.dx} {
+    // A new run starts its integrator state from x, v, rho; a restart brings its own.
+    const bool fresh = P.x_n.size() != P.n_material;
     P.resize_material_state();
     if (P.key.size() != P.n_owned()) P.assign_keys();
-    for (std::size_t i = 0; i < P.n_material; ++i) {
+    for (std::size_t i = 0; fresh && i < P.n_material; ++i) {
       P.x_n[i] = P.x[i]; P.v_n[i] = P.v[i]; P.rho_n[i] = P.rho[i];
     }
     nl_.set_initial_stride(D == 2 ? 64 : 256);
@@ -106,6 +121,33 @@ class Solver {
   const StageTimes& stage_times() const { return times_; }
   std::size_t neighbour_pairs() const { return nl_.total(); }
   std::int64_t list_rebuilds() const { return rebuilds_; }
+
+  SolverState state() const {
+    return {step_, v_max_, removed_, removed_mass_, max_penetration_, last_sort_, rebuild_};
+  }
+  // Where material particle i stood at the last list build (x_n when a rebuild is due).
+  const Vec<D>& build_position(std::size_t i) const { return rebuild_ ? P.x_n[i] : x_build_[i]; }
+
+  // Continues a checkpointed run, instead of evaluate(): `s` is state(), the material's
+  // integrator state is in P, and P.x holds its build positions. The lists are built at those
+  // positions again, so the next steps see the same neighbours in the same order (and the
+  // same rebuild schedule) as the run that was interrupted.
+  void resume(const SolverState& s) {
+    step_ = s.step;
+    time_ = step_ * par_.dt;
+    v_max_ = s.v_max;
+    removed_ = s.removed;
+    removed_mass_ = s.removed_mass;
+    max_penetration_ = s.max_penetration;
+    last_sort_ = s.last_sort;
+    rebuild_ = true;
+    if (s.rebuild) return;
+    make_images();
+    partition().build_halo(P, list_radius());
+    find_neighbours();
+    x_build_.assign(P.x.begin(), P.x.begin() + P.n_material);
+    rebuild_ = false;
+  }
 
   // One leap-frog step. Returns the failure if the watchdog fired.
   std::optional<Failure> step() {

@@ -21,6 +21,7 @@
 #include <utility>
 #include <vector>
 
+#include <fcntl.h>
 #include <unistd.h>
 
 namespace sph::io {
@@ -186,6 +187,81 @@ std::string normalise(const std::string& path) {
   return path.substr(start);
 }
 
+// Reading back (particles.h5 on a restart, checkpoint.h5).
+
+Handle open_dataset(hid_t parent, const std::string& name, const Where& where) {
+  return checked(H5Dopen2(parent, name.c_str(), H5P_DEFAULT), H5Dclose, where, "H5Dopen2");
+}
+
+std::vector<hsize_t> dataset_dims(hid_t dset, const Where& where) {
+  Handle space = checked(H5Dget_space(dset), H5Sclose, where, "H5Dget_space");
+  const int rank = H5Sget_simple_extent_ndims(space.get());
+  if (rank < 0) throw_hdf5(where.file, where.object, "H5Sget_simple_extent_ndims");
+  std::vector<hsize_t> dims(rank);
+  if (rank > 0) check(H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr), where, "H5Sget_simple_extent_dims");
+  return dims;
+}
+
+// A whole dataset in the memory type (double or int64).
+template <class T>
+std::vector<T> read_dataset(hid_t parent, const std::string& name, const Where& where,
+                            std::vector<hsize_t>* dims_out = nullptr) {
+  Handle d = open_dataset(parent, name, where);
+  const std::vector<hsize_t> dims = dataset_dims(d.get(), where);
+  hsize_t n = 1;
+  for (const hsize_t x : dims) n *= x;
+  std::vector<T> out(n);
+  const hid_t mem = std::is_same_v<T, double> ? H5T_NATIVE_DOUBLE : H5T_NATIVE_INT64;
+  if (n > 0) check(H5Dread(d.get(), mem, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()), where, "H5Dread");
+  if (dims_out) *dims_out = dims;
+  return out;
+}
+
+template <class T>
+std::vector<T> read_attribute(hid_t object, const std::string& name, const Where& where) {
+  Handle a = checked(H5Aopen(object, name.c_str(), H5P_DEFAULT), H5Aclose, where,
+                     fmt::format("H5Aopen('{}')", name));
+  Handle space = checked(H5Aget_space(a.get()), H5Sclose, where, "H5Aget_space");
+  const hssize_t n = H5Sget_simple_extent_npoints(space.get());
+  if (n < 0) throw_hdf5(where.file, where.object, "H5Sget_simple_extent_npoints");
+  std::vector<T> out(static_cast<std::size_t>(n));
+  const hid_t mem = std::is_same_v<T, double> ? H5T_NATIVE_DOUBLE : H5T_NATIVE_INT64;
+  if (n > 0) check(H5Aread(a.get(), mem, out.data()), where, fmt::format("H5Aread('{}')", name));
+  return out;
+}
+
+void write_string_attribute(hid_t object, const std::string& name, const std::string& text,
+                            const Where& where) {
+  Handle type = checked(H5Tcopy(H5T_C_S1), H5Tclose, where, "H5Tcopy");
+  check(H5Tset_size(type.get(), std::max<std::size_t>(1, text.size())), where, "H5Tset_size");
+  const std::string padded = text.empty() ? std::string(1, '\0') : text;
+  write_attribute(object, name, type.get(), type.get(), padded.data(), 1, true, where);
+}
+
+std::string read_string_attribute(hid_t object, const std::string& name, const Where& where) {
+  Handle a = checked(H5Aopen(object, name.c_str(), H5P_DEFAULT), H5Aclose, where,
+                     fmt::format("H5Aopen('{}')", name));
+  Handle type = checked(H5Aget_type(a.get()), H5Tclose, where, "H5Aget_type");
+  const std::size_t size = H5Tget_size(type.get());
+  std::string out(size, '\0');
+  check(H5Aread(a.get(), type.get(), out.data()), where, fmt::format("H5Aread('{}')", name));
+  while (!out.empty() && out.back() == '\0') out.pop_back();
+  return out;
+}
+
+// The names of the links directly under `group` (name order).
+std::vector<std::string> link_names(hid_t group, const Where& where) {
+  std::vector<std::string> names;
+  check(H5Literate(group, H5_INDEX_NAME, H5_ITER_INC, nullptr,
+                   [](hid_t, const char* name, const H5L_info_t*, void* op) -> herr_t {
+                     static_cast<std::vector<std::string>*>(op)->push_back(name);
+                     return 0;
+                   },
+                   &names),
+        where, "H5Literate");
+  return names;
+}
+
 // ---------------------------------------------------------------------------------------------
 // Text output helpers.
 
@@ -258,6 +334,7 @@ struct SeriesWriter::Impl {
   Handle lcpl;                  // creates intermediate groups
   hid_t dxpl = H5P_DEFAULT;     // data transfer properties (collective I/O later)
   std::map<std::string, Series> series;
+  SeriesData data;  // everything written, for checkpoints
 
   Series& open(const std::string& name, hsize_t cols) {
     const auto it = series.find(name);
@@ -291,35 +368,51 @@ struct SeriesWriter::Impl {
     return series.emplace(name, Series{std::move(dset), 0, cols}).first->second;
   }
 
-  // Grows the dataset by one row (one value for a 1-D dataset) and writes it.
-  void append(const std::string& name, const double* values, hsize_t cols) {
+  // Grows the dataset by `n` rows (values for a 1-D dataset) and writes them.
+  void append(const std::string& name, const double* values, hsize_t cols, hsize_t n = 1) {
     Series& s = open(name, cols);
     const Where where{path, name};
-    const hsize_t new_dims[2] = {s.rows + 1, cols};
+    const hsize_t new_dims[2] = {s.rows + n, cols};
     check(H5Dset_extent(s.dset.get(), new_dims), where, "H5Dset_extent");
     Handle file_space = checked(H5Dget_space(s.dset.get()), H5Sclose, where, "H5Dget_space");
     const hsize_t start[2] = {s.rows, 0};
-    const hsize_t count[2] = {1, cols};
+    const hsize_t count[2] = {n, cols};
     check(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start, nullptr, count, nullptr),
           where, "H5Sselect_hyperslab");
-    const hsize_t mem_dims[1] = {cols == 0 ? 1 : cols};
+    const hsize_t mem_dims[1] = {n * (cols == 0 ? 1 : cols)};
     Handle mem_space = checked(H5Screate_simple(1, mem_dims, nullptr), H5Sclose, where,
                                "H5Screate_simple");
     check(H5Dwrite(s.dset.get(), H5T_NATIVE_DOUBLE, mem_space.get(), file_space.get(), dxpl,
                    values),
           where, "H5Dwrite");
-    ++s.rows;
+    s.rows += n;
+    SeriesData::Dataset& d = data.datasets[name];
+    d.cols = cols;
+    d.values.insert(d.values.end(), values, values + mem_dims[0]);
   }
 };
 
-SeriesWriter::SeriesWriter(const std::string& path) : impl_(std::make_unique<Impl>()) {
+SeriesWriter::SeriesWriter(const std::string& path, const SeriesData& start)
+    : impl_(std::make_unique<Impl>()) {
   silence_hdf5();
   impl_->path = path;
   const Where where{path, "/"};
   Handle fapl = file_access(where);
   impl_->file = create_file(path, fapl.get());
   impl_->lcpl = intermediate_groups(where);
+  for (const auto& [name, d] : start.datasets) {
+    const hsize_t width = d.cols == 0 ? 1 : d.cols;
+    if (d.values.empty() || d.values.size() % width != 0) {
+      throw std::invalid_argument(fmt::format("file '{}', dataset '{}': {} values do not make rows of {}",
+                                              path, name, d.values.size(), width));
+    }
+    impl_->append(normalise(name), d.values.data(), d.cols, d.values.size() / width);
+  }
+  for (const auto& [object, attributes] : start.attributes)
+    for (const auto& [name, values] : attributes) set_attribute(object, name, values);
 }
+
+const SeriesData& SeriesWriter::data() const { return impl_->data; }
 
 SeriesWriter::~SeriesWriter() {
   // Datasets first, then the file; Handle::reset never throws.
@@ -349,6 +442,7 @@ void SeriesWriter::set_attribute(const std::string& object, const std::string& n
                      "H5Oopen");
   write_attribute(h.get(), name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, values.data(), values.size(),
                   false, where);
+  impl_->data.attributes[normalise(object)][name].assign(values.begin(), values.end());
 }
 
 void SeriesWriter::flush() {
@@ -382,6 +476,7 @@ struct SnapshotWriter::Impl {
 
   void grow_connectivity(hsize_t n);
   std::string xdmf() const;
+  void reopen(hid_t fapl, std::int64_t after);
 };
 
 // Creates /connectivity on the first call; extends it to at least n entries.
@@ -478,7 +573,38 @@ std::string SnapshotWriter::Impl::xdmf() const {
   return out;
 }
 
-SnapshotWriter::SnapshotWriter(const std::string& dir, const void* mpi_comm, int rank)
+// Opens an existing particles.h5 and keeps its snapshots up to step `after` (all ranks make the
+// same metadata calls: the deletions are collective in a parallel file).
+void SnapshotWriter::Impl::reopen(hid_t fapl, std::int64_t after) {
+  const Where where{h5_path, "/"};
+  file = checked(H5Fopen(h5_path.c_str(), H5F_ACC_RDWR, fapl), H5Fclose, where,
+                 "H5Fopen (to continue it on a restart; move it away to start a new one)");
+  for (const std::string& name : link_names(file.get(), where)) {
+    if (name.rfind("step_", 0) != 0) continue;
+    const Where at{h5_path, "/" + name};
+    Handle g = checked(H5Gopen2(file.get(), name.c_str(), H5P_DEFAULT), H5Gclose, at, "H5Gopen2");
+    const auto step = read_attribute<std::int64_t>(g.get(), "step", at);
+    const auto time = read_attribute<double>(g.get(), "time", at);
+    Handle pos = open_dataset(g.get(), "position", at);
+    const std::vector<hsize_t> dims = dataset_dims(pos.get(), at);
+    pos.reset();
+    g.reset();
+    if (step.size() != 1 || time.size() != 1 || dims.empty())
+      throw std::runtime_error(fmt::format("'{}', group '{}': not a snapshot", h5_path, name));
+    if (step[0] > after) {
+      check(H5Ldelete(file.get(), name.c_str(), H5P_DEFAULT), at, "H5Ldelete");
+      continue;
+    }
+    snapshots.push_back({time[0], name, static_cast<std::size_t>(dims[0])});
+    steps.insert(step[0]);
+  }
+  const Where cw{h5_path, "/connectivity"};
+  connectivity = open_dataset(file.get(), "connectivity", cw);
+  connectivity_size = dataset_dims(connectivity.get(), cw).at(0);
+}
+
+SnapshotWriter::SnapshotWriter(const std::string& dir, const void* mpi_comm, int rank,
+                               std::int64_t continue_after)
     : impl_(std::make_unique<Impl>()) {
   impl_->parallel = mpi_comm != nullptr;
   impl_->rank = rank;
@@ -491,15 +617,18 @@ SnapshotWriter::SnapshotWriter(const std::string& dir, const void* mpi_comm, int
   }
   impl_->h5_path = (std::filesystem::path(dir) / "particles.h5").string();
   impl_->xdmf_path = (std::filesystem::path(dir) / "particles.xdmf").string();
+  const bool keep = continue_after >= 0 && std::filesystem::exists(impl_->h5_path, ec);
   // particles.xdmf appears with the first snapshot (ParaView 5.11's XDMF reader crashes on an
-  // empty collection); one left by an earlier run would point into the truncated h5 file.
-  std::filesystem::remove(impl_->xdmf_path, ec);
+  // empty collection); one left by an earlier run would point into the truncated h5 file (or,
+  // on a restart, at snapshots past the checkpoint: it is written again below).
+  if (rank == 0 || !keep) std::filesystem::remove(impl_->xdmf_path, ec);
   if (ec) {
     throw std::runtime_error(
         fmt::format("cannot remove old '{}': {}", impl_->xdmf_path, ec.message()));
   }
   Handle fapl = file_access(Where{impl_->h5_path, "/"}, mpi_comm);
-  impl_->file = create_file(impl_->h5_path, fapl.get());
+  if (keep) impl_->reopen(fapl.get(), continue_after);
+  else impl_->file = create_file(impl_->h5_path, fapl.get());
 #ifdef H5_HAVE_PARALLEL
   if (impl_->parallel) {
     const Where where{impl_->h5_path, "/"};
@@ -508,6 +637,7 @@ SnapshotWriter::SnapshotWriter(const std::string& dir, const void* mpi_comm, int
   }
 #endif
   impl_->grow_connectivity(0);
+  if (keep && rank == 0 && !impl_->snapshots.empty()) write_text_file(impl_->xdmf_path, impl_->xdmf());
 }
 
 SnapshotWriter::~SnapshotWriter() {
@@ -712,6 +842,188 @@ void write_text_file(const std::string& path, const std::string& text) {
   }
   if (std::fclose(f) != 0) fail("close", errno);
   if (std::rename(tmp.c_str(), path.c_str()) != 0) fail("rename", errno);
+}
+
+// ---------------------------------------------------------------------------------------------
+// checkpoint.h5
+
+const CheckpointField& Checkpoint::field(const std::string& name) const {
+  for (const CheckpointField& f : fields)
+    if (f.name == name) return f;
+  throw std::runtime_error(fmt::format("checkpoint: no particle field '{}'", name));
+}
+
+const std::vector<double>& Checkpoint::get(const std::string& name) const {
+  const auto it = state.find(name);
+  if (it == state.end()) throw std::runtime_error(fmt::format("checkpoint: no state entry '{}'", name));
+  return it->second;
+}
+
+namespace {
+constexpr std::int64_t checkpoint_format = 1;
+
+// A 1-D double dataset, written whole (serial file).
+void write_vector(hid_t parent, const std::string& name, std::span<const double> v, hid_t lcpl,
+                  const Where& where) {
+  Handle space = simple_space({v.size()}, where);
+  Handle dset = checked(H5Dcreate2(parent, name.c_str(), H5T_IEEE_F64LE, space.get(), lcpl,
+                                   H5P_DEFAULT, H5P_DEFAULT),
+                        H5Dclose, where, "H5Dcreate2");
+  if (!v.empty())
+    check(H5Dwrite(dset.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()), where,
+          "H5Dwrite");
+  dset.close(where, "H5Dclose");
+}
+}  // namespace
+
+void write_checkpoint_rows(const std::string& path, const Checkpoint& local, std::uint64_t offset,
+                           std::uint64_t total, const void* mpi_comm) {
+  silence_hdf5();
+  const Where where{path, "/particles"};
+  const std::size_t n = local.id.size();
+  for (const CheckpointField& f : local.fields)
+    if (f.cols == 0 || f.values.size() != n * f.cols)
+      throw std::invalid_argument(fmt::format("checkpoint '{}': field '{}' has {} values for {} rows of {}",
+                                              path, f.name, f.values.size(), n, f.cols));
+  Handle fapl = file_access(where, mpi_comm);
+  Handle file = create_file(path, fapl.get());
+  Handle dxpl;
+  hid_t xfer = H5P_DEFAULT;
+#ifdef H5_HAVE_PARALLEL
+  if (mpi_comm) {
+    dxpl = checked(H5Pcreate(H5P_DATASET_XFER), H5Pclose, where, "H5Pcreate(xfer)");
+    check(H5Pset_dxpl_mpio(dxpl.get(), H5FD_MPIO_COLLECTIVE), where, "H5Pset_dxpl_mpio");
+    xfer = dxpl.get();
+  }
+#endif
+  Handle g = checked(H5Gcreate2(file.get(), "particles", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+                     H5Gclose, where, "H5Gcreate2");
+  write_rows(g.get(), "id", H5T_STD_I64LE, H5T_NATIVE_INT64, local.id.data(), total, 1, offset, n,
+             xfer, Where{path, "/particles/id"});
+  for (const CheckpointField& f : local.fields)
+    write_rows(g.get(), f.name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, f.values.data(), total, f.cols,
+               offset, n, xfer, Where{path, "/particles/" + f.name});
+  g.close(where, "H5Gclose");
+  dxpl.reset();
+  file.close(where, "H5Fclose");
+}
+
+void write_checkpoint_state(const std::string& path, const Checkpoint& c) {
+  silence_hdf5();
+  const Where where{path, "/"};
+  Handle fapl = file_access(where);
+  Handle file = checked(H5Fopen(path.c_str(), H5F_ACC_RDWR, fapl.get()), H5Fclose, where, "H5Fopen");
+  Handle lcpl = intermediate_groups(where);
+  write_attribute(file.get(), "format", H5T_STD_I64LE, H5T_NATIVE_INT64, &checkpoint_format, 1, true,
+                  where);
+  write_string_attribute(file.get(), "scene", c.scene, where);
+  write_string_attribute(file.get(), "scene_name", c.scene_name, where);
+  for (const auto& [name, v] : c.state)
+    write_vector(file.get(), "state/" + name, v, lcpl.get(), Where{path, "/state/" + name});
+  Handle series = checked(H5Gcreate2(file.get(), "series", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+                          H5Gclose, where, "H5Gcreate2(series)");
+  for (const auto& [name, d] : c.series.datasets) {
+    const Where at{path, "/series/" + name};
+    const hsize_t rows = d.cols == 0 ? d.values.size() : d.values.size() / d.cols;
+    Handle space = d.cols == 0 ? simple_space({rows}, at) : simple_space({rows, d.cols}, at);
+    Handle dset = checked(H5Dcreate2(series.get(), name.c_str(), H5T_IEEE_F64LE, space.get(), lcpl.get(),
+                                     H5P_DEFAULT, H5P_DEFAULT),
+                          H5Dclose, at, "H5Dcreate2");
+    if (!d.values.empty())
+      check(H5Dwrite(dset.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, d.values.data()), at,
+            "H5Dwrite");
+    dset.close(at, "H5Dclose");
+  }
+  for (const auto& [object, attributes] : c.series.attributes) {
+    const std::string obj = object.empty() ? "." : object;
+    const Where at{path, "/series/" + object};
+    Handle h = checked(H5Oopen(series.get(), obj.c_str(), H5P_DEFAULT), H5Oclose, at, "H5Oopen");
+    for (const auto& [name, values] : attributes)
+      write_attribute(h.get(), name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, values.data(), values.size(), false,
+                      at);
+  }
+  series.close(where, "H5Gclose");
+  file.close(where, "H5Fclose");
+}
+
+Checkpoint read_checkpoint(const std::string& path) {
+  silence_hdf5();
+  const Where where{path, "/"};
+  Handle fapl = file_access(where);
+  Handle file = checked(H5Fopen(path.c_str(), H5F_ACC_RDONLY, fapl.get()), H5Fclose, where, "H5Fopen");
+  const auto format = read_attribute<std::int64_t>(file.get(), "format", where);
+  if (format.size() != 1 || format[0] != checkpoint_format)
+    throw std::runtime_error(fmt::format("checkpoint '{}': format {} (this build reads format {})", path,
+                                         format.empty() ? -1 : format[0], checkpoint_format));
+  Checkpoint c;
+  c.scene = read_string_attribute(file.get(), "scene", where);
+  c.scene_name = read_string_attribute(file.get(), "scene_name", where);
+  {
+    const Where at{path, "/particles"};
+    Handle g = checked(H5Gopen2(file.get(), "particles", H5P_DEFAULT), H5Gclose, at, "H5Gopen2");
+    c.id = read_dataset<std::int64_t>(g.get(), "id", Where{path, "/particles/id"});
+    for (const std::string& name : link_names(g.get(), at)) {
+      if (name == "id") continue;
+      std::vector<hsize_t> dims;
+      CheckpointField f{name, 1, read_dataset<double>(g.get(), name, Where{path, "/particles/" + name}, &dims)};
+      f.cols = dims.size() == 2 ? dims[1] : 1;
+      if (dims.empty() || dims[0] != c.id.size())
+        throw std::runtime_error(fmt::format("checkpoint '{}': /particles/{} does not have {} rows", path, name,
+                                             c.id.size()));
+      c.fields.push_back(std::move(f));
+    }
+  }
+  {
+    const Where at{path, "/state"};
+    Handle g = checked(H5Gopen2(file.get(), "state", H5P_DEFAULT), H5Gclose, at, "H5Gopen2");
+    for (const std::string& name : link_names(g.get(), at))
+      c.state[name] = read_dataset<double>(g.get(), name, Where{path, "/state/" + name});
+  }
+  // /series: every dataset at any depth, and the double attributes of every object.
+  const Where at{path, "/series"};
+  Handle series = checked(H5Gopen2(file.get(), "series", H5P_DEFAULT), H5Gclose, at, "H5Gopen2");
+  std::vector<std::string> objects{""};
+  check(H5Lvisit(series.get(), H5_INDEX_NAME, H5_ITER_INC,
+                 [](hid_t, const char* name, const H5L_info_t*, void* op) -> herr_t {
+                   static_cast<std::vector<std::string>*>(op)->push_back(name);
+                   return 0;
+                 },
+                 &objects),
+        at, "H5Lvisit");
+  for (const std::string& name : objects) {
+    const Where ot{path, "/series/" + name};
+    Handle h = checked(H5Oopen(series.get(), name.empty() ? "." : name.c_str(), H5P_DEFAULT), H5Oclose, ot,
+                       "H5Oopen");
+    if (H5Iget_type(h.get()) == H5I_DATASET) {
+      std::vector<hsize_t> dims;
+      SeriesData::Dataset d;
+      d.values = read_dataset<double>(series.get(), name, ot, &dims);
+      d.cols = dims.size() == 2 ? dims[1] : 0;
+      c.series.datasets[name] = std::move(d);
+    }
+    std::vector<std::string> attributes;
+    check(H5Aiterate2(h.get(), H5_INDEX_NAME, H5_ITER_INC, nullptr,
+                      [](hid_t, const char* a, const H5A_info_t*, void* op) -> herr_t {
+                        static_cast<std::vector<std::string>*>(op)->push_back(a);
+                        return 0;
+                      },
+                      &attributes),
+          ot, "H5Aiterate2");
+    for (const std::string& a : attributes) c.series.attributes[name][a] = read_attribute<double>(h.get(), a, ot);
+  }
+  return c;
+}
+
+void replace_file(const std::string& from, const std::string& to) {
+  const int fd = ::open(from.c_str(), O_RDONLY);
+  if (fd < 0 || ::fsync(fd) != 0) {
+    const int err = errno;
+    if (fd >= 0) ::close(fd);
+    throw std::runtime_error(fmt::format("cannot flush '{}' to the disk: {}", from, std::strerror(err)));
+  }
+  ::close(fd);
+  if (std::rename(from.c_str(), to.c_str()) != 0)
+    throw std::runtime_error(fmt::format("cannot rename '{}' to '{}': {}", from, to, std::strerror(errno)));
 }
 
 }  // namespace sph::io

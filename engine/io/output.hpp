@@ -2,6 +2,7 @@
 // The I/O layer: the only code that touches HDF5 or writes run files. The numerical core
 // hands it plain arrays. Throws std::runtime_error with the file name on any I/O failure.
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <span>
 #include <string>
@@ -14,9 +15,24 @@ namespace sph::io {
 // Paths may contain groups ("gauges/g1/depth"); groups are created on first use.
 // A row of another length than the dataset's first, or mixing append and append_row on one
 // dataset, throws std::invalid_argument. set_attribute needs the object to exist already.
+//
+// The writer keeps what it wrote (data()), so that a checkpoint can hold the series so far; a
+// restarted run starts a new file with them (the `start` argument).
+struct SeriesData {
+  struct Dataset {
+    std::size_t cols = 0;  // 0: 1-D; else a 2-D dataset of rows of this length
+    std::vector<double> values;
+  };
+  std::map<std::string, Dataset> datasets;  // by path, without a leading '/'
+  std::map<std::string, std::map<std::string, std::vector<double>>> attributes;  // object, name
+  bool operator==(const SeriesData&) const = default;
+};
+
 class SeriesWriter {
  public:
-  explicit SeriesWriter(const std::string& path);  // truncates
+  // Truncates `path`, then writes `start` into it.
+  explicit SeriesWriter(const std::string& path, const SeriesData& start = {});
+  const SeriesData& data() const;
   ~SeriesWriter();
   SeriesWriter(const SeriesWriter&) = delete;
   SeriesWriter& operator=(const SeriesWriter&) = delete;
@@ -54,9 +70,14 @@ struct ParticleFields {
 // parallel layer) and calls write_collective with its own particles, rows
 // [offset, offset + n) of `total`; an `id` dataset (int64) says which particle each row is.
 // Rank 0 writes the XDMF file.
+//
+// A restarted run passes the step of its checkpoint as `continue_after`: an existing
+// particles.h5 is then kept with its snapshots up to that step (later ones are deleted); one
+// that cannot be opened throws, naming it. Without one, or with -1, the file is new.
 class SnapshotWriter {
  public:
-  explicit SnapshotWriter(const std::string& dir, const void* mpi_comm = nullptr, int rank = 0);
+  explicit SnapshotWriter(const std::string& dir, const void* mpi_comm = nullptr, int rank = 0,
+                          std::int64_t continue_after = -1);
   ~SnapshotWriter();
   SnapshotWriter(const SnapshotWriter&) = delete;
   SnapshotWriter& operator=(const SnapshotWriter&) = delete;
@@ -83,5 +104,39 @@ void write_summary(const std::string& path, const std::vector<SummaryEntry>& ent
 
 // Writes text to a file atomically (tmp + rename), for resolved.toml and summary.toml.
 void write_text_file(const std::string& path, const std::string& text);
+
+// checkpoint.h5: what a run needs to continue exactly (README, "Checkpoint and restart").
+//   /particles/id (int64) and /particles/NAME (rows x cols doubles): one row per material
+//       particle, rows in rank order, written collectively by all ranks like snapshots;
+//   /state/NAME: small double arrays, the solver's and the probes' state;
+//   /series/PATH: series.h5 so far, with its attributes;
+//   attributes of /: format (1), scene (the resolved scene TOML), scene_name.
+struct CheckpointField {
+  std::string name;
+  std::size_t cols = 1;
+  std::vector<double> values;  // rows x cols
+};
+struct Checkpoint {
+  std::string scene, scene_name;
+  std::vector<std::int64_t> id;
+  std::vector<CheckpointField> fields;
+  std::map<std::string, std::vector<double>> state;
+  SeriesData series;
+  // The field or state entry of that name; throws std::runtime_error naming it if missing.
+  const CheckpointField& field(const std::string& name) const;
+  const std::vector<double>& get(const std::string& name) const;
+};
+// Writing takes three calls, so that a kill at any moment leaves the previous checkpoint
+// whole: every rank calls write_checkpoint_rows on a temporary name with its rows
+// [offset, offset + id.size()) of `total` (collective with `mpi_comm`, as SnapshotWriter);
+// once every rank has returned, rank 0 adds the rest with write_checkpoint_state and moves
+// the file into place with replace_file.
+void write_checkpoint_rows(const std::string& path, const Checkpoint& local, std::uint64_t offset,
+                           std::uint64_t total, const void* mpi_comm = nullptr);
+void write_checkpoint_state(const std::string& path, const Checkpoint& c);
+// Every row. Throws std::runtime_error naming the file and object on any failure.
+Checkpoint read_checkpoint(const std::string& path);
+// Flushes `from` to the disk and renames it to `to` (atomic on one file system).
+void replace_file(const std::string& from, const std::string& to);
 
 }  // namespace sph::io

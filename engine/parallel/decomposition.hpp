@@ -48,12 +48,13 @@ class Decomposition final : public Partition<D> {
  public:
   explicit Decomposition(Communicator& comm, DecompositionOptions o = {}) : comm_(comm), opt_(o) {}
 
-  // Every rank holds the whole scene (owned particles only, no state yet): cut it into boxes
-  // and keep this rank's share. Collective.
-  void distribute(Particles<D>& P) {
+  // Every rank holds the whole scene (owned particles; the material's integrator state too
+  // with `with_state`, as on a restart): cut it into boxes and keep this rank's share.
+  // Collective.
+  void distribute(Particles<D>& P, bool with_state = false) {
     if (P.key.size() != P.n_owned()) P.assign_keys();
     cut(P, /*stride=*/comm_.size(), /*offset=*/comm_.rank());
-    redistribute(P, /*material_state=*/false, /*all_local=*/true);
+    redistribute(P, /*material_state=*/with_state, /*all_local=*/true);
     last_imbalance_ = imbalance(P);
     log_.push_back(fmt::format("decomposition: ORB over {} ranks, imbalance {:.1f}%", comm_.size(),
                                100.0 * last_imbalance_));

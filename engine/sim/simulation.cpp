@@ -100,6 +100,89 @@ std::vector<double> xyz(const std::vector<Vec<D>>& pts) {
   return out;
 }
 
+// --- checkpoint.h5 (README, "Checkpoint and restart")
+
+// The material's integrator state as checkpoint rows; P.x's place is taken by the positions of
+// the last list build, which a restart needs to rebuild the same lists.
+template <int D, class Solver>
+io::Checkpoint checkpoint_rows(const Solver& solver) {
+  const auto& P = solver.P;
+  const std::size_t n = P.n_material;
+  io::Checkpoint c;
+  c.id.assign(P.id.begin(), P.id.begin() + n);
+  auto vectors = [&](const std::string& name, auto&& at) {
+    io::CheckpointField f{name, D, {}};
+    f.values.reserve(D * n);
+    for (std::size_t i = 0; i < n; ++i)
+      for (int a = 0; a < D; ++a) f.values.push_back(at(i)[a]);
+    c.fields.push_back(std::move(f));
+  };
+  auto scalars = [&](const std::string& name, const std::vector<double>& v) {
+    c.fields.push_back({name, 1, std::vector<double>(v.begin(), v.begin() + n)});
+  };
+  vectors("x_n", [&](std::size_t i) { return P.x_n[i]; });
+  vectors("v_n", [&](std::size_t i) { return P.v_n[i]; });
+  vectors("dv", [&](std::size_t i) { return P.dv[i]; });
+  vectors("unwrap", [&](std::size_t i) { return P.unwrap[i]; });
+  vectors("x_build", [&](std::size_t i) { return solver.build_position(i); });
+  scalars("rho_n", P.rho_n);
+  scalars("drho", P.drho);
+  scalars("mass", P.mass);
+  return c;
+}
+
+// The scene's particles with the material replaced by the checkpoint's (all rows): walls and
+// their keys as built from the scene, the material's keys from its ids, x at the build
+// positions, v and rho at the step-start values (both are overwritten by the next step).
+template <int D>
+void load_material(Particles<D>& P, const io::Checkpoint& c) {
+  if (P.key.size() != P.n_owned()) P.assign_keys();  // wall keys follow the scene's material
+  const std::size_t n = c.id.size(), nm = P.n_material, nw = P.n_wall;
+  auto field = [&](const std::string& name, std::size_t cols) -> const std::vector<double>& {
+    const io::CheckpointField& f = c.field(name);
+    if (f.cols != cols)
+      throw std::runtime_error(fmt::format("checkpoint: particle field '{}' has {} columns, expected {} "
+                                           "(a {}D run)", name, f.cols, cols, D));
+    return f.values;
+  };
+  auto vec = [&](const std::string& name) {
+    const std::vector<double>& v = field(name, D);
+    std::vector<Vec<D>> out(n);
+    for (std::size_t i = 0; i < n; ++i)
+      for (int a = 0; a < D; ++a) out[i][a] = v[D * i + a];
+    return out;
+  };
+  // Material rows, then the scene's walls, for every evaluation array.
+  auto with_walls = [&](auto material, const auto& all) {
+    material.insert(material.end(), all.begin() + nm, all.begin() + nm + nw);
+    return material;
+  };
+  const std::vector<double>& rho = field("rho_n", 1);
+  std::vector<std::uint64_t> keys(n);
+  for (std::size_t i = 0; i < n; ++i) keys[i] = static_cast<std::uint64_t>(c.id[i]) << 16;
+  P.x = with_walls(vec("x_build"), P.x);
+  P.v = with_walls(vec("v_n"), P.v);
+  P.rho = with_walls(rho, P.rho);
+  P.p = with_walls(std::vector<double>(n, 0.0), P.p);
+  P.mass = with_walls(field("mass", 1), P.mass);
+  P.sigma = with_walls(std::vector<Mat<D>>(n, Mat<D>::Zero()), P.sigma);
+  P.grad_rho = with_walls(std::vector<Vec<D>>(n, Vec<D>::Zero()), P.grad_rho);
+  P.key = with_walls(keys, P.key);
+  P.id = c.id;
+  P.n_material = n;
+  P.x_n = vec("x_n");
+  P.v_n = vec("v_n");
+  P.rho_n = rho;
+  P.dv = vec("dv");
+  P.drho = field("drho", 1);
+  P.unwrap = vec("unwrap");
+  P.grad_v.assign(n, Mat<D>::Zero());
+  P.kernel_sum.assign(n, 0.0);
+  P.surface_normal.assign(n, Vec<D>::Zero());
+  P.strain_rate.assign(n, 0.0);
+  P.shift.assign(n, Vec<D>::Zero());
+}
+
 template <int D, class Rheology>
 RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
   namespace fs = std::filesystem;
@@ -120,8 +203,10 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
                                  "structure and flow-plane probes are not parallel in this "
                                  "build; use --threads)", s.name, comm.size()));
   const std::size_t n_material0 = dom.particles.n_material, n_wall = dom.particles.n_wall;
+  const io::Checkpoint* restart = o.restart;
+  if (restart) load_material<D>(dom.particles, *restart);
   parallel::Decomposition<D> decomposition(comm);
-  decomposition.distribute(dom.particles);
+  decomposition.distribute(dom.particles, /*with_state=*/restart != nullptr);
   // --- end parallel
   // Threads: as asked, or all the cores but for small scenes, where the fork-join cost of the
   // dozen parallel loops per step outweighs the work (measured: README, Performance).
@@ -155,16 +240,27 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
   std::unique_ptr<io::SeriesWriter> series_out;
   std::unique_ptr<io::SnapshotWriter> snapshots;
   std::ofstream log;
+  // A restart continues the run folder: log.txt grows, series.h5 is the checkpoint's series
+  // (and what follows), particles.h5 keeps its snapshots up to the checkpoint.
+  auto state = [&](const std::string& name, std::size_t n) {
+    const std::vector<double>& v = restart->get(name);
+    if (v.size() != n)
+      throw std::runtime_error(fmt::format("checkpoint: state '{}' has {} values, expected {}", name, v.size(), n));
+    return v;
+  };
+  const std::vector<double> run0 = restart ? state("run", 10) : std::vector<double>(10, 0.0);
+  const std::int64_t step0 = restart ? static_cast<std::int64_t>(state("solver", 7)[0]) : -1;
   if (write_root) {
     fs::create_directories(o.out_dir);
     io::write_text_file(o.out_dir + "/resolved.toml", to_toml(s));
-    log.open(o.out_dir + "/log.txt");
-    series_out = std::make_unique<io::SeriesWriter>(o.out_dir + "/series.h5");
+    log.open(o.out_dir + "/log.txt", restart ? std::ios::app : std::ios::trunc);
+    series_out = std::make_unique<io::SeriesWriter>(o.out_dir + "/series.h5",
+                                                    restart ? restart->series : io::SeriesData{});
   }
   if (write && comm.size() > 1)  // particles.h5 is opened by all ranks together
-    snapshots = std::make_unique<io::SnapshotWriter>(o.out_dir, comm.native_handle(), comm.rank());
+    snapshots = std::make_unique<io::SnapshotWriter>(o.out_dir, comm.native_handle(), comm.rank(), step0);
   else if (write_root)
-    snapshots = std::make_unique<io::SnapshotWriter>(o.out_dir);
+    snapshots = std::make_unique<io::SnapshotWriter>(o.out_dir, nullptr, 0, step0);
   auto say = [&](const std::string& line) {
     if (log) log << line << '\n' << std::flush;
   };
@@ -176,18 +272,27 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
     for (const auto& line : decomposition.take_log()) say(line);
   };
 
-  solver.evaluate();
+  if (restart) {
+    const std::vector<double> v = state("solver", 7);
+    solver.resume({static_cast<std::int64_t>(v[0]), v[1], static_cast<std::int64_t>(v[2]), v[3], v[4],
+                   static_cast<std::int64_t>(v[5]), v[6] != 0.0});
+    say(fmt::format("restarted from the checkpoint of step {} (t = {} s)", solver.steps(), solver.time()));
+  } else {
+    solver.evaluate();
+  }
   say_decomposition();
-  const double mass0 = scale * global_mass();
   auto energies_now = [&]() {
     Energies<D> e = global_energies();
     e.kinetic *= scale;
     e.potential *= scale;
     return e;
   };
-  const Energies<D> e0 = energies_now();
+  // The initial values: measured, or the checkpoint's (run0 = mass0, E_K(0), E_P(0), E_K peak,
+  // front0, next output, snapshot and checkpoint times, wall seconds so far, restarts).
+  const double mass0 = restart ? run0[0] : scale * global_mass();
+  const Energies<D> e0 = restart ? Energies<D>{run0[1], run0[2]} : energies_now();
   const double energy0 = e0.kinetic + e0.potential;
-  double ek_peak = e0.kinetic;
+  double ek_peak = restart ? run0[3] : e0.kinetic;
   std::optional<double> rest_since, time_to_rest;
 
   RunResult result;
@@ -208,7 +313,7 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
   std::vector<FlowPlaneTrack> planes;
   if (flume)
     for (const auto& fp : s.flow_planes) planes.push_back({fp.name, fp.distance});
-  const double front0 = global_front();
+  const double front0 = restart ? run0[4] : global_front();
 
   // Snapshot: positions and velocities in 3D (x, y, z) for ParaView.
   // One rank: in id order. More: every rank writes its rows collectively (parallel HDF5).
@@ -372,18 +477,135 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
     if (rest_since && t - *rest_since >= s.run.rest_hold - 1e-12) time_to_rest = *rest_since;
   };
 
-  sample();
-  snapshot();
+  // Everything the loop below reads from the steps before, for checkpoint.h5.
+  double next_out = s.run.output_interval, next_snap = 0.0, next_ckpt = 0.0;
+  const double wall_before = run0[8];
+  const int restarts = static_cast<int>(run0[9]) + (restart ? 1 : 0);
+  auto probe_state = [&]() {
+    std::map<std::string, std::vector<double>> m;
+    const SolverState st = solver.state();
+    m["solver"] = {double(st.step), st.v_max, double(st.removed), st.removed_mass, st.max_penetration,
+                   double(st.last_sort), st.rebuild ? 1.0 : 0.0};
+    const double wall = std::chrono::duration<double>(Clock::now() - wall_start).count();
+    m["run"] = {mass0, e0.kinetic, e0.potential, ek_peak, front0, next_out, next_snap, next_ckpt,
+                wall_before + wall, double(restarts)};
+    m["intervals"] = {s.run.snapshot_interval, s.run.checkpoint_interval};
+    auto opt = [](const std::optional<double>& x) { return x ? std::vector<double>{*x} : std::vector<double>{}; };
+    m["rest_since"] = opt(rest_since);
+    m["time_to_rest"] = opt(time_to_rest);
+    for (const GaugeTrack& G : gauges) {
+      m["gauge." + G.name] = {G.max_depth};
+      m["gauge." + G.name + ".arrival_time"] = opt(G.arrival_time);
+      m["gauge." + G.name + ".front_velocity"] = opt(G.front_velocity);
+    }
+    for (const StructureTrack& T : structures)
+      m["structure." + T.name] = {T.peak_force, T.peak_force_boundary, T.peak_time, T.peak_pressure};
+    for (const FlowPlaneTrack& F : planes) m["flow_plane." + F.name] = {F.volume0, F.last_volume, F.last_time, F.peak_rate};
+    return m;
+  };
+  auto restore_probes = [&]() {
+    auto opt = [&](const std::string& name) {
+      const std::vector<double>& v = restart->get(name);
+      return v.empty() ? std::nullopt : std::optional<double>(v.at(0));
+    };
+    next_out = run0[5];
+    next_snap = run0[6];
+    next_ckpt = run0[7];
+    rest_since = opt("rest_since");
+    time_to_rest = opt("time_to_rest");
+    for (GaugeTrack& G : gauges) {
+      G.max_depth = state("gauge." + G.name, 1)[0];
+      G.arrival_time = opt("gauge." + G.name + ".arrival_time");
+      G.front_velocity = opt("gauge." + G.name + ".front_velocity");
+    }
+    for (StructureTrack& T : structures) {
+      const auto v = state("structure." + T.name, 4);
+      T = {T.name, v[0], v[1], v[2], v[3]};
+    }
+    for (FlowPlaneTrack& F : planes) {
+      const auto v = state("flow_plane." + F.name, 4);
+      F.volume0 = v[0]; F.last_volume = v[1]; F.last_time = v[2]; F.peak_rate = v[3];
+    }
+    // The series so far, from the checkpoint's copy of series.h5.
+    auto series = [&](const std::string& path) {
+      const auto it = restart->series.datasets.find(path);
+      if (it == restart->series.datasets.end())
+        throw std::runtime_error(fmt::format("checkpoint: no series '{}'", path));
+      return it->second.values;
+    };
+    S.time = series("time");
+    S.front_position = series("front_position");
+    S.kinetic_energy = series("kinetic_energy");
+    S.potential_energy = series("potential_energy");
+    S.dissipated_energy = series("dissipated_energy");
+    S.max_speed = series("max_speed");
+    for (std::size_t g = 0; g < gauges.size(); ++g) {
+      S.gauge_depth[g] = series("gauges/" + gauges[g].name + "/depth");
+      S.gauge_front_velocity[g] = series("gauges/" + gauges[g].name + "/front_velocity");
+    }
+    for (const auto& [path, d] : restart->series.datasets)
+      if (d.cols == 0 && (path.starts_with("structures/") || path.starts_with("flow_planes/")))
+        S.named[path] = d.values;
+  };
+  // checkpoint.h5: every rank writes its rows (parallel HDF5), then rank 0 adds the probe
+  // state and the series and moves the file into place (atomically: a kill while writing
+  // leaves the previous checkpoint).
+  const std::string checkpoint_path = o.out_dir + "/checkpoint.h5";
+  std::int64_t last_checkpoint = restart ? solver.steps() : -1;
+  auto checkpoint = [&]() {
+    if (!write || last_checkpoint == solver.steps()) return;
+    io::Checkpoint c = checkpoint_rows<D>(solver);
+    const auto [offset, total] = parallel::rows_of_rank(comm, c.id.size());
+    const std::string tmp = checkpoint_path + ".tmp";
+    io::write_checkpoint_rows(tmp, c, offset, total, comm.size() > 1 ? comm.native_handle() : nullptr);
+    comm.any(false);  // a barrier: every rank's rows are in the file
+    if (root) {
+      c.scene = to_toml(s);
+      c.scene_name = s.name;
+      c.state = probe_state();
+      c.series = series_out->data();
+      io::write_checkpoint_state(tmp, c);
+      io::replace_file(tmp, checkpoint_path);
+    }
+    last_checkpoint = solver.steps();
+    say(fmt::format("step {}: checkpoint written (t = {} s)", solver.steps(), solver.time()));
+  };
+
+  if (restart) {
+    restore_probes();
+  } else {
+    sample();
+    snapshot();
+    next_snap = s.run.snapshot_interval > 0 ? s.run.snapshot_interval : 1e300;
+    next_ckpt = s.run.checkpoint_interval > 0 ? s.run.checkpoint_interval : 1e300;
+  }
+  // A changed interval (--set on a restart) takes effect from the next multiple of it.
+  if (restart) {
+    auto next_multiple = [&](double interval) {
+      return interval > 0 ? (std::floor(solver.time() / interval + 1e-9) + 1.0) * interval : 1e300;
+    };
+    const std::vector<double> was = state("intervals", 2);
+    if (s.run.snapshot_interval != was[0]) next_snap = next_multiple(s.run.snapshot_interval);
+    if (s.run.checkpoint_interval != was[1]) next_ckpt = next_multiple(s.run.checkpoint_interval);
+  }
   const double end = s.run.end_time;
   // Samples at the first step on or after each multiple of the interval.
-  double next_out = s.run.output_interval;
-  double next_snap = s.run.snapshot_interval > 0 ? s.run.snapshot_interval : 1e300;
   const long n_steps = std::lround(std::ceil(end / solver.dt() - 1e-9));
+  if (restart && n_steps <= solver.steps())
+    throw InputError(fmt::format("{}: run.end_time = {}: expected more than the checkpoint's t = {} s",
+                                 s.name, end, solver.time()));
   std::optional<Failure> failure;
   std::string end_reason = "end_time";
+  bool terminated = false;
   auto last_progress = Clock::now();
   const bool progress = o.progress && !o.quiet;
+  const std::int64_t first_step = solver.steps();
   while (solver.steps() < n_steps) {
+    // A stop asked for on any rank (SIGTERM) stops every rank between two steps.
+    if (comm.any(o.stop_request && *o.stop_request != 0)) {
+      terminated = true;
+      break;
+    }
     failure = solver.step();
     failure = parallel::agree_on_failure(comm, failure);  // every rank stops together
     say_decomposition();
@@ -400,17 +622,22 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
       while (next_snap <= t + 1e-9 * solver.dt()) next_snap += s.run.snapshot_interval;
       snapshot();
     }
+    if (t >= next_ckpt - 1e-9 * solver.dt() && !last) {
+      while (next_ckpt <= t + 1e-9 * solver.dt()) next_ckpt += s.run.checkpoint_interval;
+      checkpoint();
+    }
     if (progress && Clock::now() - last_progress > std::chrono::milliseconds(500)) {
       last_progress = Clock::now();
       const double elapsed = std::chrono::duration<double>(last_progress - wall_start).count();
-      const double rate = k / elapsed;
+      const double rate = (k - first_step) / elapsed;
       std::fprintf(stderr, "\r  t = %.3f / %.3f s   %.0f steps/s   ETA %s   ", solver.time(), end,
                    rate, format_duration((n_steps - k) / rate).c_str());
       std::fflush(stderr);
     }
   }
   if (progress) std::fprintf(stderr, "\r%80s\r", "");
-  const double wall = std::chrono::duration<double>(Clock::now() - wall_start).count();
+  if (terminated) checkpoint();
+  const double wall = wall_before + std::chrono::duration<double>(Clock::now() - wall_start).count();
 
   auto& out = result.summary;
   auto put = [&](std::string key, io::SummaryValue v) { out.push_back({std::move(key), std::move(v)}); };
@@ -421,7 +648,18 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
   put("wall_time_s", wall);
   put("ranks", static_cast<std::int64_t>(comm.size()));
   put("threads", static_cast<std::int64_t>(threads));
-  if (failure) {
+  put("restarts", static_cast<std::int64_t>(restarts));
+  if (terminated) {
+    // Stopped on request: where to continue from, and no metrics of an unfinished run.
+    result.end_reason = "terminated";
+    result.exit_code = 4;
+    result.message = fmt::format("stopped at step {} (t = {:.6g} s); continue with sph run --restart {}",
+                                 solver.steps(), solver.time(), checkpoint_path);
+    put("end_reason", std::string("terminated"));
+    put("message", result.message);
+    if (write) put("checkpoint", checkpoint_path);
+    say("terminated: " + result.message);
+  } else if (failure) {
     // A blown-up run reports why and where, and no metrics that could pass for results.
     result.end_reason = "unstable";
     result.message = fmt::format("particle {} at step {} (t = {:.6g} s): {}", failure->particle,
@@ -509,6 +747,26 @@ RunResult run_dim(const Scene& s, const RunOptions& o) {
 
 RunResult run_scene(const Scene& scene, const RunOptions& options) {
   return run_dimension(scene) == 2 ? run_dim<2>(scene, options) : run_dim<3>(scene, options);
+}
+
+Scene restart_scene(const io::Checkpoint& checkpoint, const std::vector<std::string>& overrides,
+                    const std::string& source) {
+  const Scene was = parse_scene(checkpoint.scene, {}, source);
+  Scene s = parse_scene(checkpoint.scene, overrides, source);
+  s.name = checkpoint.scene_name;
+  Scene same = s;
+  same.name = was.name;
+  same.run.end_time = was.run.end_time;
+  same.run.checkpoint_interval = was.run.checkpoint_interval;
+  same.run.snapshot_interval = was.run.snapshot_interval;
+  if (!(same == was)) {
+    std::string sets;
+    for (const auto& o : overrides) sets += (sets.empty() ? "" : " ") + o;
+    throw InputError(fmt::format("{}: --set {}: expected only run.end_time, run.checkpoint_interval or "
+                                 "run.snapshot_interval to change on a restart (the rest is the "
+                                 "checkpoint's scene)", source, sets));
+  }
+  return s;
 }
 
 namespace {

@@ -1,7 +1,9 @@
 #pragma once
 // The simulation driver: a scene in, a run folder out (summary.toml, series.h5,
 // particles.h5/.xdmf, resolved.toml, log.txt). It owns the time loop around Solver::step,
-// the probes and the outputs. Exit codes follow DESIGN.md: 0 ok, 2 bad input, 3 unstable.
+// the probes and the outputs. Exit codes follow DESIGN.md: 0 ok, 2 bad input, 3 unstable;
+// 4 terminated (SIGTERM: checkpoint.h5 written, README "Checkpoint and restart").
+#include <csignal>
 #include <map>
 #include <string>
 #include <vector>
@@ -19,6 +21,11 @@ struct RunOptions {
   bool progress = false;  // a progress line on stderr (the CLI turns it on for terminals)
   // The ranks of the run (not owned); null: one process without MPI.
   parallel::Communicator* comm = nullptr;
+  // Continues the run of this checkpoint (not owned; the scene is restart_scene()'s).
+  const io::Checkpoint* restart = nullptr;
+  // Non-zero once a stop was asked for (a SIGTERM handler sets it): the ranks agree, write
+  // checkpoint.h5 and stop with end_reason "terminated".
+  const volatile std::sig_atomic_t* stop_request = nullptr;
 };
 
 // Time series sampled at run.output_interval (the contents of series.h5).
@@ -32,7 +39,7 @@ struct Series {
 };
 
 struct RunResult {
-  std::string end_reason;  // "end_time", "at_rest" or "unstable"
+  std::string end_reason;  // "end_time", "at_rest", "unstable" or "terminated"
   std::string message;     // the watchdog's reason when unstable
   int exit_code = 0;
   std::vector<io::SummaryEntry> summary;
@@ -44,6 +51,12 @@ struct RunResult {
 };
 
 RunResult run_scene(const Scene& scene, const RunOptions& options);
+
+// The scene of a checkpoint, with `overrides` (--set) applied: only run.end_time,
+// run.checkpoint_interval and run.snapshot_interval may change, anything else that differs
+// from the checkpoint's scene throws InputError.
+Scene restart_scene(const io::Checkpoint& checkpoint, const std::vector<std::string>& overrides,
+                    const std::string& source);
 
 // Derived quantities of a scene without running it (sph check).
 std::string check_scene(const Scene& scene);

@@ -2,7 +2,8 @@
 // (tests/mpi: the same scene on another number of ranks, or a restarted run).
 //   - particles.h5: the same snapshots, each with the same number of particles, positions
 //     (matched by particle id) within POS_TOL m;
-//   - series.h5: particle_count and total_mass identical at every output;
+//   - series.h5: particle_count and total_mass identical at every output, and every dataset of
+//     A in B with the same shape, within REL_TOL of the dataset's largest magnitude;
 //   - summary.toml: every numeric key but the run's own (wall time, ranks, threads) within
 //     REL_TOL relative, every string key equal.
 // Prints each disagreement and exits 1 if there is any.
@@ -141,6 +142,28 @@ int main(int argc, char** argv) {
     if (va != vb) fail(std::string(name) + " differs at some output");
     else std::printf("%s: identical at all %zu outputs\n", name, va.size());
   }
+  std::vector<std::string> datasets;
+  H5Ovisit(sa, H5_INDEX_NAME, H5_ITER_INC,
+           [](hid_t, const char* name, const H5O_info_t* info, void* op) -> herr_t {
+             if (info->type == H5O_TYPE_DATASET) static_cast<std::vector<std::string>*>(op)->push_back(name);
+             return 0;
+           },
+           &datasets);
+  double worst_series = 0.0;
+  for (const auto& name : datasets) {
+    std::vector<hsize_t> da, db;
+    const auto va = read(sa, name, &da), vb = read(sb, name, &db);
+    if (da != db) { fail("series " + name + ": shapes differ"); continue; }
+    double scale = 0.0, diff = 0.0;
+    for (std::size_t k = 0; k < va.size(); ++k) {
+      scale = std::max({scale, std::abs(va[k]), std::abs(vb[k])});
+      diff = std::max(diff, std::abs(va[k] - vb[k]));
+    }
+    const double rel = scale > 0 ? diff / scale : 0.0;
+    worst_series = std::max(worst_series, rel);
+    if (!(rel <= rel_tol)) fail("series " + name + " differs by " + std::to_string(rel) + " relative");
+  }
+  std::printf("series: %zu datasets, largest relative difference %.3e\n", datasets.size(), worst_series);
   H5Fclose(sa);
   H5Fclose(sb);
 
@@ -152,7 +175,7 @@ int main(int argc, char** argv) {
   int compared = 0;
   double worst_rel = 0.0;
   for (const auto& [k, va] : ka) {
-    if (k == "wall_time_s" || k == "ranks" || k == "threads") continue;
+    if (k == "wall_time_s" || k == "ranks" || k == "threads" || k == "restarts") continue;
     auto it = kb.find(k);
     if (it == kb.end()) { fail("summary key " + k + " missing in B"); continue; }
     const auto vb = it->second;

@@ -412,7 +412,7 @@ std::vector<ErrorCase> unknown_key_cases() {
        "material.frictoin_angle = 30", "(did you mean friction_angle?)"},
       {"UnknownKeyListsTheKnownOnes", section("run", "duration = 2"), "run.duration = 2",
        "expected one of the [run] keys dimension, model, end_time, output_interval, "
-       "snapshot_interval, stop_at_rest, rest_fraction, rest_hold"},
+       "snapshot_interval, checkpoint_interval, stop_at_rest, rest_fraction, rest_hold"},
       {"KeyInTheWrongTable", section("run", "dx = 0.01"), "run.dx = 0.01",
        "(dx belongs in [resolution])"},
       {"TopLevelBareKey", "dx = 0.01\n" + kMinimal, "dx = 0.01", "(dx belongs in [resolution])"},
@@ -504,6 +504,7 @@ std::vector<ErrorCase> range_cases() {
       {"run", "end_time", "-1.0", "a number > 0 (s)"},
       {"run", "output_interval", "0.0", "a number > 0 (s)"},
       {"run", "snapshot_interval", "-0.1", "a number >= 0 (s)"},
+      {"run", "checkpoint_interval", "-1.0", "a number >= 0 (s)"},
       {"run", "rest_fraction", "0.0", "a number in (0, 1)"},
       {"run", "rest_fraction", "1.0", "a number in (0, 1)"},
       {"run", "rest_hold", "0.0", "a number > 0 (s)"},
@@ -971,7 +972,7 @@ TEST(SceneToToml, WritesEveryKeyInSchemaOrderWithAComment) {
   const std::string out = sph::to_toml(parse(kMinimal));
   const std::vector<std::string> expected_order = {
       "[run]", "\ndimension = 2 ", "\nmodel = \"auto\" ", "\nend_time = 1.0 ",
-      "\noutput_interval = 0.01 ", "\nsnapshot_interval = 0.1 ", "\nstop_at_rest = false ",
+      "\noutput_interval = 0.01 ", "\nsnapshot_interval = 0.1 ", "\ncheckpoint_interval = 0.0 ", "\nstop_at_rest = false ",
       "\nrest_fraction = 0.01 ", "\nrest_hold = 0.2 ", "[resolution]", "\ndx = 0.01 ",
       "\nh_factor = 1.75 ", "[material]", "\nmodel = \"granular\" ", "\ndensity = 1680.0 ",
       "\nfriction_angle = 27.5 ", "\ncohesion = 0.0 ", "\nviscosity = 0.0 ", "[numerics]",
