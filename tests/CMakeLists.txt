@@ -157,3 +157,36 @@ add_test(NAME Mpi.Collapse3DHybridMatchesSerial_np2_threads2
          COMMAND $<TARGET_FILE:compare_runs> ${SPH_MPI_RUNS}/collapse-np0 ${SPH_MPI_RUNS}/collapse-np2-t2 1e-8 1e-6)
 set_tests_properties(Mpi.Collapse3DHybridMatchesSerial_np2_threads2 PROPERTIES LABELS mpi
                      FIXTURES_REQUIRED "collapse_np0;collapse_np2_t2")
+
+# --- Checkpoint and restart (issue 5). The 3D collapse on 1 rank writes checkpoint.h5 at half
+# time (step 100 of 200); a copy of its folder continues from there on 2 ranks and must give
+# the uninterrupted run's results. Asserted tighter than the issue's 1e-6: positions within
+# 1e-12 m, summary and series within 1e-10 relative (measured: positions to the bit, summary
+# 3.5e-15, the sums of probes over ranks).
+sph_mpi_command(launch 1)
+add_test(NAME MpiRun.Checkpointed_np1
+         COMMAND ${CMAKE_COMMAND} -E env OMP_NUM_THREADS=1 ${launch} $<TARGET_FILE:sph> run
+                 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/collapse-3d.toml --set run.checkpoint_interval=0.01
+                 --out ${SPH_MPI_RUNS}/checkpoint-np1 --quiet)
+set_tests_properties(MpiRun.Checkpointed_np1 PROPERTIES LABELS mpi FIXTURES_SETUP checkpoint_np1 TIMEOUT 120)
+sph_mpi_command(launch 2)
+add_test(NAME MpiRun.RestartHalfTime_np2
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/mpi/restart_test.sh restart ${SPH_MPI_RUNS}/checkpoint-np1
+                 ${SPH_MPI_RUNS}/restart-np2 100 $<TARGET_FILE:sph> ${launch})
+set_tests_properties(MpiRun.RestartHalfTime_np2 PROPERTIES LABELS mpi FIXTURES_REQUIRED checkpoint_np1
+                     FIXTURES_SETUP restart_np2 TIMEOUT 180 PROCESSORS 2)
+add_test(NAME Mpi.RestartMatchesUninterrupted_np2
+         COMMAND $<TARGET_FILE:compare_runs> ${SPH_MPI_RUNS}/checkpoint-np1 ${SPH_MPI_RUNS}/restart-np2 1e-12 1e-10)
+set_tests_properties(Mpi.RestartMatchesUninterrupted_np2 PROPERTIES LABELS mpi
+                     FIXTURES_REQUIRED "checkpoint_np1;restart_np2")
+# SIGTERM to one rank of a 2-rank run: both stop with a checkpoint (exit 4); the serial restart
+# finishes the run, which must match the uninterrupted serial one as above.
+add_test(NAME MpiRun.SigtermLeavesUsableCheckpoint_np2
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/mpi/restart_test.sh sigterm ${CMAKE_CURRENT_SOURCE_DIR}/mpi/collapse-3d.toml
+                 ${SPH_MPI_RUNS}/sigterm-np2 $<TARGET_FILE:sph> ${launch})
+set_tests_properties(MpiRun.SigtermLeavesUsableCheckpoint_np2 PROPERTIES LABELS mpi FIXTURES_SETUP sigterm_np2
+                     TIMEOUT 180 PROCESSORS 2)
+add_test(NAME Mpi.SigtermRestartMatchesUninterrupted
+         COMMAND $<TARGET_FILE:compare_runs> ${SPH_MPI_RUNS}/collapse-np0 ${SPH_MPI_RUNS}/sigterm-np2 1e-12 1e-10)
+set_tests_properties(Mpi.SigtermRestartMatchesUninterrupted PROPERTIES LABELS mpi
+                     FIXTURES_REQUIRED "collapse_np0;sigterm_np2")
