@@ -60,7 +60,7 @@ int main(int argc, char** argv) {
   }
 
   if (run->parsed() && restart_path.empty() == scene_path.empty()) {
-    if (root) std::fprintf(stderr, "sph: run: expected a scene file or --restart CHECKPOINT, not %s\n",
+    if (root) std::fprintf(stderr, "sph: run: expected a scene file or --restart CHECKPOINT (got %s)\n",
                            restart_path.empty() ? "neither" : "both");
     return 2;
   }

@@ -250,6 +250,11 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
   };
   const std::vector<double> run0 = restart ? state("run", 10) : std::vector<double>(10, 0.0);
   const std::int64_t step0 = restart ? static_cast<std::int64_t>(state("solver", 7)[0]) : -1;
+  const double end = s.run.end_time;
+  const long n_steps = std::lround(std::ceil(end / solver.dt() - 1e-9));
+  if (restart && n_steps <= step0)  // before anything in the run folder changes
+    throw InputError(fmt::format("{}: run.end_time = {}: expected more than the checkpoint's t = {} s",
+                                 s.name, end, step0 * solver.dt()));
   if (write_root) {
     fs::create_directories(o.out_dir);
     io::write_text_file(o.out_dir + "/resolved.toml", to_toml(s));
@@ -477,7 +482,8 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
     if (rest_since && t - *rest_since >= s.run.rest_hold - 1e-12) time_to_rest = *rest_since;
   };
 
-  // Everything the loop below reads from the steps before, for checkpoint.h5.
+  // Everything the loop below reads from the steps before, for checkpoint.h5. Samples,
+  // snapshots and checkpoints come at the first step on or after each multiple of their interval.
   double next_out = s.run.output_interval, next_snap = 0.0, next_ckpt = 0.0;
   const double wall_before = run0[8];
   const int restarts = static_cast<int>(run0[9]) + (restart ? 1 : 0);
@@ -588,12 +594,6 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
     if (s.run.snapshot_interval != was[0]) next_snap = next_multiple(s.run.snapshot_interval);
     if (s.run.checkpoint_interval != was[1]) next_ckpt = next_multiple(s.run.checkpoint_interval);
   }
-  const double end = s.run.end_time;
-  // Samples at the first step on or after each multiple of the interval.
-  const long n_steps = std::lround(std::ceil(end / solver.dt() - 1e-9));
-  if (restart && n_steps <= solver.steps())
-    throw InputError(fmt::format("{}: run.end_time = {}: expected more than the checkpoint's t = {} s",
-                                 s.name, end, solver.time()));
   std::optional<Failure> failure;
   std::string end_reason = "end_time";
   bool terminated = false;

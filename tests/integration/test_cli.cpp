@@ -753,3 +753,44 @@ TEST(CliProgress, NoProgressLineOffTerminalOrWhenQuiet) {
   EXPECT_TRUE(is_one_line(plain.err)) << "only the closing line";
   if (!have_pty) GTEST_SKIP() << "no `script` for a pseudo-terminal: terminal checks skipped";
 }
+
+// ==========================================================================================
+// Checkpoint and restart on the command line (the MPI suite checks that restarts match).
+
+TEST(CliRestart, BadRestartsExitTwoAndLeaveTheRunFolder) {
+  ASSERT_NO_FATAL_FAILURE(expect_hdf5_usable());
+  TempDir dir;
+  write_text(dir / "tiny.toml", tiny_scene);
+  const Result first = sph(dir.path(), {"run", "tiny.toml", "--out", "out", "--threads", "1", "--quiet",
+                                        "--set", "run.checkpoint_interval=0.02"});
+  ASSERT_EQ(first.code, 0) << describe(first);
+  ASSERT_TRUE(fs::exists(dir / "out/checkpoint.h5"));
+  const std::string summary = read_text(dir / "out/summary.toml");
+  const std::vector<std::pair<std::vector<std::string>, std::string>> cases = {
+      {{"run", "--out", "x"}, "--restart"},
+      {{"run", "tiny.toml", "--restart", "out/checkpoint.h5"}, "both"},
+      {{"run", "--restart", "out/none.h5"}, "out/none.h5"},
+      {{"run", "--restart", "tiny.toml"}, "tiny.toml"},
+      {{"run", "--restart", "out/checkpoint.h5", "--set", "material.friction_angle=20"}, "material.friction_angle"},
+      {{"run", "--restart", "out/checkpoint.h5", "--set", "run.end_time=0.03"}, "run.end_time"},
+  };
+  for (const auto& [args, named] : cases) {
+    SCOPED_TRACE(args.back());
+    std::vector<std::string> a = args;
+    a.push_back("--quiet");
+    const Result r = sph(dir.path(), a);
+    EXPECT_EQ(r.code, 2) << describe(r);
+    EXPECT_TRUE(is_one_line(r.err));
+    EXPECT_TRUE(contains(r.err, named)) << r.err;
+    EXPECT_EQ(read_text(dir / "out/summary.toml"), summary);  // the run folder is as it was
+  }
+  // A longer end time continues the run past its first end.
+  const Result longer = sph(dir.path(), {"run", "--restart", "out/checkpoint.h5", "--threads", "1", "--quiet",
+                                         "--set", "run.end_time=0.07"});
+  ASSERT_EQ(longer.code, 0) << describe(longer);
+  const std::string text = read_text(dir / "out/summary.toml");
+  EXPECT_TRUE(contains(text, "steps = " + std::to_string(std::lround(std::ceil(0.07 / tiny_dt - 1e-9)))))
+      << text;
+  EXPECT_TRUE(contains(text, "restarts = 1")) << text;
+  EXPECT_TRUE(contains(text, "end_reason = \"end_time\"")) << text;
+}
