@@ -249,8 +249,10 @@ RunOutcome read_outcome(const std::filesystem::path& dir, int exit_code, double 
   if (std::filesystem::exists(dir / "series.h5")) o.series_path = (dir / "series.h5").string();
   if (timed_out) o.end_reason = "timeout";
   else if (o.end_reason.empty()) o.end_reason = exit_code == 0 ? "no summary" : fmt::format("exit {}", exit_code);
+  // A terminated run (SIGTERM: sph wrote checkpoint.h5 and exit 4, or mpirun's own code) has
+  // no metrics: it is failed whatever the launcher returned.
   const bool ok = exit_code == 0 && !timed_out && !summary.empty() && o.end_reason != "unstable" &&
-                  o.end_reason != "no summary";
+                  o.end_reason != "terminated" && o.end_reason != "no summary";
   o.status = ok ? "done" : "failed";
   return o;
 }

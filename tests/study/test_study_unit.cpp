@@ -3,7 +3,11 @@
 // built here as TOML tables: the rules act on tables, whether or not sph can run them yet.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <string>
 
 #include <toml++/toml.h>
@@ -14,6 +18,7 @@
 #include "keys.hpp"
 #include "report.hpp"
 #include "rules.hpp"
+#include "study.hpp"
 
 using namespace study;
 
@@ -284,4 +289,20 @@ TEST(StudyReport, RichardsonRecoversAnExactPowerLaw) {
   EXPECT_NEAR(q->order, 1.0, 1e-6);
   EXPECT_NEAR(q->extrapolated, 1.0, 1e-8);
   EXPECT_FALSE(richardson(0.01, 1.0, 0.02, 1.0, 0.04, 1.0));  // no differences, no order
+}
+
+// sph's SIGTERM stop (end_reason "terminated", exit 4, or exit 0 through a launcher that loses
+// the code) is a failed case, never a done one.
+TEST(StudyOutcome, TerminatedRunIsFailed) {
+  const auto dir = std::filesystem::temp_directory_path() / ("study-outcome-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir / "summary.toml") << "steps = 90\nend_reason = \"terminated\"\nmessage = \"stopped\"\n";
+  for (const int code : {4, 1, 0}) {
+    const RunOutcome o = read_outcome(dir, code, 1.0, false);
+    EXPECT_EQ(o.status, "failed") << code;
+    EXPECT_EQ(o.end_reason, "terminated") << code;
+  }
+  std::ofstream(dir / "summary.toml") << "steps = 90\nend_reason = \"end_time\"\n";
+  EXPECT_EQ(read_outcome(dir, 0, 1.0, false).status, "done");
+  std::filesystem::remove_all(dir);
 }
