@@ -22,6 +22,7 @@ struct SeriesData {
   struct Dataset {
     std::size_t cols = 0;  // 0: 1-D; else a 2-D dataset of rows of this length
     std::vector<double> values;
+    bool operator==(const Dataset&) const = default;
   };
   std::map<std::string, Dataset> datasets;  // by path, without a leading '/'
   std::map<std::string, std::map<std::string, std::vector<double>>> attributes;  // object, name

@@ -650,3 +650,111 @@ TEST_F(IoTextFile, UnwritablePathThrows) {
 }
 
 }  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// checkpoint.h5 and the restart side of the writers.
+
+namespace {
+class IoCheckpoint : public IoTest {};
+
+// A series file with 1-D, nested and 2-D datasets and attributes on a dataset, a group and /.
+sph::io::SeriesData some_series(const std::string& file) {
+  SeriesWriter w(file);
+  for (int k = 0; k < 3; ++k) {
+    w.append("time", 0.1 * k);
+    w.append("gauges/g1/depth", 1.0 / (k + 1));
+    w.append_row("structures/b1/pressure", std::vector<double>{double(k), 2.0 * k});
+  }
+  w.set_attribute("structures/b1/pressure", "points_xyz_m", std::vector<double>{0.1, 0.2, 0.3, 0.4, 0.5, 0.6});
+  w.set_attribute("structures/b1", "origin", std::vector<double>{-7.0});
+  w.set_attribute("/", "version", std::vector<double>{2.0});
+  return w.data();
+}
+}  // namespace
+
+TEST_F(IoCheckpoint, SeriesWriterKeepsWhatItWroteAndStartsANewFileWithIt) {
+  const sph::io::SeriesData d = some_series(path("a.h5"));
+  ASSERT_EQ(d.datasets.size(), 3u);
+  EXPECT_EQ(d.datasets.at("gauges/g1/depth").values, (std::vector<double>{1.0, 0.5, 1.0 / 3}));
+  EXPECT_EQ(d.datasets.at("structures/b1/pressure").cols, 2u);
+  EXPECT_EQ(d.attributes.at("").at("version"), std::vector<double>{2.0});
+  {
+    SeriesWriter w(path("b.h5"), d);
+    EXPECT_EQ(w.data(), d);
+    w.append("time", 0.3);
+    w.append_row("structures/b1/pressure", std::vector<double>{3.0, 6.0});
+  }
+  EXPECT_EQ(read_dataset(path("b.h5"), "time").values, (std::vector<double>{0.0, 0.1, 0.2, 0.3}));
+  const Dataset p = read_dataset(path("b.h5"), "structures/b1/pressure");
+  EXPECT_EQ(p.dims, (std::vector<hsize_t>{4, 2}));
+  EXPECT_EQ(p.values, (std::vector<double>{0, 0, 1, 2, 2, 4, 3, 6}));
+  EXPECT_EQ(read_attribute(path("b.h5"), "structures/b1/pressure", "points_xyz_m").size(), 6u);
+  EXPECT_EQ(read_attribute(path("b.h5"), "/", "version"), std::vector<double>{2.0});
+}
+
+TEST_F(IoCheckpoint, RoundTrip) {
+  sph::io::Checkpoint c;
+  c.scene = "[run]\nend_time = 1.0  # s, \"quoted\"\n";
+  c.scene_name = "collapse";
+  c.id = {4, 0, 7};
+  c.fields = {{"x_n", 3, {1, 2, 3, 4, 5, 6, 7, 8, 9.5}}, {"rho_n", 1, {1680, 1681, -0.0}}};
+  c.state = {{"solver", {100, 0.25, 0, 0, 1e-5, 75, 1}}, {"rest_since", {}}};
+  c.series = some_series(path("series.h5"));
+  const std::string tmp = path("checkpoint.h5.tmp"), file = path("checkpoint.h5");
+  sph::io::write_checkpoint_rows(tmp, c, 0, 3);
+  sph::io::write_checkpoint_state(tmp, c);
+  sph::io::replace_file(tmp, file);
+  EXPECT_FALSE(fs::exists(tmp));
+  const sph::io::Checkpoint r = sph::io::read_checkpoint(file);
+  EXPECT_EQ(r.scene, c.scene);
+  EXPECT_EQ(r.scene_name, c.scene_name);
+  EXPECT_EQ(r.id, c.id);
+  EXPECT_EQ(r.field("x_n").cols, 3u);
+  EXPECT_EQ(r.field("x_n").values, c.field("x_n").values);
+  EXPECT_EQ(r.field("rho_n").values, c.field("rho_n").values);
+  EXPECT_TRUE(std::signbit(r.field("rho_n").values[2]));  // every bit
+  EXPECT_EQ(r.state, c.state);
+  EXPECT_EQ(r.series, c.series);
+  EXPECT_THROW(r.field("v_n"), std::runtime_error);
+  EXPECT_THROW(r.get("run"), std::runtime_error);
+}
+
+TEST_F(IoCheckpoint, RowsOfTheWrongSizeAndOtherFilesAreRejected) {
+  sph::io::Checkpoint c;
+  c.id = {0, 1};
+  c.fields = {{"x_n", 3, {1, 2, 3}}};
+  EXPECT_THROW(sph::io::write_checkpoint_rows(path("c.h5"), c, 0, 2), std::invalid_argument);
+  some_series(path("series.h5"));
+  try {
+    sph::io::read_checkpoint(path("series.h5"));
+    ADD_FAILURE() << "a series file read as a checkpoint";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("series.h5"), std::string::npos) << e.what();
+  }
+}
+
+TEST_F(IoCheckpoint, SnapshotWriterContinuesAfterAStep) {
+  const Particles a(3, 0.0), b(4, 1.0);
+  {
+    SnapshotWriter w(dir_.string());
+    w.write(0.0, 0, a.fields());
+    w.write(0.1, 10, b.fields());
+    w.write(0.2, 20, a.fields());
+  }
+  {
+    SnapshotWriter w(dir_.string(), nullptr, 0, 10);  // a restart from step 10
+    w.write(0.25, 25, b.fields());                    // step 20 is gone, 25 is new
+  }
+  H5 f(H5Fopen(path("particles.h5").c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
+  EXPECT_GT(H5Lexists(f.id, "step_000000010", H5P_DEFAULT), 0);
+  EXPECT_EQ(H5Lexists(f.id, "step_000000020", H5P_DEFAULT), 0);
+  EXPECT_GT(H5Lexists(f.id, "step_000000025", H5P_DEFAULT), 0);
+  std::ifstream in(path("particles.xdmf"));
+  const std::string xdmf((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_TRUE(well_formed(xdmf));
+  for (const char* g : {"step_000000000", "step_000000010", "step_000000025"})
+    EXPECT_NE(xdmf.find(std::string("Name=\"") + g + "\""), std::string::npos) << g;
+  EXPECT_EQ(xdmf.find("step_000000020"), std::string::npos);
+  EXPECT_EQ(connectivity_slabs(xdmf), (std::vector<std::size_t>{3, 4, 4}));
+  EXPECT_EQ(read_int64_dataset(path("particles.h5"), "/connectivity"), iota(4));
+}

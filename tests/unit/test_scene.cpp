@@ -1000,7 +1000,7 @@ TEST(SceneToToml, WritesEveryKeyInSchemaOrderWithAComment) {
     ASSERT_NE(hash, std::string::npos) << "no comment: " << line;
     EXPECT_GT(line.size(), hash + 3) << "empty comment: " << line;
   }
-  EXPECT_EQ(key_lines, 8 + 2 + 5 + 12 + 2 + 7 + 3);
+  EXPECT_EQ(key_lines, 9 + 2 + 5 + 12 + 2 + 7 + 3);
 }
 
 TEST(SceneToToml, UnitCommentsAreWritten) {
@@ -1047,7 +1047,7 @@ TEST(SceneToToml, EveryWrittenKeyCanBeSetWithAnOverride) {
       overrides.push_back(table + "." + line.substr(0, line.find(" # ")));
     }
   }
-  EXPECT_EQ(overrides.size(), 8u + 2 + 5 + 12 + 2 + 7 + 3 + 2);
+  EXPECT_EQ(overrides.size(), 9u + 2 + 5 + 12 + 2 + 7 + 3 + 2);
   EXPECT_EQ(parse(kMinimal, overrides), changed);
 }
 
