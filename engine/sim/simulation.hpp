@@ -1,6 +1,6 @@
 #pragma once
 // The simulation driver: a scene in, a run folder out (summary.toml, series.h5,
-// particles.h5/.xdmf, resolved.toml, log.txt). It owns the time loop around Solver::step,
+// particles.h5/.xdmf, resolved.toml, log.txt, checkpoint.h5). It owns the time loop around Solver::step,
 // the probes and the outputs. Exit codes follow DESIGN.md: 0 ok, 2 bad input, 3 unstable;
 // 4 terminated (SIGTERM: checkpoint.h5 written, README "Checkpoint and restart").
 #include <csignal>
