@@ -3,9 +3,12 @@
 // built here as TOML tables: the rules act on tables, whether or not sph can run them yet.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <cmath>
 #include <filesystem>
 #include <map>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -18,6 +21,7 @@
 #include "keys.hpp"
 #include "report.hpp"
 #include "rules.hpp"
+#include "study.hpp"
 
 using namespace study;
 
@@ -383,4 +387,18 @@ TEST(StudyRules, Eq34ComparesOneStructureNotARowTotal) {
   EXPECT_DOUBLE_EQ(*single_structure_peak_force(baffles), 4.2);
   EXPECT_DOUBLE_EQ(*single_structure_peak_force({{"structure.dam1.peak_force_n", 80.0}, {"structure.dam2.peak_force_n", 20.0}}), 80.0);
   EXPECT_FALSE(single_structure_peak_force({{"structure.row1.peak_force_n", 12.1}, {"front_position_m", 1.0}}));
+// sph's SIGTERM stop (end_reason "terminated", exit 4, or exit 0 through a launcher that loses
+// the code) is a failed case, never a done one.
+TEST(StudyOutcome, TerminatedRunIsFailed) {
+  const auto dir = std::filesystem::temp_directory_path() / ("study-outcome-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir / "summary.toml") << "steps = 90\nend_reason = \"terminated\"\nmessage = \"stopped\"\n";
+  for (const int code : {4, 1, 0}) {
+    const RunOutcome o = read_outcome(dir, code, 1.0, false);
+    EXPECT_EQ(o.status, "failed") << code;
+    EXPECT_EQ(o.end_reason, "terminated") << code;
+  }
+  std::ofstream(dir / "summary.toml") << "steps = 90\nend_reason = \"end_time\"\n";
+  EXPECT_EQ(read_outcome(dir, 0, 1.0, false).status, "done");
+  std::filesystem::remove_all(dir);
 }
