@@ -101,11 +101,13 @@ TEST(FlumeScene, FlowWithoutStructuresMatchesThePaperBands) {
   EXPECT_LT(r.number("gauge.g1.front_velocity_mps"), 4.5);
   EXPECT_GT(r.number("gauge.g1.max_depth_m"), 0.04);
   EXPECT_LT(r.number("gauge.g1.max_depth_m"), 0.12);
-  // About half of E_P(0) dissipated in the paper. At this dx the thin tail keeps creeping down
-  // the 26 deg slope (README, Known limitations): measured 0.75, so the band is 0.3-0.8.
+  // About half of E_P(0) dissipated in the paper (the band: 0.3-0.7). Measured 0.47,
+  // at rest at 4.6 s (paper: 5.5 s). Before the floors carried the layer's weight in shear
+  // (WallStressPass), the thin tail crept down the 26 deg slope: 0.75, at rest at 10.2 s.
   const double ratio = r.number("energy.dissipated_final_j") / r.number("energy.potential_initial_j");
   EXPECT_GT(ratio, 0.3);
-  EXPECT_LT(ratio, 0.8);
+  EXPECT_LT(ratio, 0.7);
+  EXPECT_LT(r.number("time_to_rest_s"), 8.0);
   EXPECT_GT(r.number("runout_m"), 0.0);
   EXPECT_EQ(r.number("max_wall_penetration_m"), 0.0);
 }
