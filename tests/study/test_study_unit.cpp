@@ -387,6 +387,8 @@ TEST(StudyRules, Eq34ComparesOneStructureNotARowTotal) {
   EXPECT_DOUBLE_EQ(*single_structure_peak_force(baffles), 4.2);
   EXPECT_DOUBLE_EQ(*single_structure_peak_force({{"structure.dam1.peak_force_n", 80.0}, {"structure.dam2.peak_force_n", 20.0}}), 80.0);
   EXPECT_FALSE(single_structure_peak_force({{"structure.row1.peak_force_n", 12.1}, {"front_position_m", 1.0}}));
+}
+
 // sph's SIGTERM stop (end_reason "terminated", exit 4, or exit 0 through a launcher that loses
 // the code) is a failed case, never a done one.
 TEST(StudyOutcome, TerminatedRunIsFailed) {
