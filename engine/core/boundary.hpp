@@ -69,6 +69,27 @@ struct SolidBox {
     for (int a = 0; a < D; ++a) d = std::min({d, x[a] - lo[a], hi[a] - x[a]});
     return d;
   }
+  // The distance from x to the box (-depth inside it) and the unit normal n from the box
+  // towards x: from the nearest point of the box (a face, an edge or a corner) outside, along
+  // the nearest face's outward normal inside.
+  double clearance(const Vec<D>& x, Vec<D>& n) const {
+    const Vec<D> r = x - x.cwiseMax(lo).cwiseMin(hi);
+    const double d = r.norm();
+    if (d > 0.0) {
+      n = r / d;
+      return d;
+    }
+    double best = 1e300;
+    for (int a = 0; a < D; ++a)
+      for (const double side : {-1.0, 1.0}) {
+        const double in = side < 0 ? x[a] - lo[a] : hi[a] - x[a];
+        if (in < best) {
+          best = in;
+          n = side * Vec<D>::Unit(a);
+        }
+      }
+    return -best;
+  }
 };
 
 // Eq. 21: repulsive force per unit mass from a free-slip wall at normal distance d (< r0),
@@ -82,6 +103,24 @@ struct RepulsiveWall {
     const double s = r0 / dd;
     const double s2 = s * s;
     return strength * (s2 * s2 - s2) / dd;
+  }
+};
+
+// The contact of a structure's face (a baffle, a check dam) with the material particle at
+// distance d (< r0) along the face's outward normal n: a linear spring-dashpot, as between the
+// grains of DEM (Cundall & Strack 1979), per unit mass,
+//   a = max(0, omega^2 (r0 - d) - 2 zeta omega v.n) n,   zeta = 1 (critical damping),
+// which pushes and never pulls, and on approach only removes energy from the normal motion.
+// Not in the paper, whose structures are virtual particles alone at dx = 2.5 mm (8 across a
+// baffle): the solver's "thin structures" explain why coarse runs need it and why not Eq. 21.
+template <int D>
+struct FaceContact {
+  double omega;  // 1/s
+  double r0;     // m; 0: no contact
+  Vec<D> acceleration(double d, const Vec<D>& n, const Vec<D>& v) const {
+    if (!(r0 > 0.0 && d < r0)) return Vec<D>::Zero();
+    const double a = omega * omega * (r0 - d) - 2.0 * omega * v.dot(n);
+    return a > 0.0 ? Vec<D>(a * n) : Vec<D>::Zero();
   }
 };
 

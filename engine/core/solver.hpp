@@ -40,6 +40,7 @@ struct SolverParameters {
   double density_floor = 0.0;  // rho never below this (tension cut-off; 0 = none)
   int reorder_interval = 25;  // steps between sorts of the material by cell (at a rebuild)
   double skin = 0.15;         // Verlet skin, in units of h: lists reach 2h + skin h
+  double structure_contact = 0.25;  // r0 of the FaceContact of structures, in dx (0: none)
 };
 
 // Why a run had to stop (the watchdog).
@@ -73,7 +74,8 @@ class Solver {
   Solver(Particles<D> particles, SolverParameters params, Rheology rheology, Vec<D> gravity)
       : P(std::move(particles)), par_(params), kernel_(params.h), eos_{params.sound_speed, params.rho0},
         rheology_(rheology), gravity_(gravity),
-        repulsion_{params.sound_speed * params.sound_speed, 0.25 * params.dx} {
+        repulsion_{params.sound_speed * params.sound_speed, 0.25 * params.dx},
+        contact_{0.5 * params.sound_speed / params.dx, params.structure_contact * params.dx} {
     // A new run starts its integrator state from x, v, rho; a restart brings its own.
     const bool fresh = P.x_n.size() != P.n_material;
     P.resize_material_state();
@@ -101,6 +103,15 @@ class Solver {
     const ForceParameters k = force_parameters();
     WallReactionPass<D> pass{P, k, f, P.n_material};
     pair_loop<D>(P.x, wall_nl_, kernel_, P.n_material, P.n_owned(), pass);
+    return f;
+  }
+  // The contact force the material exerts on each structure (add_solid order), at the state of
+  // the last force pass: minus the sum of m_i times the push each owned material particle gets
+  // from its faces. A structure's whole load is this plus its walls' wall_forces().
+  std::vector<Vec<D>> solid_forces() const {
+    std::vector<Vec<D>> f(solids_.size(), Vec<D>::Zero());
+    for (std::size_t b = 0; b < solids_.size(); ++b)
+      for (std::size_t i = 0; i < P.n_material; ++i) f[b] -= P.mass[i] * structure_push(solids_[b], P.x[i], P.v[i]);
     return f;
   }
   // After particles left through an open wall, this rank's images, halo and lists no longer
@@ -412,12 +423,29 @@ class Solver {
     return {par_.h, par_.sound_speed, par_.rho0, par_.alpha, par_.delta, kernel_.W(par_.dx)};
   }
 
+  // Thin structures. At coarse dx a baffle is 2-4 particles thick and 2 wide: its virtual
+  // particles fill much less than the 2h of support the ERRATA asks for, and to the material in
+  // front of it the empty lee behind looks like a free surface, so the pressure of a pile
+  // pushes a particle into the face (a 0.02 m wide, 0.02 m thick baffle at dx = 10 mm: dx/2
+  // deep after 1.14 s, and the watchdog stops the run; README, "Thin structures"). So the faces
+  // of structures also act on material within r0 = dx/4 of them (half way from where the first
+  // layer sits at rest, dx/2) by a FaceContact as stiff as the material, omega = c / (2 dx):
+  // omega dt = 0.18 at the CFL step. Eq. 21 (D = c^2) does not do here: it turns a particle
+  // back within about one step, and with the leap-frog's drift one step behind the force it
+  // gave a particle thrown at a face at 6 m/s back at 12 m/s (tests/unit/test_boundary.cpp).
+  Vec<D> structure_push(const SolidBox<D>& box, const Vec<D>& x, const Vec<D>& v) const {
+    Vec<D> n;
+    const double d = box.clearance(x, n);
+    return contact_.acceleration(d, n, v);
+  }
+
   void apply_boundary_forces() {
-    if (planes_.empty()) return;
+    if (planes_.empty() && solids_.empty()) return;
     const double dt = par_.dt;
     const double area = std::pow(par_.dx, D - 1);
 #pragma omp parallel for schedule(static)
     for (std::size_t i = 0; i < P.n_material; ++i) {
+      for (const auto& box : solids_) P.dv[i] += structure_push(box, P.x[i], P.v[i]);
       for (const auto& pl : planes_) {
         const double d = pl.distance(P.x[i]);
         if (pl.repulsive && d < repulsion_.r0) P.dv[i] += repulsion_.magnitude(d) * pl.normal;
@@ -511,12 +539,16 @@ class Solver {
           }
         }
       }
-      for (const auto& box : solids_) {
-        const double d = box.depth(P.x_n[i]);
+      for (std::size_t b = 0; b < solids_.size(); ++b) {
+        Vec<D> n;
+        const double d = -solids_[b].clearance(P.x_n[i], n);
         if (d <= 0.0) continue;
         max_penetration_ = std::max(max_penetration_, d);
         if (d > 0.5 * par_.dx) {
-          fail("entered a structure (" + std::to_string(d) + " m inside it)");
+          Eigen::Index axis = 0;
+          n.cwiseAbs().maxCoeff(&axis);
+          fail("entered structure " + std::to_string(b) + " (" + std::to_string(d) + " m inside it, nearest face " +
+               (n.sum() < 0 ? "-" : "+") + "xyz"[D == 2 && axis == 1 ? 2 : static_cast<int>(axis)] + ")");
           break;
         }
       }
@@ -548,6 +580,7 @@ class Solver {
   Rheology rheology_;
   Vec<D> gravity_;
   RepulsiveWall repulsion_;
+  FaceContact<D> contact_;
   std::vector<ImageGenerator<D>> images_;
   std::vector<Isometry<D>> composite_;
   std::vector<bool> valid_subset_;

@@ -21,6 +21,7 @@ SolverParameters solver_parameters(const Scene& s) {
   p.delta = s.numerics.density_diffusion;
   p.shifting = s.numerics.shifting;
   p.shifting_threshold = s.numerics.shifting_threshold;
+  p.structure_contact = s.numerics.structure_contact;
   p.shifting_surface = s.numerics.shifting_surface;
   p.shifting_coefficient = s.numerics.shifting_coefficient;
   p.density_bound = s.numerics.density_bound;

@@ -5,7 +5,10 @@
 #include <cmath>
 #include <random>
 
+#include <omp.h>
+
 #include "core/boundary.hpp"
+#include "core/solver.hpp"
 
 namespace {
 
@@ -108,6 +111,124 @@ TEST(BoundaryRepulsiveWall, Eq21) {
   const Vec<2> f = w.magnitude(wall.distance(x)) * wall.normal;
   EXPECT_GT(f[1], 0.0);
   EXPECT_EQ(f[0], 0.0);
+}
+
+// SolidBox::clearance: the distance to the box and the unit normal from it, outside at a
+// face, an edge and a corner; inside, minus the depth along the nearest face's normal.
+TEST(BoundarySolidBox, ClearanceToFacesEdgesAndCorners) {
+  const SolidBox<3> box{Vec<3>(1.0, 0.0, 0.0), Vec<3>(1.02, 0.02, 0.12)};
+  Vec<3> n;
+  // In front of the upstream face (x = 1.0), at mid-height.
+  EXPECT_NEAR(box.clearance(Vec<3>(0.995, 0.01, 0.05), n), 0.005, 1e-15);
+  EXPECT_LT((n - Vec<3>(-1, 0, 0)).norm(), 1e-15);
+  // Beside the +y face.
+  EXPECT_NEAR(box.clearance(Vec<3>(1.01, 0.023, 0.05), n), 0.003, 1e-15);
+  EXPECT_LT((n - Vec<3>(0, 1, 0)).norm(), 1e-15);
+  // Above the top, off the upstream edge: the distance to the edge, along the diagonal.
+  EXPECT_NEAR(box.clearance(Vec<3>(0.997, 0.01, 0.124), n), 0.005, 1e-15);
+  EXPECT_LT((n - Vec<3>(-0.6, 0, 0.8)).norm(), 1e-12);
+  // Off a corner.
+  EXPECT_NEAR(box.clearance(Vec<3>(0.998, -0.001, 0.122), n), std::sqrt(0.000009), 1e-15);
+  EXPECT_NEAR(n.norm(), 1.0, 1e-15);
+  EXPECT_LT(n[0], 0.0);
+  EXPECT_LT(n[1], 0.0);
+  EXPECT_GT(n[2], 0.0);
+  // Inside: minus the depth, as depth() gives it, and the nearest face's outward normal.
+  const Vec<3> in(1.004, 0.012, 0.05);
+  EXPECT_NEAR(box.clearance(in, n), -box.depth(in), 1e-15);
+  EXPECT_NEAR(box.clearance(in, n), -0.004, 1e-15);
+  EXPECT_EQ(n, Vec<3>(-1, 0, 0));
+  const Vec<3> top(1.01, 0.01, 0.119);
+  EXPECT_NEAR(box.clearance(top, n), -0.001, 1e-15);
+  EXPECT_EQ(n, Vec<3>(0, 0, 1));
+  // 2D (x, z): the same.
+  const SolidBox<2> dam{Vec<2>(0.0, 0.0), Vec<2>(0.01, 0.12)};
+  Vec<2> n2;
+  EXPECT_NEAR(dam.clearance(Vec<2>(-0.005, 0.03), n2), 0.005, 1e-15);
+  EXPECT_EQ(n2, Vec<2>(-1, 0));
+  EXPECT_NEAR(dam.clearance(Vec<2>(0.004, 0.03), n2), -0.004, 1e-15);
+  EXPECT_EQ(n2, Vec<2>(-1, 0));
+}
+
+// FaceContact: the spring-dashpot pushes within r0, never pulls, and damps approach only.
+TEST(BoundaryFaceContact, CriticallyDampedSpringThatNeverPulls) {
+  const FaceContact<2> c{1000.0, 0.0025};
+  const Vec<2> n(-1.0, 0.0);  // the upstream face's outward normal
+  EXPECT_EQ(c.acceleration(0.0025, n, Vec<2>(3.0, 0.0)), Vec<2>::Zero());  // at r0: none
+  EXPECT_EQ(c.acceleration(0.01, n, Vec<2>(3.0, 0.0)), Vec<2>::Zero());
+  // At rest 1 mm in: omega^2 (r0 - d) along n.
+  EXPECT_LT((c.acceleration(0.0015, n, Vec<2>::Zero()) - 1000.0 * n).norm(), 1e-9);
+  // Approaching at 0.4 m/s (v.n = -0.4): plus 2 omega 0.4 = 800; the tangential part is ignored.
+  EXPECT_LT((c.acceleration(0.0015, n, Vec<2>(0.4, 7.0)) - 1800.0 * n).norm(), 1e-9);
+  // Leaving fast: the dashpot would pull; the contact lets go instead.
+  EXPECT_EQ(c.acceleration(0.0015, n, Vec<2>(-1.0, 0.0)), Vec<2>::Zero());
+  // Off (r0 = 0) even inside.
+  const FaceContact<2> off{1000.0, 0.0};
+  EXPECT_EQ(off.acceleration(-0.001, n, Vec<2>(3.0, 0.0)), Vec<2>::Zero());
+}
+
+// The contact of a structure's faces (Solver, r0 = dx/4, omega = c / (2 dx)): a particle thrown
+// head-on at a thin baffle at 6 m/s stops before the face, as deep as a critically damped
+// oscillator goes, v0 / (omega e), and leaves slowly: energy only goes. The structure's load
+// from it is minus m times the push (solid_forces).
+TEST(BoundaryFaceContact, StopsAFastParticleAtAThinBaffleAndCountsTheLoad) {
+  Particles<3> P;
+  P.resize_all(1);
+  P.n_material = 1;
+  const double dx = 0.01, v0 = 6.0;
+  P.x[0] = Vec<3>(0.95, 0.01, 0.05);
+  P.v[0] = Vec<3>(v0, 0.0, 0.0);
+  P.rho[0] = 1680.0;
+  P.mass[0] = 1680.0 * dx * dx * dx;
+  SolverParameters par;
+  par.dx = dx;
+  par.h = 1.75 * dx;
+  par.rho0 = 1680.0;
+  par.dt = 0.2 * par.h / par.sound_speed;  // Eq. 27
+  par.shifting = false;
+  Solver<3, Newtonian> solver(P, par, Newtonian{0.0}, Vec<3>::Zero());
+  const SolidBox<3> baffle{Vec<3>(1.0, 0.0, 0.0), Vec<3>(1.02, 0.02, 0.12)};
+  solver.add_solid(baffle);
+  const double r0 = 0.25 * dx, omega = 0.5 * par.sound_speed / dx;
+  struct SerialRegion {
+    int threads = omp_get_max_threads();
+    SerialRegion() { omp_set_num_threads(1); }
+    ~SerialRegion() { omp_set_num_threads(threads); }
+  } serial;
+  double closest = 1e300, max_load = 0.0;
+  bool pushed = false;
+  for (int s = 0; s < 400; ++s) {
+    ASSERT_FALSE(solver.step().has_value()) << "step " << s;
+    Vec<3> n;
+    closest = std::min(closest, baffle.clearance(solver.P.x_n[0], n));
+    const Vec<3> load = solver.solid_forces()[0];
+    // The push, evaluated at the mid-increment the step used, is the particle's whole rate.
+    EXPECT_LT((load + solver.P.mass[0] * solver.P.dv[0]).norm(), 1e-12 * (1.0 + load.norm())) << "step " << s;
+    if (load.norm() > 0.0) {
+      pushed = true;
+      EXPECT_GT(load[0], 0.0);  // downstream: the material pushes the baffle
+      EXPECT_LT(std::abs(load[1]) + std::abs(load[2]), 1e-12 * load[0]);
+      max_load = std::max(max_load, load[0]);
+    }
+  }
+  EXPECT_TRUE(pushed);
+  const double deepest = r0 - v0 / (omega * std::exp(1.0));  // 1.24 mm from the face
+  EXPECT_NEAR(closest, deepest, 0.1 * deepest);
+  const Vec<3> v = solver.P.v_n[0];
+  EXPECT_LE(v[0], 0.0) << "backing off";
+  EXPECT_GT(v[0], -0.15 * v0) << "no faster than a critically damped spring lets it go";
+  EXPECT_NEAR(v[1], 0.0, 1e-12);
+  EXPECT_NEAR(v[2], 0.0, 1e-12);
+  EXPECT_GT(max_load, solver.P.mass[0] * v0 * omega / std::exp(1.0) * 0.5);  // it did the stopping
+  // Off (r0 = 0), the same particle runs into the baffle and the watchdog stops the run.
+  par.structure_contact = 0.0;
+  Solver<3, Newtonian> off(P, par, Newtonian{0.0}, Vec<3>::Zero());
+  off.add_solid(baffle);
+  std::optional<Failure> failure;
+  for (int s = 0; s < 400 && !failure; ++s) failure = off.step();
+  ASSERT_TRUE(failure.has_value());
+  EXPECT_NE(failure->cause.find("entered structure 0"), std::string::npos) << failure->cause;
+  EXPECT_NE(failure->cause.find("face -x"), std::string::npos) << failure->cause;
 }
 
 // Coulomb floor z = 0 (normal +z), one particle of the first layer.
