@@ -167,15 +167,14 @@ set_tests_properties(Mpi.Collapse3DHybridMatchesSerial_np2_threads2 PROPERTIES L
 # flow-plane volumes and rates, energies) within 1e-9 relative, count and mass identical.
 # - flume-baffles: the 3D strip at dx = 10 mm, a 0.005 m3 release and the three rows moved up
 #   to 0.3-0.5 m (a 0.4 m container) so that rows 1 and 2 take their peak within 0.5 s
-#   (2 min at one thread); the baffles 0.03 m thick (3 particles): at 0.02 m (2 particles) a
-#   particle of the pile behind row 1 reaches dx/2 into a baffle at 0.34 s since the floors
-#   carry the layer's weight in shear, and the watchdog stops the run (README, Known limitations);
+#   (2 min at one thread); the baffles 0.02 m thick and wide, 2 particles: without the contact
+#   of structures (numerics.structure_contact) a particle of the pile behind row 1 reaches dx/2
+#   into a baffle at 0.34 s and the watchdog stops the run (README, "Thin structures");
 # - flume-check-dams in plane strain, 100 kg, a 1.5 m slope with the dams at 0.8 and 1.2 m, to
 #   1.5 s: the front runs out past the toe and particles leave through the open end.
 set(SPH_FLUME_SETS_flume-baffles
     container.volume=0.005 container.length=0.4 flume.length=0.8 flume.runout_length=0.3 baffles[0].distance=0.3
-    baffles[1].distance=0.4 baffles[2].distance=0.5 baffles[0].thickness=0.03 baffles[1].thickness=0.03
-    baffles[2].thickness=0.03 gauges[0].distance=0.27
+    baffles[1].distance=0.4 baffles[2].distance=0.5 gauges[0].distance=0.27
     flow_planes[0].distance=0.36 flow_planes[1].distance=0.52 run.end_time=0.5 run.snapshot_interval=0.1)
 set(SPH_FLUME_POSITIVE_flume-baffles
     structure.row1.peak_force_n structure.row1.peak_force_boundary_n structure.row2.peak_force_n

@@ -106,20 +106,19 @@ struct RepulsiveWall {
   }
 };
 
-// The contact of a structure's face (a baffle, a check dam) with the material particle at
-// distance d (< r0) along the face's outward normal n: a linear spring-dashpot, as between the
-// grains of DEM (Cundall & Strack 1979), per unit mass,
-//   a = max(0, omega^2 (r0 - d) - 2 zeta omega v.n) n,   zeta = 1 (critical damping),
+// The contact of a structure (a baffle, a check dam) with a material particle that has got
+// into it, at d < 0 along the nearest face's outward normal n (SolidBox::clearance): a linear
+// spring-dashpot, as between the grains of DEM (Cundall & Strack 1979), per unit mass,
+//   a = max(0, omega^2 (-d) - 2 zeta omega v.n) n,   zeta = 1 (critical damping),
 // which pushes and never pulls, and on approach only removes energy from the normal motion.
 // Not in the paper, whose structures are virtual particles alone at dx = 2.5 mm (8 across a
 // baffle): the solver's "thin structures" explain why coarse runs need it and why not Eq. 21.
 template <int D>
 struct FaceContact {
-  double omega;  // 1/s
-  double r0;     // m; 0: no contact
+  double omega;  // 1/s; 0: no contact
   Vec<D> acceleration(double d, const Vec<D>& n, const Vec<D>& v) const {
-    if (!(r0 > 0.0 && d < r0)) return Vec<D>::Zero();
-    const double a = omega * omega * (r0 - d) - 2.0 * omega * v.dot(n);
+    if (!(omega > 0.0 && d < 0.0)) return Vec<D>::Zero();
+    const double a = -omega * omega * d - 2.0 * omega * v.dot(n);
     return a > 0.0 ? Vec<D>(a * n) : Vec<D>::Zero();
   }
 };

@@ -40,7 +40,7 @@ struct SolverParameters {
   double density_floor = 0.0;  // rho never below this (tension cut-off; 0 = none)
   int reorder_interval = 25;  // steps between sorts of the material by cell (at a rebuild)
   double skin = 0.15;         // Verlet skin, in units of h: lists reach 2h + skin h
-  double structure_contact = 0.25;  // r0 of the FaceContact of structures, in dx (0: none)
+  bool structure_contact = true;  // the FaceContact of structures (solver, "thin structures")
 };
 
 // Why a run had to stop (the watchdog).
@@ -75,7 +75,7 @@ class Solver {
       : P(std::move(particles)), par_(params), kernel_(params.h), eos_{params.sound_speed, params.rho0},
         rheology_(rheology), gravity_(gravity),
         repulsion_{params.sound_speed * params.sound_speed, 0.25 * params.dx},
-        contact_{0.5 * params.sound_speed / params.dx, params.structure_contact * params.dx} {
+        contact_{params.structure_contact ? 0.5 * params.sound_speed / params.dx : 0.0} {
     // A new run starts its integrator state from x, v, rho; a restart brings its own.
     const bool fresh = P.x_n.size() != P.n_material;
     P.resize_material_state();
@@ -427,12 +427,15 @@ class Solver {
   // particles fill much less than the 2h of support the ERRATA asks for, and to the material in
   // front of it the empty lee behind looks like a free surface, so the pressure of a pile
   // pushes a particle into the face (a 0.02 m wide, 0.02 m thick baffle at dx = 10 mm: dx/2
-  // deep after 1.14 s, and the watchdog stops the run; README, "Thin structures"). So the faces
-  // of structures also act on material within r0 = dx/4 of them (half way from where the first
-  // layer sits at rest, dx/2) by a FaceContact as stiff as the material, omega = c / (2 dx):
-  // omega dt = 0.18 at the CFL step. Eq. 21 (D = c^2) does not do here: it turns a particle
-  // back within about one step, and with the leap-frog's drift one step behind the force it
-  // gave a particle thrown at a face at 6 m/s back at 12 m/s (tests/unit/test_boundary.cpp).
+  // deep after 1.14 s, and the watchdog stops the run; README, "Thin structures"). So a
+  // structure also pushes out what has got into it, by a FaceContact as stiff as the material,
+  // omega = c / (2 dx) (omega dt = 0.18 at the CFL step): a particle thrown at a face at 6 m/s
+  // stops v / (omega e) = 1.3 mm inside it at dx = 10 mm. It acts from the face, not before
+  // it: reaching out to dx/4, it also stopped the sparse front of a flow before the face,
+  // which the virtual particles do more gently, and the boundary force of the row it hit
+  // sampled a 16 N spike against 3.9 N. Eq. 21 (D = c^2, at r0 = dx/2) did not do: it turns
+  // a particle back within about one step, and with the leap-frog's drift one step behind the
+  // force it threw a particle that came at a face at 6 m/s back at 12 m/s.
   Vec<D> structure_push(const SolidBox<D>& box, const Vec<D>& x, const Vec<D>& v) const {
     Vec<D> n;
     const double d = box.clearance(x, n);

@@ -61,7 +61,7 @@ struct NumericsConfig {
   double shifting_coefficient = 1.0;  // scales Eq. 28 (2.0 gives Sun et al.'s V_j form)
   double strain_rate_floor = 1e-9;    // 1/s, guard of gamma/|gamma| in Eq. 20
   int boundary_layers = 0;            // virtual-particle layers; 0 = enough to cover 2h
-  double structure_contact = 0.25;    // r0 of the contact of structure faces, in dx (0: none)
+  bool structure_contact = true;      // baffles and check dams push out material that got in
   double density_bound = 0.5;         // watchdog: rho must stay in [(1-b) rho0, (1+b) rho0]
   bool tension_cutoff = true;         // granular: rho >= rho0, so p >= 0 (no tension)
 

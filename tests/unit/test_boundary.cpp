@@ -150,27 +150,28 @@ TEST(BoundarySolidBox, ClearanceToFacesEdgesAndCorners) {
   EXPECT_EQ(n2, Vec<2>(-1, 0));
 }
 
-// FaceContact: the spring-dashpot pushes within r0, never pulls, and damps approach only.
+// FaceContact: the spring-dashpot pushes what is inside, never pulls, and damps approach only.
 TEST(BoundaryFaceContact, CriticallyDampedSpringThatNeverPulls) {
-  const FaceContact<2> c{1000.0, 0.0025};
+  const FaceContact<2> c{1000.0};
   const Vec<2> n(-1.0, 0.0);  // the upstream face's outward normal
-  EXPECT_EQ(c.acceleration(0.0025, n, Vec<2>(3.0, 0.0)), Vec<2>::Zero());  // at r0: none
-  EXPECT_EQ(c.acceleration(0.01, n, Vec<2>(3.0, 0.0)), Vec<2>::Zero());
-  // At rest 1 mm in: omega^2 (r0 - d) along n.
-  EXPECT_LT((c.acceleration(0.0015, n, Vec<2>::Zero()) - 1000.0 * n).norm(), 1e-9);
-  // Approaching at 0.4 m/s (v.n = -0.4): plus 2 omega 0.4 = 800; the tangential part is ignored.
-  EXPECT_LT((c.acceleration(0.0015, n, Vec<2>(0.4, 7.0)) - 1800.0 * n).norm(), 1e-9);
+  EXPECT_EQ(c.acceleration(0.0, n, Vec<2>(3.0, 0.0)), Vec<2>::Zero());  // at the face: none
+  EXPECT_EQ(c.acceleration(0.001, n, Vec<2>(3.0, 0.0)), Vec<2>::Zero());
+  // At rest 1 mm in: omega^2 1 mm along n.
+  EXPECT_LT((c.acceleration(-0.001, n, Vec<2>::Zero()) - 1000.0 * n).norm(), 1e-9);
+  // Going in at 0.4 m/s (v.n = -0.4): plus 2 omega 0.4 = 800; the tangential part is ignored.
+  EXPECT_LT((c.acceleration(-0.001, n, Vec<2>(0.4, 7.0)) - 1800.0 * n).norm(), 1e-9);
   // Leaving fast: the dashpot would pull; the contact lets go instead.
-  EXPECT_EQ(c.acceleration(0.0015, n, Vec<2>(-1.0, 0.0)), Vec<2>::Zero());
-  // Off (r0 = 0) even inside.
-  const FaceContact<2> off{1000.0, 0.0};
+  EXPECT_EQ(c.acceleration(-0.001, n, Vec<2>(-1.0, 0.0)), Vec<2>::Zero());
+  // Off (omega = 0).
+  const FaceContact<2> off{0.0};
   EXPECT_EQ(off.acceleration(-0.001, n, Vec<2>(3.0, 0.0)), Vec<2>::Zero());
 }
 
-// The contact of a structure's faces (Solver, r0 = dx/4, omega = c / (2 dx)): a particle thrown
-// head-on at a thin baffle at 6 m/s stops before the face, as deep as a critically damped
-// oscillator goes, v0 / (omega e), and leaves slowly: energy only goes. The structure's load
-// from it is minus m times the push (solid_forces).
+// The contact of a structure (Solver, omega = c / (2 dx)): a particle thrown head-on at a thin
+// baffle at 6 m/s, with no virtual particles to slow it, stops inside the face as deep as a
+// critically damped oscillator goes, v0 / (omega e) (1.26 mm, an eighth of dx), and leaves
+// slowly: energy only goes. The structure's load from it is minus m times the push
+// (solid_forces). Without the contact it runs in and the watchdog stops the run.
 TEST(BoundaryFaceContact, StopsAFastParticleAtAThinBaffleAndCountsTheLoad) {
   Particles<3> P;
   P.resize_all(1);
@@ -189,7 +190,7 @@ TEST(BoundaryFaceContact, StopsAFastParticleAtAThinBaffleAndCountsTheLoad) {
   Solver<3, Newtonian> solver(P, par, Newtonian{0.0}, Vec<3>::Zero());
   const SolidBox<3> baffle{Vec<3>(1.0, 0.0, 0.0), Vec<3>(1.02, 0.02, 0.12)};
   solver.add_solid(baffle);
-  const double r0 = 0.25 * dx, omega = 0.5 * par.sound_speed / dx;
+  const double omega = 0.5 * par.sound_speed / dx;
   struct SerialRegion {
     int threads = omp_get_max_threads();
     SerialRegion() { omp_set_num_threads(1); }
@@ -212,8 +213,9 @@ TEST(BoundaryFaceContact, StopsAFastParticleAtAThinBaffleAndCountsTheLoad) {
     }
   }
   EXPECT_TRUE(pushed);
-  const double deepest = r0 - v0 / (omega * std::exp(1.0));  // 1.24 mm from the face
-  EXPECT_NEAR(closest, deepest, 0.1 * deepest);
+  // 1.26 mm in; measured 1.09 mm: 1/omega is 5.7 steps, and the drift runs a step behind.
+  const double deepest = -v0 / (omega * std::exp(1.0));
+  EXPECT_NEAR(closest, deepest, 0.2 * std::abs(deepest));
   const Vec<3> v = solver.P.v_n[0];
   EXPECT_LE(v[0], 0.0) << "backing off";
   EXPECT_GT(v[0], -0.15 * v0) << "no faster than a critically damped spring lets it go";
@@ -221,7 +223,7 @@ TEST(BoundaryFaceContact, StopsAFastParticleAtAThinBaffleAndCountsTheLoad) {
   EXPECT_NEAR(v[2], 0.0, 1e-12);
   EXPECT_GT(max_load, solver.P.mass[0] * v0 * omega / std::exp(1.0) * 0.5);  // it did the stopping
   // Off (r0 = 0), the same particle runs into the baffle and the watchdog stops the run.
-  par.structure_contact = 0.0;
+  par.structure_contact = false;
   Solver<3, Newtonian> off(P, par, Newtonian{0.0}, Vec<3>::Zero());
   off.add_solid(baffle);
   std::optional<Failure> failure;

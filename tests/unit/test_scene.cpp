@@ -109,6 +109,7 @@ TEST(SceneParse, StructDefaultsAreThoseOfTheHeader) {
   EXPECT_EQ(s.material.model, MaterialModel::granular);
   EXPECT_EQ(s.material.friction_angle, 27.5);
   EXPECT_EQ(s.numerics.boundary_layers, 0);
+  EXPECT_TRUE(s.numerics.structure_contact);
   EXPECT_TRUE(s.numerics.shifting);
   EXPECT_EQ(s.gravity.g, 9.81);
   EXPECT_EQ(s.tank.floor, WallKind::no_slip);
@@ -148,6 +149,7 @@ shifting_threshold = 1.5
 shifting_coefficient = 2.0
 strain_rate_floor = 1e-6
 boundary_layers = 4
+structure_contact = false
 density_bound = 0.25
 
 [gravity]
@@ -207,6 +209,7 @@ TEST(SceneParse, FullSceneReadsEveryKey) {
   EXPECT_EQ(s.numerics.shifting_coefficient, 2.0);
   EXPECT_EQ(s.numerics.strain_rate_floor, 1e-6);
   EXPECT_EQ(s.numerics.boundary_layers, 4);
+  EXPECT_FALSE(s.numerics.structure_contact);
   EXPECT_EQ(s.numerics.density_bound, 0.25);
   EXPECT_EQ(s.gravity.g, 9.80665);
   EXPECT_EQ(s.gravity.angle, -31.0);
@@ -1000,7 +1003,7 @@ TEST(SceneToToml, WritesEveryKeyInSchemaOrderWithAComment) {
     ASSERT_NE(hash, std::string::npos) << "no comment: " << line;
     EXPECT_GT(line.size(), hash + 3) << "empty comment: " << line;
   }
-  EXPECT_EQ(key_lines, 9 + 2 + 5 + 12 + 2 + 7 + 3);
+  EXPECT_EQ(key_lines, 9 + 2 + 5 + 13 + 2 + 7 + 3);
 }
 
 TEST(SceneToToml, UnitCommentsAreWritten) {
@@ -1047,7 +1050,7 @@ TEST(SceneToToml, EveryWrittenKeyCanBeSetWithAnOverride) {
       overrides.push_back(table + "." + line.substr(0, line.find(" # ")));
     }
   }
-  EXPECT_EQ(overrides.size(), 9u + 2 + 5 + 12 + 2 + 7 + 3 + 2);
+  EXPECT_EQ(overrides.size(), 9u + 2 + 5 + 13 + 2 + 7 + 3 + 2);
   EXPECT_EQ(parse(kMinimal, overrides), changed);
 }
 

@@ -176,20 +176,25 @@ TEST(NoSlipWalls, WallShearContinuesTheLayerOnASlope) {
   }
 }
 
-// A column at rest against a vertical wall (wall normal x, gravity -z): the pressure gradient
-// carries the weight, so the wall gets no shear stress; and a wall never holds more than
-// Coulomb friction on its own pressure (the cap of Eq. 20).
-TEST(NoSlipWalls, NoWallShearBesideAColumnAtRestAndCapAtYield) {
+// A floor on a 26 deg slope (x downslope, z normal) under material at rest whose pressure
+// carries its whole weight, as a liquid's would: grad p = rho g, with a part along the floor.
+// Then G = c^2 grad rho - rho g = 0 and the floor gets no shear stress: it is the layer's
+// tangential weight *less* its pressure gradient that the floor carries, not rho g_t alone
+// (that would give rho g sin(theta) d here). And a wall never holds more than Coulomb friction
+// on its own pressure (the cap of Eq. 20).
+TEST(NoSlipWalls, NoFloorShearUnderALiquidAtRestOnASlopeAndCapAtYield) {
   const double g = 9.81, H = 0.3, rho = 1680.0, c = 35.0;
-  const Vec<2> gravity(0.0, -g);
+  const double theta = 26.0 * std::numbers::pi / 180.0;
+  const Vec<2> slope(g * std::sin(theta), -g * std::cos(theta));
   auto zero = [](const Vec<2>&) { return Mat<2>::Zero().eval(); };
-  auto p = [&](const Vec<2>& x) { return rho * g * (H - x[1]); };
-  WallScene W = wall_scene(0, zero, p, Vec<2>(0.0, -rho * g / (c * c)), p);
-  for (const auto& [x, t] : wall_stress(W, gravity, 0)) EXPECT_LT(t.norm(), 1e-9 * rho * g * H) << x.transpose();
+  auto p = [&](const Vec<2>& x) { return rho * g * std::cos(theta) * H + rho * slope.dot(x); };
+  WallScene W = wall_scene(1, zero, p, Vec<2>(rho * slope / (c * c)), p);
+  const auto floor = wall_stress(W, slope, 1);
+  ASSERT_EQ(floor.size(), 3u * 20u);
+  for (const auto& [x, t] : floor) EXPECT_LT(t.norm(), 1e-9 * rho * g * H) << x.transpose();
 
   // The slope's layer with its wall pressure a tenth of the material's: capped at tan(phi) p_w.
-  const double theta = 26.0 * std::numbers::pi / 180.0, Hl = 0.08;
-  const Vec<2> slope(g * std::sin(theta), -g * std::cos(theta));
+  const double Hl = 0.08;
   auto tau = [&](const Vec<2>& x) {
     Mat<2> t = Mat<2>::Zero();
     t(0, 1) = t(1, 0) = rho * g * std::sin(theta) * (Hl - x[1]);
