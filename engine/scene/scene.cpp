@@ -918,37 +918,6 @@ std::string_view trim(std::string_view s) {
   return s.substr(b, s.find_last_not_of(" \t") - b + 1);
 }
 
-struct PathPart {
-  std::string name;
-  std::optional<std::size_t> index;
-};
-
-// "blocks[0].max" -> {blocks, 0}, {max}; nullopt when malformed.
-std::optional<std::vector<PathPart>> parse_path(std::string_view key) {
-  std::vector<PathPart> parts;
-  std::size_t pos = 0;
-  while (true) {
-    const std::size_t dot = key.find('.', pos);
-    std::string_view seg = key.substr(pos, dot == std::string_view::npos ? key.npos : dot - pos);
-    PathPart part;
-    if (const auto open_br = seg.find('['); open_br != std::string_view::npos) {
-      if (seg.back() != ']') return std::nullopt;
-      const std::string_view digits = seg.substr(open_br + 1, seg.size() - open_br - 2);
-      if (digits.empty() || digits.size() > 9 ||
-          !std::all_of(digits.begin(), digits.end(), [](char ch) { return ch >= '0' && ch <= '9'; }))
-        return std::nullopt;
-      part.index = std::stoul(std::string(digits));
-      seg = seg.substr(0, open_br);
-    }
-    if (!is_bare_key(seg)) return std::nullopt;
-    part.name = std::string(seg);
-    parts.push_back(std::move(part));
-    if (dot == std::string_view::npos) break;
-    pos = dot + 1;
-  }
-  return parts;
-}
-
 bool is_bare_word(std::string_view s) {
   return is_bare_key(s) && ((s[0] >= 'a' && s[0] <= 'z') || (s[0] >= 'A' && s[0] <= 'Z'));
 }
@@ -966,9 +935,9 @@ void apply_override(toml::table& root, std::string_view text, Context& c) {
   const std::string_view value = trim(text.substr(eq + 1));
   if (key.empty()) fail("(no key)", value, "key=value, for example material.friction_angle=30");
 
-  const auto path = parse_path(key);
+  const auto path = parse_key_path(key);
   if (!path) fail(key, value, "a dotted key such as material.friction_angle or blocks[0].max");
-  const PathPart& head = path->front();
+  const KeyPathPart& head = path->front();
   const SectionInfo* section = find_section(head.name);
   if (!section) fail(key, value, unknown_table_expected(head.name));
   {
@@ -1158,6 +1127,31 @@ std::string to_toml(const Scene& s) {
     write_fields<Ga>(out, gauge_fields, g);
   }
   return out;
+}
+
+std::optional<std::vector<KeyPathPart>> parse_key_path(std::string_view key) {
+  std::vector<KeyPathPart> parts;
+  std::size_t pos = 0;
+  while (true) {
+    const std::size_t dot = key.find('.', pos);
+    std::string_view seg = key.substr(pos, dot == std::string_view::npos ? key.npos : dot - pos);
+    KeyPathPart part;
+    if (const auto open_br = seg.find('['); open_br != std::string_view::npos) {
+      if (seg.back() != ']') return std::nullopt;
+      const std::string_view digits = seg.substr(open_br + 1, seg.size() - open_br - 2);
+      if (digits.empty() || digits.size() > 9 ||
+          !std::all_of(digits.begin(), digits.end(), [](char ch) { return ch >= '0' && ch <= '9'; }))
+        return std::nullopt;
+      part.index = std::stoul(std::string(digits));
+      seg = seg.substr(0, open_br);
+    }
+    if (!is_bare_key(seg)) return std::nullopt;
+    part.name = std::string(seg);
+    parts.push_back(std::move(part));
+    if (dot == std::string_view::npos) break;
+    pos = dot + 1;
+  }
+  return parts;
 }
 
 }  // namespace sph

@@ -2,8 +2,10 @@
 // Scene description: the parsed, validated and defaulted contents of a scene TOML file
 // (DESIGN.md, "Scene files"). Parsing lives in scene.cpp; nothing here does I/O.
 #include <array>
+#include <optional>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -186,6 +188,14 @@ Scene parse_scene(const std::string& toml_text, const std::vector<std::string>& 
                   const std::string& source_name);
 // Reads the file at `path` and parses it with `path` as the source name; `name` = file stem.
 Scene load_scene(const std::string& path, const std::vector<std::string>& overrides);
+
+// A dotted key, as --set and the study's designs write it: "blocks[0].max" -> {blocks, 0},
+// {max}; nullopt when malformed (a part that is not a bare TOML key, a bad index).
+struct KeyPathPart {
+  std::string name;
+  std::optional<std::size_t> index;
+};
+std::optional<std::vector<KeyPathPart>> parse_key_path(std::string_view key);
 
 // The resolved scene as TOML text: every key, defaults included (written as resolved.toml).
 std::string to_toml(const Scene& scene);

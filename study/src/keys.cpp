@@ -10,13 +10,6 @@
 namespace study {
 namespace {
 
-bool is_bare(std::string_view s) {
-  return !s.empty() && std::all_of(s.begin(), s.end(), [](char c) {
-    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
-           c == '_' || c == '-';
-  });
-}
-
 void collect(toml::node* node, const std::vector<KeyPart>& parts, std::size_t at,
              std::vector<toml::node*>& out) {
   if (!node) return;
@@ -48,31 +41,6 @@ void collect(toml::node* node, const std::vector<KeyPart>& parts, std::size_t at
 }
 
 }  // namespace
-
-std::optional<std::vector<KeyPart>> parse_key(std::string_view key) {
-  std::vector<KeyPart> parts;
-  std::size_t pos = 0;
-  while (true) {
-    const std::size_t dot = key.find('.', pos);
-    std::string_view seg = key.substr(pos, dot == std::string_view::npos ? key.npos : dot - pos);
-    KeyPart part;
-    if (const auto br = seg.find('['); br != std::string_view::npos) {
-      if (seg.back() != ']') return std::nullopt;
-      const std::string_view digits = seg.substr(br + 1, seg.size() - br - 2);
-      if (digits.empty() || digits.size() > 6 ||
-          !std::all_of(digits.begin(), digits.end(), [](char c) { return c >= '0' && c <= '9'; }))
-        return std::nullopt;
-      part.index = std::stoul(std::string(digits));
-      seg = seg.substr(0, br);
-    }
-    if (!is_bare(seg)) return std::nullopt;
-    part.name = std::string(seg);
-    parts.push_back(std::move(part));
-    if (dot == std::string_view::npos) break;
-    pos = dot + 1;
-  }
-  return parts;
-}
 
 std::vector<toml::node*> find_key(toml::table& root, std::string_view key) {
   std::vector<toml::node*> out;

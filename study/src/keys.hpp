@@ -8,15 +8,13 @@
 
 #include <toml++/toml.h>
 
+#include "scene/scene.hpp"
+
 namespace study {
 
-struct KeyPart {
-  std::string name;
-  std::optional<std::size_t> index;
-};
-
-// "baffles[0].height" -> {baffles, 0}, {height}; nullopt when malformed.
-std::optional<std::vector<KeyPart>> parse_key(std::string_view key);
+// "baffles[0].height" -> {baffles, 0}, {height}; nullopt when malformed (the scene's own form).
+using KeyPart = sph::KeyPathPart;
+inline std::optional<std::vector<KeyPart>> parse_key(std::string_view key) { return sph::parse_key_path(key); }
 
 // The nodes a key addresses in `root`: one for a plain key, one per row for "rows.key".
 // Empty when the key is not in the table (a missing part, an index past the end, or a
