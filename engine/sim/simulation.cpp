@@ -357,7 +357,7 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
     const std::vector<Vec<D>> fw = solver.wall_forces();
     for (std::size_t k = 0; k < fw.size(); ++k)
       if (const long q = piece_walls.find(P.key[P.n_material + k]); q >= 0) force_b[q] += fw[k][0];
-    // And the Eq. 21 push of the structure's faces on this rank's material (one box per piece).
+    // And the contact of the structures with this rank's material (one box per piece).
     const std::vector<Vec<D>> fs = solver.solid_forces();
     for (std::size_t q = 0; q < fs.size(); ++q) force_b[q] += fs[q][0];  // solids and pieces: 1:1
     comm.sum(force_b);
