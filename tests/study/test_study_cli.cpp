@@ -166,6 +166,10 @@ TEST_F(StudyCli, TwoProcessesOnOneDatabase) {
   // create the database first so that both processes race on the cases, not on the schema
   ASSERT_EQ(study("run pair.toml --db results/results.db --dry-run").code, 0);
   const int a = std::system((cmd + " > a.txt 2>&1 &").c_str());
+  // b starts once a has claimed its first case: started together on a loaded machine, a could
+  // start so late that b had run all eight (seen once, with make demo on the same 2 cores).
+  for (int i = 0; i < 300 && count("SELECT COUNT(*) FROM runs") < 1; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
   const int b = std::system((cmd + " > b.txt 2>&1; wait").c_str());
   ASSERT_EQ(a, 0);
   ASSERT_EQ(b, 0);
