@@ -112,6 +112,22 @@ TEST(FlumeScene, FlowWithoutStructuresMatchesThePaperBands) {
   EXPECT_EQ(r.number("max_wall_penetration_m"), 0.0);
 }
 
+// Hard case, thin structures: the quick demo's baffles are 0.02 m thick and wide, 2 particles
+// at dx = 10 mm, and the deposit piles up behind row 1. Without the contact of structures
+// (numerics.structure_contact = false) a particle got dx/2 into a row-1 baffle at t = 1.137 s
+// and the watchdog stopped the run (exit 3, measured); with it the run goes on, and nothing gets
+// more than a tenth of dx into any structure (measured: 0.05 mm at 1.3 s).
+TEST(HardCases, ThinBafflesHoldTheDepositPilingUpBehindThem) {
+  const RunResult r = run_shipped("flume-baffles-quick", {"run.end_time=1.2", "run.stop_at_rest=false"});
+  ASSERT_EQ(r.exit_code, 0) << r.message;
+  EXPECT_EQ(r.end_reason, "end_time");
+  EXPECT_LT(r.number("max_wall_penetration_m"), 0.1 * 0.01);
+  EXPECT_NEAR(r.number("mass_final_kg") + r.number("mass_removed_kg"), r.number("mass_initial_kg"),
+              1e-9 * r.number("mass_initial_kg"));
+  EXPECT_GT(r.number("structure.row1.peak_force_boundary_n"), 0.0);
+  EXPECT_GT(r.number("structure.row1.peak_force_n"), 0.0);
+}
+
 // A smaller release (0.01 m3, a 2 m flume) so that the 3D strip runs in minutes: the baffle
 // array, the same flume without structures, and the two check dams, to t = 1.5 s. Within
 // 1.5 s this release puts only a particle or two past 1.3 m with either structure (measured),
