@@ -222,7 +222,8 @@ TEST(BoundaryFaceContact, StopsAFastParticleAtAThinBaffleAndCountsTheLoad) {
   EXPECT_NEAR(v[1], 0.0, 1e-12);
   EXPECT_NEAR(v[2], 0.0, 1e-12);
   EXPECT_GT(max_load, solver.P.mass[0] * v0 * omega / std::exp(1.0) * 0.5);  // it did the stopping
-  // Off (r0 = 0), the same particle runs into the baffle and the watchdog stops the run.
+  // Off (structure_contact = false), the same particle runs into the baffle and the watchdog
+  // stops the run.
   par.structure_contact = false;
   Solver<3, Newtonian> off(P, par, Newtonian{0.0}, Vec<3>::Zero());
   off.add_solid(baffle);
