@@ -121,9 +121,7 @@ class Solver {
   // (wall_forces). Collective: every rank calls it when any rank's lists are stale. The next
   // step rebuilds as it would have without it.
   void refresh_lists() {
-    make_images();
-    partition().build_halo(P, list_radius());
-    find_neighbours();
+    build_lists();
     refresh_images();
     partition().exchange(P, HaloStage::first_pass);
     partition().exchange(P, HaloStage::walls);
@@ -167,9 +165,7 @@ class Solver {
     last_sort_ = s.last_sort;
     rebuild_ = true;
     if (s.rebuild) return;
-    make_images();
-    partition().build_halo(P, list_radius());
-    find_neighbours();
+    build_lists();
     x_build_.assign(P.x.begin(), P.x.begin() + P.n_material);
     rebuild_ = false;
   }
@@ -256,14 +252,19 @@ class Solver {
         sort_material_by_cell();
         last_sort_ = step_;
       }
-      make_images();
-      partition().build_halo(P, list_radius());
-      find_neighbours();
+      build_lists();
       x_build_.assign(P.x.begin(), P.x.begin() + P.n_material);
       rebuild_ = false;
       lists_stale_ = false;
       ++rebuilds_;
     });
+  }
+
+  // Images, halo and neighbour lists at the current positions.
+  void build_lists() {
+    make_images();
+    partition().build_halo(P, list_radius());
+    find_neighbours();
   }
 
   void make_images() {

@@ -862,10 +862,9 @@ const std::vector<double>& Checkpoint::get(const std::string& name) const {
 namespace {
 constexpr std::int64_t checkpoint_format = 1;
 
-// A 1-D double dataset, written whole (serial file).
-void write_vector(hid_t parent, const std::string& name, std::span<const double> v, hid_t lcpl,
-                  const Where& where) {
-  Handle space = simple_space({v.size()}, where);
+// A double dataset of the shape of `space`, written whole (serial file).
+void write_doubles(hid_t parent, const std::string& name, const Handle& space, std::span<const double> v,
+                   hid_t lcpl, const Where& where) {
   Handle dset = checked(H5Dcreate2(parent, name.c_str(), H5T_IEEE_F64LE, space.get(), lcpl,
                                    H5P_DEFAULT, H5P_DEFAULT),
                         H5Dclose, where, "H5Dcreate2");
@@ -918,21 +917,17 @@ void write_checkpoint_state(const std::string& path, const Checkpoint& c) {
                   where);
   write_string_attribute(file.get(), "scene", c.scene, where);
   write_string_attribute(file.get(), "scene_name", c.scene_name, where);
-  for (const auto& [name, v] : c.state)
-    write_vector(file.get(), "state/" + name, v, lcpl.get(), Where{path, "/state/" + name});
+  for (const auto& [name, v] : c.state) {
+    const Where at{path, "/state/" + name};
+    write_doubles(file.get(), "state/" + name, simple_space({v.size()}, at), v, lcpl.get(), at);
+  }
   Handle series = checked(H5Gcreate2(file.get(), "series", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
                           H5Gclose, where, "H5Gcreate2(series)");
   for (const auto& [name, d] : c.series.datasets) {
     const Where at{path, "/series/" + name};
     const hsize_t rows = d.cols == 0 ? d.values.size() : d.values.size() / d.cols;
-    Handle space = d.cols == 0 ? simple_space({rows}, at) : simple_space({rows, d.cols}, at);
-    Handle dset = checked(H5Dcreate2(series.get(), name.c_str(), H5T_IEEE_F64LE, space.get(), lcpl.get(),
-                                     H5P_DEFAULT, H5P_DEFAULT),
-                          H5Dclose, at, "H5Dcreate2");
-    if (!d.values.empty())
-      check(H5Dwrite(dset.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, d.values.data()), at,
-            "H5Dwrite");
-    dset.close(at, "H5Dclose");
+    write_doubles(series.get(), name, d.cols == 0 ? simple_space({rows}, at) : simple_space({rows, d.cols}, at),
+                  d.values, lcpl.get(), at);
   }
   for (const auto& [object, attributes] : c.series.attributes) {
     const std::string obj = object.empty() ? "." : object;

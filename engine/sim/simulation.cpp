@@ -594,16 +594,14 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
     say(fmt::format("step {}: checkpoint written (t = {} s)", solver.steps(), solver.time()));
   };
 
-  if (restart) {
-    restore_probes();
-  } else {
+  if (!restart) {
     sample();
     snapshot();
     next_snap = s.run.snapshot_interval > 0 ? s.run.snapshot_interval : 1e300;
     next_ckpt = s.run.checkpoint_interval > 0 ? s.run.checkpoint_interval : 1e300;
-  }
-  // A changed interval (--set on a restart) takes effect from the next multiple of it.
-  if (restart) {
+  } else {
+    restore_probes();
+    // A changed interval (--set on a restart) takes effect from the next multiple of it.
     auto next_multiple = [&](double interval) {
       return interval > 0 ? (std::floor(solver.time() / interval + 1e-9) + 1.0) * interval : 1e300;
     };
