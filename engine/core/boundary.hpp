@@ -46,7 +46,11 @@ struct ImageGenerator {
   bool near(const Vec<D>& x, double reach) const { return (x - point).dot(normal) < reach; }
 };
 
-enum class PlaneKind : std::uint8_t { wall, open, periodic };
+// wall: material stays on its side (the watchdog fires half a spacing past it); open: what
+// passes is removed; periodic: it re-enters at the partner plane; symmetry: a mirror plane of
+// a reduced model (the edge of a strip), not a wall of the scene: what passes it is reflected
+// back, as its mirror image in the whole scene would come through from the other side.
+enum class PlaneKind : std::uint8_t { wall, open, periodic, symmetry };
 
 // A planar side of the domain. Material must stay on the +normal side.
 template <int D>

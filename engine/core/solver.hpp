@@ -58,6 +58,7 @@ struct SolverState {
   double v_max = 0.0;  // the largest |v_n| of the last step: the next shifting scale (Eq. 28)
   std::int64_t removed = 0;
   double removed_mass = 0.0;
+  double removed_energy = 0.0;  // what the removed particles carried out (removed_energy())
   double max_penetration = 0.0;
   std::int64_t last_sort = 0;  // the step of the last sort by cell
   bool rebuild = false;        // the next step rebuilds the lists (a wrap or a removal)
@@ -138,6 +139,10 @@ class Solver {
   // (m, >= 0).
   double max_penetration() const { return max_penetration_; }
   double removed_mass() const { return removed_mass_; }
+  // The energy the removed particles carried out of the domain, as they left: the sum of
+  // 1/2 m v^2 - m g.x over them (x unwrapped; the potential from the origin: add g.datum times
+  // removed_mass() for the potential above a datum).
+  double removed_energy() const { return removed_energy_; }
   const WendlandC2<D>& kernel() const { return kernel_; }
   const LinearEos& eos() const { return eos_; }
   const Vec<D>& gravity() const { return gravity_; }
@@ -146,7 +151,7 @@ class Solver {
   std::int64_t list_rebuilds() const { return rebuilds_; }
 
   SolverState state() const {
-    return {step_, v_max_, removed_, removed_mass_, max_penetration_, last_sort_, rebuild_};
+    return {step_, v_max_, removed_, removed_mass_, removed_energy_, max_penetration_, last_sort_, rebuild_};
   }
   // Where material particle i stood at the last list build (x_n when a rebuild is due).
   const Vec<D>& build_position(std::size_t i) const { return rebuild_ ? P.x_n[i] : x_build_[i]; }
@@ -161,6 +166,7 @@ class Solver {
     v_max_ = s.v_max;
     removed_ = s.removed;
     removed_mass_ = s.removed_mass;
+    removed_energy_ = s.removed_energy;
     max_penetration_ = s.max_penetration;
     last_sort_ = s.last_sort;
     rebuild_ = true;
@@ -530,6 +536,9 @@ class Solver {
         if (pl.kind == PlaneKind::open) {
           if (remove.empty()) remove.assign(P.n_material, 0);
           remove[i] = 1;
+        } else if (pl.kind == PlaneKind::symmetry) {
+          P.x_n[i] -= (2.0 * d) * pl.normal;
+          P.v_n[i] -= (2.0 * P.v_n[i].dot(pl.normal)) * pl.normal;
         } else if (pl.kind == PlaneKind::periodic) {
           // The partner plane lies `period` away along the normal.
           P.x_n[i] += period_ * pl.normal;
@@ -562,7 +571,11 @@ class Solver {
       std::vector<std::uint32_t> order;
       for (std::uint32_t i = 0; i < P.n_material; ++i)
         if (!remove[i]) order.push_back(i);
-        else { ++removed_; removed_mass_ += P.mass[i]; }
+        else {
+          ++removed_;
+          removed_mass_ += P.mass[i];
+          removed_energy_ += P.mass[i] * (0.5 * P.v_n[i].squaredNorm() - gravity_.dot(P.x_n[i] - P.unwrap[i]));
+        }
       reorder_material(order, order.size());
       rebuild_ = true;
     }
@@ -604,6 +617,7 @@ class Solver {
   std::int64_t removed_ = 0;
   double max_penetration_ = 0.0;
   double removed_mass_ = 0.0;
+  double removed_energy_ = 0.0;
 };
 
 }  // namespace sph

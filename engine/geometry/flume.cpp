@@ -73,7 +73,10 @@ std::string ModelPlan::name() const {
   return "full";
 }
 
-ModelPlan plan_model(const Scene& s) {
+namespace {
+
+// The width model: plane strain, a mirror strip or the full width.
+ModelPlan plan_width(const Scene& s) {
   const FlumeConfig& f = s.flume;
   const double W = f.width, dx = s.resolution.dx;
   ModelPlan plan;
@@ -130,6 +133,46 @@ ModelPlan plan_model(const Scene& s) {
   return plan;
 }
 
+}  // namespace
+
+double crop_margin(const Scene& s) { return 8.0 * s.resolution.h_factor * s.resolution.dx; }
+
+ModelPlan plan_model(const Scene& s) {
+  ModelPlan plan = plan_width(s);
+  const FlumeConfig& f = s.flume;
+  plan.domain_end = f.length + f.runout_length;
+  if (s.run.measure_runout) return plan;
+  if (s.run.model == ModelChoice::full) {
+    plan.crop_reason = "not cropped: model = \"full\" keeps the whole flume";
+    return plan;
+  }
+  // The last thing measured along the flume, and what it is.
+  double last = 0.0;
+  std::string what = "the gate";
+  auto consider = [&](double x, const std::string& name) {
+    if (x > last) { last = x; what = name; }
+  };
+  for (std::size_t r = 0; r < s.baffles.size(); ++r)
+    consider(s.baffles[r].distance + s.baffles[r].thickness, fmt::format("baffle row {}", r + 1));
+  for (std::size_t m = 0; m < s.check_dams.size(); ++m)
+    consider(s.check_dams[m].distance + s.check_dams[m].thickness, fmt::format("check dam {}", m + 1));
+  for (const GaugeConfig& g : s.gauges) consider(g.distance, "gauge " + g.name);
+  for (const FlowPlaneConfig& p : s.flow_planes) consider(p.distance, "flow plane " + p.name);
+  const double margin = crop_margin(s), end = last + margin;
+  if (end >= plan.domain_end) {
+    plan.crop_reason = fmt::format("not cropped: {} at {:.4g} m is within {:.3g} m (8h) of the "
+                                   "domain's end", what, last, margin);
+    return plan;
+  }
+  plan.cropped = true;
+  plan.domain_end = end;
+  plan.crop_reason = fmt::format("run.measure_runout = false: cropped at {:.4g} m from the gate, "
+                                 "8h ({:.3g} m) past the last thing measured ({} at {:.4g} m); no "
+                                 "run-out, and what passes the crop leaves the domain",
+                                 end, margin, what, last);
+  return plan;
+}
+
 template <int D>
 Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout) {
   const FlumeConfig& f = s.flume;
@@ -141,7 +184,9 @@ Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout) {
     throw std::logic_error("build_flume<3> for a plane-strain model");
   const double dx = s.resolution.dx, th = deg(f.slope), W = f.width;
   const double cs = std::cos(th), sn = std::sin(th), tn = std::tan(th);
-  const double L = f.length, R = f.runout_length, Lc = box.length;
+  const double L = f.length, Lc = box.length;
+  // The run-out region simulated: negative when the crop falls on the slope.
+  const double R = plan.domain_end - L;
   const int layers = boundary_layers(s);
   const double e = layers * dx;
   const double sw = plan.width;                        // simulated width (3D)
@@ -219,7 +264,8 @@ Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout) {
     const double bnorm = std::hypot(bx, bz);
     std::vector<Vec<D>> seam;
     auto near_seam = [&](double x, double z) { return std::abs(((x - L) * bx + z * bz) / bnorm) < dx; };
-    const long i0 = -std::lround(std::ceil((Lc + e) / dx)), i1 = std::lround(std::ceil((L + e) / dx));
+    const long i0 = -std::lround(std::ceil((Lc + e) / dx));
+    const long i1 = std::lround(std::ceil((std::min(L, plan.domain_end) + e) / dx));
     for (long i = i0; i < i1; ++i)
       for (long j = j0; j < j1; ++j)
         for (long k = -layers; k < nz_wall; ++k) {
@@ -228,7 +274,7 @@ Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout) {
           add_wall(point(x, y, z), mass);
           if (near_seam(x, z)) seam.push_back(point(x, y, z));
         }
-    const long r1 = std::lround(std::ceil((R + e) / dx));
+    const long r1 = R + e > 0.0 ? std::lround(std::ceil((R + e) / dx)) : -layers;
     for (long i = -layers; i < r1; ++i)
       for (long j = j0; j < j1; ++j)
         for (long k = -layers; k < nz_wall; ++k) {
@@ -391,7 +437,7 @@ Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout) {
 
   // Planes. The floors are virtual particles (no-slip); the back wall of the container is a
   // free-slip mirror; the side walls are mirrors (free-slip) or virtual particles; the end of
-  // the run-out region is open.
+  // the run-out region, or the crop, is open.
   // The floors also get Eq. 21 (our addition; it acts only within dx/4 of the plane, never on
   // a particle at its lattice height dx/2): a sheet one or two particles thin has pressures
   // near zero or below, and the clamped wall pressure alone let it sink into the floor
@@ -411,16 +457,21 @@ Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout) {
   if constexpr (D == 3) {
     for (const bool upper : {false, true}) {
       DomainPlane<D> side{point(0, upper ? sw : 0.0, 0), unit(0, upper ? -1.0 : 1.0, 0)};
-      const bool mirror = upper ? (free_walls || sw < W) : free_walls;
-      if (mirror) {
-        side.repulsive = true;
+      // The far edge of a strip is a symmetry plane, not a wall: no Eq. 21 there (nothing
+      // pushes the whole flume's material off that plane), and what crosses it is reflected.
+      const bool edge = upper && sw < W;
+      if (edge || free_walls) {
+        side.repulsive = !edge;
+        if (edge) side.kind = PlaneKind::symmetry;
         d.images.push_back(ImageGenerator<D>::mirror(side.point, side.normal, 1));
       }
       d.planes.push_back(side);
     }
   }
   {
-    DomainPlane<D> end{toe + R * unit(cs, 0, sn), unit(-cs, 0, -sn)};
+    // The end of the run-out region, or the crop (on the slope, or in the run-out region).
+    DomainPlane<D> end = R >= 0.0 ? DomainPlane<D>{toe + R * unit(cs, 0, sn), unit(-cs, 0, -sn)}
+                                  : DomainPlane<D>{point(plan.domain_end, 0, 0), unit(-1, 0, 0)};
     end.kind = PlaneKind::open;
     d.planes.push_back(end);
   }

@@ -9,7 +9,8 @@
 //
 // "Model only what a scene needs": plan_model() picks plane strain for scenes uniform across
 // the width, the narrowest mirror strip that reproduces a mirror-symmetric baffle layout, or
-// the full width. Extensive results are scaled back to the whole flume.
+// the full width. Extensive results are scaled back to the whole flume. A scene that does not
+// measure its run-out (run.measure_runout = false) is cropped past its last structure or probe.
 #include <string>
 #include <vector>
 
@@ -27,7 +28,18 @@ struct ModelPlan {
                                 // that stands for all of it)
   std::string reason;           // one line, for `sph check` and the log
   std::string name() const;     // "2d", "strip" or "full" (summary model.kind)
+  // Along the flume: the simulated domain ends `domain_end` m from the gate, in an open plane
+  // that removes what passes it. Uncropped, that is the end of the run-out region.
+  double domain_end = 0.0;
+  bool cropped = false;
+  std::string crop_reason;      // one line, for `sph check` and the log
 };
+
+// How far past the last thing a cropped flume measures its domain reaches: 8h, four kernel
+// supports. The open end is a new front where the flow accelerates; measured on the 2D flume
+// at dx = 20 mm (README, "Cropping"), a flow plane 4h before it passed 3.1% more volume than
+// without the crop, 8h before it 1.3%, 12h 0.4% (one particle is 0.44%).
+double crop_margin(const Scene& s);
 
 // Throws InputError when the scene asks for a model it cannot have.
 ModelPlan plan_model(const Scene& s);

@@ -196,6 +196,8 @@ const Field<R> run_fields[] = {
     {.key = "dimension", .member = &R::dimension, .note = "2 (plane strain, x-z) or 3",
      .range = closed(2, 3), .expected = "2 or 3"},
     {.key = "model", .member = &R::model, .note = "auto | full", .choices = model_choices},
+    {.key = "measure_runout", .member = &R::measure_runout,
+     .note = "false: model = auto crops a flume past its last structure or probe (no run-out)"},
     {.key = "end_time", .member = &R::end_time, .unit = "s", .note = "simulated time",
      .range = positive},
     {.key = "output_interval", .member = &R::output_interval, .unit = "s",
@@ -902,6 +904,9 @@ Scene read_scene(const toml::table& root, Context& c) {
     validate_flume(c, s);
     return s;
   }
+  if (!s.run.measure_runout)
+    c.fail("run.measure_runout", "false",
+           "true: only a [flume] scene can leave out its run-out region (crop the domain)");
   read_table<G>(c, root, "gravity", gravity_fields, s.gravity, false);
   read_table<Tk>(c, root, "tank", tank_fields, s.tank, true);
   s.blocks = read_array<B>(c, root, "blocks", block_fields, true);

@@ -24,6 +24,7 @@ enum class ModelChoice { automatic, full };
 struct RunConfig {
   int dimension = 2;              // 2 (plane strain, x-z) or 3
   ModelChoice model = ModelChoice::automatic;
+  bool measure_runout = true;     // false: model = auto crops a flume past its last structure or probe
   double end_time = 1.0;          // s
   double output_interval = 0.01;  // s, series.h5 sampling
   double snapshot_interval = 0.1; // s, particles.h5 snapshots; 0 = none but the last

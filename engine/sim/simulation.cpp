@@ -254,7 +254,15 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
     return v;
   };
   const std::vector<double> run0 = restart ? state("run", 10) : std::vector<double>(10, 0.0);
-  const std::int64_t step0 = restart ? static_cast<std::int64_t>(state("solver", 7)[0]) : -1;
+  // The solver's state: 8 values (7 in checkpoints from before removed_energy, taken as 0).
+  auto solver_state = [&]() {
+    std::vector<double> v = restart->get("solver");
+    if (v.size() == 7) v.insert(v.begin() + 4, 0.0);
+    if (v.size() != 8)
+      throw std::runtime_error(fmt::format("checkpoint: state 'solver' has {} values, expected 8", v.size()));
+    return v;
+  };
+  const std::int64_t step0 = restart ? static_cast<std::int64_t>(solver_state()[0]) : -1;
   const double end = s.run.end_time;
   const long n_steps = std::lround(std::ceil(end / solver.dt() - 1e-9));
   if (restart && n_steps <= step0)  // before anything in the run folder changes
@@ -278,19 +286,26 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
                   "{} ranks x {} threads", s.name, D, n_material0, n_wall, params.h, solver.dt(),
                   comm.size(), threads));
   if (flume) say(fmt::format("model {}: {}", flume->plan.name(), flume->plan.reason));
+  if (flume && !flume->plan.crop_reason.empty()) say("domain: " + flume->plan.crop_reason);
   auto say_decomposition = [&]() {
     for (const auto& line : decomposition.take_log()) say(line);
   };
 
   if (restart) {
-    const std::vector<double> v = state("solver", 7);
-    solver.resume({static_cast<std::int64_t>(v[0]), v[1], static_cast<std::int64_t>(v[2]), v[3], v[4],
-                   static_cast<std::int64_t>(v[5]), v[6] != 0.0});
+    const std::vector<double> v = solver_state();
+    solver.resume({static_cast<std::int64_t>(v[0]), v[1], static_cast<std::int64_t>(v[2]), v[3], v[4], v[5],
+                   static_cast<std::int64_t>(v[6]), v[7] != 0.0});
     say(fmt::format("restarted from the checkpoint of step {} (t = {} s)", solver.steps(), solver.time()));
   } else {
     solver.evaluate();
   }
   say_decomposition();
+  // The energy the particles removed so far carried out (E_K + E_P above the datum).
+  auto energy_removed = [&]() {
+    double v[2] = {solver.removed_energy(), solver.removed_mass()};
+    comm.sum(v);
+    return scale * (v[0] + gravity.dot(datum) * v[1]);
+  };
   auto energies_now = [&]() {
     Energies<D> e = global_energies();
     e.kinetic *= scale;
@@ -411,10 +426,12 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
     }
   };
 
-  // Flow planes: the rate is the change of the volume past the section between samples.
+  // Flow planes: the rate is the change of the volume past the section between samples. What
+  // left through the flume's open end (downstream of every plane) has passed them all.
   auto sample_planes = [&](double t) {
     for (auto& F : planes) {
-      const double v = scale * comm.sum(volume_past(P, params.rho0, F.distance, along));
+      const double v = scale * comm.sum(volume_past(P, params.rho0, F.distance, along) +
+                                        solver.removed_mass() / params.rho0);
       double rate = 0.0;
       if (S.time.size() == 1) F.volume0 = v;
       else rate = (v - F.last_volume) / (t - F.last_time);
@@ -443,8 +460,9 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
     S.front_position.push_back(front);
     S.kinetic_energy.push_back(e.kinetic);
     S.potential_energy.push_back(e.potential);
-    // Eq. 38, with the initial kinetic energy included for scenes that start moving.
-    S.dissipated_energy.push_back(energy0 - e.kinetic - e.potential);
+    // Eq. 38, with the initial kinetic energy included for scenes that start moving, and
+    // without what the particles that left through an open end carried out.
+    S.dissipated_energy.push_back(energy0 - e.kinetic - e.potential - energy_removed());
     S.max_speed.push_back(comm.max(max_speed(P)));
     ek_peak = std::max(ek_peak, e.kinetic);
     const std::size_t k = S.time.size() - 1;
@@ -507,8 +525,8 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
   auto probe_state = [&]() {
     std::map<std::string, std::vector<double>> m;
     const SolverState st = solver.state();
-    m["solver"] = {double(st.step), st.v_max, double(st.removed), st.removed_mass, st.max_penetration,
-                   double(st.last_sort), st.rebuild ? 1.0 : 0.0};
+    m["solver"] = {double(st.step), st.v_max, double(st.removed), st.removed_mass, st.removed_energy,
+                   st.max_penetration, double(st.last_sort), st.rebuild ? 1.0 : 0.0};
     const double wall = std::chrono::duration<double>(Clock::now() - wall_start).count();
     m["run"] = {mass0, e0.kinetic, e0.potential, ek_peak, front0, next_out, next_snap, next_ckpt,
                 wall_before + wall, double(restarts)};
@@ -694,11 +712,17 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
     put("particles_removed", comm.sum(solver.removed()));
     put("mass_removed_kg", scale * comm.sum(solver.removed_mass()));
     put("max_wall_penetration_m", comm.max(solver.max_penetration()));
-    put("front_position_m", S.front_position.back());
     // A flume: the front's distance past the toe (0 when it stops on the slope). A tank: how
-    // far the front moved past where it started.
+    // far the front moved past where it started. A cropped flume whose flow reached the crop
+    // has no front to report, and the summary leaves both keys out (README, "Cropping").
     const double front_end = S.front_position.back();
-    put("runout_m", flume ? std::max(0.0, front_end - flume->toe) : std::max(0.0, front_end - front0));
+    const bool past_crop = flume && flume->plan.cropped &&
+                           (comm.sum(solver.removed()) > 0 ||
+                            front_end > flume->plan.domain_end - 0.5 * crop_margin(s));
+    if (!past_crop) {
+      put("front_position_m", front_end);
+      put("runout_m", flume ? std::max(0.0, front_end - flume->toe) : std::max(0.0, front_end - front0));
+    }
     for (GaugeTrack& G : gauges) {
       // The front velocity at the gauge: the slope of a least-squares line through the front
       // positions within 0.05 s of the arrival, so that a clump joining the front between
@@ -725,6 +749,10 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
     }
     put("model.kind", flume ? flume->plan.name() : std::string(D == 2 ? "2d" : "full"));
     put("model.width_fraction", flume ? flume->plan.width_fraction : 1.0);
+    if (flume) {
+      put("model.cropped", flume->plan.cropped);
+      put("model.domain_end_m", flume->plan.domain_end);
+    }
     for (const StructureTrack& T : structures) {
       put("structure." + T.name + ".peak_force_n", T.peak_force);
       put("structure." + T.name + ".peak_force_boundary_n", T.peak_force_boundary);
@@ -740,6 +768,7 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
     put("energy.kinetic_peak_j", ek_peak);
     put("energy.kinetic_final_j", S.kinetic_energy.back());
     put("energy.dissipated_final_j", S.dissipated_energy.back());
+    put("energy.removed_j", energy_removed());
     put("energy.potential_final_j", S.potential_energy.back());
     if (time_to_rest) put("time_to_rest_s", *time_to_rest);
     say(fmt::format("finished: {} after {} steps, {:.1f} s wall", end_reason, solver.steps(), wall));
@@ -803,6 +832,7 @@ std::string check_dim(const Scene& s) {
     const ModelPlan& m = built.flume->plan;
     out += fmt::format("model            {} ({}D, width fraction {:.4g}): {}\n", m.name(), D,
                        m.width_fraction, m.reason);
+    if (!m.crop_reason.empty()) out += fmt::format("domain           {}\n", m.crop_reason);
     out += fmt::format("structures       {} simulated pieces for {} structures\n",
                        built.flume->pieces.size(), built.flume->structures.size());
   } else {

@@ -2,7 +2,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <stdexcept>
 #include <string>
+#include <variant>
 
 #include <fmt/format.h>
 
@@ -159,3 +162,62 @@ TEST(FlumeScene, BafflesTakeTheLoadRowByRowAndHoldTheFlowBack) {
 }
 
 }  // namespace
+
+// A summary value of another type than a number (model.kind, model.cropped).
+template <class T>
+T summary_value(const RunResult& r, const std::string& key) {
+  for (const auto& e : r.summary)
+    if (e.key == key) return std::get<T>(e.value);
+  throw std::out_of_range("summary has no key " + key);
+}
+
+// Cropping (README, "Cropping"): flume.toml in plane strain at dx = 20 mm to t = 2 s, with its
+// run-out measured (the whole 7 m) and without (run.measure_runout = false: cut 8h past the
+// last flow plane, at 1.64 m). Upstream of the crop the two measure the same flow; past it the
+// cropped run removes what arrives, counts its mass and energy, and reports no front.
+TEST(Cropping, ACroppedFlumeMeasuresWhatTheWholeFlumeDoes) {
+  const std::vector<std::string> set = {"resolution.dx=0.02", "run.end_time=2.0"};
+  std::vector<std::string> cut_set = set;
+  cut_set.push_back("run.measure_runout=false");
+  const RunResult whole = run_shipped("flume", set);
+  const RunResult cut = run_shipped("flume", cut_set);
+  ASSERT_EQ(whole.exit_code, 0) << whole.message;
+  ASSERT_EQ(cut.exit_code, 0) << cut.message;
+  EXPECT_EQ(summary_value<std::string>(whole, "model.kind"), "2d");
+  EXPECT_FALSE(summary_value<bool>(whole, "model.cropped"));
+  EXPECT_TRUE(summary_value<bool>(cut, "model.cropped"));
+  EXPECT_NEAR(cut.number("model.domain_end_m"), 1.5 + 8 * 1.75 * 0.02, 1e-12);
+  EXPECT_DOUBLE_EQ(whole.number("model.domain_end_m"), 7.0);
+  EXPECT_LT(cut.number("boundary_particles"), 0.5 * whole.number("boundary_particles"));
+  // The flow passed the crop: a third of the mass left through it (measured 29 of 100 kg).
+  EXPECT_GT(cut.number("mass_removed_kg"), 0.2 * cut.number("mass_initial_kg"));
+  EXPECT_EQ(whole.number("particles_removed"), 0);
+  EXPECT_NEAR(cut.number("mass_final_kg") + cut.number("mass_removed_kg"), cut.number("mass_initial_kg"),
+              1e-12 * cut.number("mass_initial_kg"));
+  // No front and no run-out where the flow ran off the domain.
+  EXPECT_FALSE(cut.has("runout_m"));
+  EXPECT_FALSE(cut.has("front_position_m"));
+  EXPECT_TRUE(whole.has("runout_m"));
+  // What it measures upstream, against the whole flume. The two runs differ from the first
+  // step at the rounding level (other virtual particles, in another order; every removal
+  // re-sorts the material) and the flow's chaos grows that (measured: the gauge depth +0.2%,
+  // p1 +0.3%, p2 +1.3%; one particle of this slice is 0.44% of p2's volume, 0.2 mm is a
+  // hundredth of a spacing).
+  for (const char* key : {"gauge.g1.max_depth_m", "gauge.g1.front_velocity_mps", "gauge.g1.arrival_time_s"})
+    EXPECT_NEAR(cut.number(key), whole.number(key), 0.01 * whole.number(key)) << key;
+  for (const char* key : {"flow_plane.p1.volume_m3", "flow_plane.p2.volume_m3", "flow_plane.p1.peak_m3ps",
+                          "flow_plane.p2.peak_m3ps"})
+    EXPECT_NEAR(cut.number(key), whole.number(key), 0.02 * whole.number(key)) << key;
+  // Energy: what left carried its share out, and the books close; E_D counts only the
+  // dissipation inside the domain, so it is less than the whole flume's.
+  const double e0 = cut.number("energy.potential_initial_j");
+  EXPECT_GT(cut.number("energy.removed_j"), 0.1 * e0);
+  EXPECT_NEAR(cut.number("energy.kinetic_final_j") + cut.number("energy.potential_final_j") +
+                  cut.number("energy.dissipated_final_j") + cut.number("energy.removed_j"),
+              e0, 1e-9 * e0);
+  EXPECT_GT(cut.number("energy.dissipated_final_j"), 0.0);
+  EXPECT_LT(cut.number("energy.dissipated_final_j"), whole.number("energy.dissipated_final_j"));
+  std::printf("cropped at %.3f m: %.0f of %.0f boundary particles, wall %.2f s against %.2f s\n",
+              cut.number("model.domain_end_m"), cut.number("boundary_particles"),
+              whole.number("boundary_particles"), cut.number("wall_time_s"), whole.number("wall_time_s"));
+}

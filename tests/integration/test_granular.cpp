@@ -202,6 +202,16 @@ TEST(HardCases, OpenWallRemovesAndCounts) {
   EXPECT_GT(r.number("particles_removed"), 0);
   EXPECT_DOUBLE_EQ(r.number("mass_final_kg") + r.number("mass_removed_kg"), r.number("mass_initial_kg"));
   EXPECT_NEAR(r.number("mass_removed_kg"), r.number("particles_removed") * 1680.0 * 1e-4, 1e-9);
+  // What left carried its energy out; it is not dissipation (Eq. 38). Each removed particle
+  // left moving (the block slid at 3 m/s; it keeps more than 1 m/s to the wall) no higher
+  // than the block's top, with no more than it started with.
+  const double m_out = r.number("mass_removed_kg"), out = r.number("energy.removed_j");
+  EXPECT_GT(out, m_out * 0.5 * 1.0 * 1.0);
+  EXPECT_LT(out, m_out * (0.5 * 3.0 * 3.0 + 9.81 * 0.05));
+  EXPECT_GE(r.number("energy.dissipated_final_j"), 0.0);
+  const double e0 = r.number("energy.kinetic_initial_j") + r.number("energy.potential_initial_j");
+  EXPECT_NEAR(r.number("energy.kinetic_final_j") + r.number("energy.potential_final_j") +
+                  r.number("energy.dissipated_final_j") + out, e0, 1e-9 * e0);
 }
 
 namespace {

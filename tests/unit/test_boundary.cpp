@@ -303,3 +303,53 @@ TEST(BoundaryDomainPlane, SignedDistance) {
 }
 
 }  // namespace
+
+// The far edge of a mirror strip is a symmetry plane (PlaneKind::symmetry): what crosses it is
+// what its mirror image in the whole flume brings back from the other side, so the particle
+// comes back reflected, at the same speed; no force acts before it (Eq. 21 is for walls). A
+// wall plane in its place lets it through until the watchdog stops the run.
+TEST(BoundarySymmetryPlane, ReflectsWhatCrossesItAndNothingElse) {
+  Particles<3> P;
+  P.resize_all(1);
+  P.n_material = 1;
+  const double dx = 0.01, v0 = 3.0, edge = 0.02;
+  P.x[0] = Vec<3>(0.5, 0.015, 0.05);
+  P.v[0] = Vec<3>(1.0, v0, 0.0);
+  P.rho[0] = 1000.0;
+  P.mass[0] = 1000.0 * dx * dx * dx;
+  SolverParameters par;
+  par.dx = dx;
+  par.h = 1.75 * dx;
+  par.dt = 0.2 * par.h / par.sound_speed;
+  par.shifting = false;
+  DomainPlane<3> plane{Vec<3>(0.0, edge, 0.0), Vec<3>(0.0, -1.0, 0.0)};
+  plane.kind = PlaneKind::symmetry;
+  Solver<3, Newtonian> solver(P, par, Newtonian{0.0}, Vec<3>::Zero());
+  solver.add_plane(plane);
+  bool crossed = false;
+  double y_prev = P.x[0][1];
+  for (int s = 0; s < 100; ++s) {
+    ASSERT_FALSE(solver.step().has_value()) << "step " << s;
+    const Vec<3>& x = solver.P.x_n[0];
+    const Vec<3>& v = solver.P.v_n[0];
+    EXPECT_LE(x[1], edge) << "step " << s;
+    if (!crossed && v[1] < 0.0) {
+      crossed = true;
+      // Where it would have been past the plane, mirrored: y_prev + v0 dt reflected about the edge.
+      EXPECT_NEAR(x[1], 2 * edge - (y_prev + v0 * par.dt), 1e-12);
+    }
+    if (!crossed) EXPECT_NEAR(v[1], v0, 1e-12) << "no force before the plane, step " << s;
+    else EXPECT_NEAR(v[1], -v0, 1e-12) << "step " << s;
+    EXPECT_NEAR(v[0], 1.0, 1e-12);  // the tangential velocity is kept
+    y_prev = x[1];
+  }
+  EXPECT_TRUE(crossed);
+  EXPECT_EQ(solver.max_penetration(), 0.0);
+  plane.kind = PlaneKind::wall;
+  Solver<3, Newtonian> wall(P, par, Newtonian{0.0}, Vec<3>::Zero());
+  wall.add_plane(plane);
+  std::optional<Failure> failure;
+  for (int s = 0; s < 100 && !failure; ++s) failure = wall.step();
+  ASSERT_TRUE(failure.has_value());
+  EXPECT_NE(failure->cause.find("passed through a wall"), std::string::npos) << failure->cause;
+}

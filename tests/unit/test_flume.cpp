@@ -1,6 +1,7 @@
 // The flume geometry and its model plan (engine/geometry/flume.*), and the structure probes:
 // the pressure lattice interpolation and the momentum-exchange force.
 #include <gtest/gtest.h>
+#include <fmt/format.h>
 
 #include <cmath>
 #include <numbers>
@@ -103,6 +104,77 @@ thickness = 0.02
 centres = [0.05, 0.12]
 )";
   EXPECT_EQ(plan_model(scene(kFlume + rows, {"resolution.dx=0.005"})).kind, ModelKind::full);
+}
+
+// Cropping (README, "Cropping"): only a scene that does not measure its run-out is cut, 8h
+// past the last structure, gauge or flow plane, and only by model = "auto".
+TEST(FlumeModel, CropsEightHPastTheLastMeasurementWhenTheRunOutIsNotMeasured) {
+  const std::string planes = "[[flow_planes]]\nname = \"p1\"\ndistance = 1.5\n"
+                             "[[gauges]]\nname = \"g\"\ndistance = 0.77\n";
+  const ModelPlan whole = plan_model(scene(kFlume + kRows + planes));
+  EXPECT_FALSE(whole.cropped);
+  EXPECT_DOUBLE_EQ(whole.domain_end, 6.0);  // 5 m of slope and 1 m of run-out
+  EXPECT_TRUE(whole.crop_reason.empty());
+  const double margin = 8 * 1.75 * 0.01;
+  const ModelPlan cut = plan_model(scene(kFlume + kRows + planes, {"run.measure_runout=false"}));
+  EXPECT_TRUE(cut.cropped);
+  EXPECT_NEAR(cut.domain_end, 1.5 + margin, 1e-12);
+  EXPECT_NE(cut.crop_reason.find("flow plane p1"), std::string::npos) << cut.crop_reason;
+  EXPECT_EQ(cut.kind, ModelKind::strip);  // the width model is unchanged
+  // The last thing measured is the downstream face of a structure, when it comes last.
+  const ModelPlan dam = plan_model(scene(kFlume + "[[check_dams]]\ndistance = 2.0\nheight = 0.1\nthickness = 0.05\n",
+                                         {"run.measure_runout=false"}));
+  EXPECT_NEAR(dam.domain_end, 2.05 + margin, 1e-12);
+  EXPECT_NE(dam.crop_reason.find("check dam 1"), std::string::npos) << dam.crop_reason;
+  // A crop in the run-out region, and none within the margin of the domain's end.
+  // (Gauges and flow planes stand on the slope.)
+  EXPECT_NEAR(plan_model(scene(kFlume + "[[gauges]]\nname = \"g\"\ndistance = 4.98\n",
+                               {"run.measure_runout=false"})).domain_end, 4.98 + margin, 1e-12);
+  const ModelPlan near_end = plan_model(scene(kFlume + "[[gauges]]\nname = \"g\"\ndistance = 4.98\n",
+                                              {"run.measure_runout=false", "flume.runout_length=0.05"}));
+  EXPECT_FALSE(near_end.cropped);
+  EXPECT_DOUBLE_EQ(near_end.domain_end, 5.05);
+  EXPECT_NE(near_end.crop_reason.find("not cropped"), std::string::npos) << near_end.crop_reason;
+  // model = "full" keeps the whole flume.
+  const ModelPlan full = plan_model(scene(kFlume + kRows + planes, {"run.measure_runout=false", "run.model=full"}));
+  EXPECT_FALSE(full.cropped);
+  EXPECT_EQ(full.kind, ModelKind::full);
+  EXPECT_DOUBLE_EQ(full.domain_end, 6.0);
+}
+
+// The cropped flume ends in an open plane at the crop, its floor reaching the virtual-particle
+// depth past it (so that a particle just before the crop sees a whole floor), and nothing of
+// the flume beyond.
+TEST(FlumeGeometry, CroppedFlumeEndsInAnOpenPlaneWithItsFloorReachingPastIt) {
+  const double e = 4 * 0.01;  // boundary_layers() x dx at h = 1.75 dx
+  for (const double at : {1.5, 4.98}) {  // a crop on the slope, and one in the run-out region
+    const Scene s = scene(kFlume + fmt::format("[[gauges]]\nname = \"g\"\ndistance = {}\n", at),
+                          {"run.measure_runout=false"});
+    FlumeLayout<2> f;
+    const Domain<2> d = build_flume<2>(s, f);
+    ASSERT_TRUE(f.plan.cropped);
+    const double end = f.plan.domain_end;
+    const auto& P = d.particles;
+    double reach = -1e9;
+    for (std::size_t w = P.n_material; w < P.n_owned(); ++w) reach = std::max(reach, f.distance(P.x[w]));
+    EXPECT_GT(reach, end + e - 0.01) << at;  // the floor runs on past the crop ...
+    EXPECT_LT(reach, end + e + 0.01) << at;  // ... by its depth, and no further
+    int open = 0;
+    for (const auto& pl : d.planes) {
+      if (pl.kind != PlaneKind::open) continue;
+      ++open;
+      // The plane stands across the flume at the crop: a point on the floor at the crop's
+      // distance lies on it; one a spacing before it is inside the domain.
+      const double th = 26.0 * std::numbers::pi / 180.0;
+      auto on_floor = [&](double x) {
+        return x <= 5.0 ? Vec<2>(x, 0.02) : Vec<2>(5.0 + (x - 5.0) * std::cos(th), (x - 5.0) * std::sin(th)) +
+                                               0.02 * Vec<2>(-std::sin(th), std::cos(th));
+      };
+      EXPECT_NEAR(pl.distance(on_floor(end)), 0.0, 1e-12) << at;
+      EXPECT_GT(pl.distance(on_floor(end - 0.01)), 0.0) << at;
+    }
+    EXPECT_EQ(open, 1) << at;
+  }
 }
 
 TEST(FlumeGeometry, DistanceFollowsTheSlopeThenTheRunOutFloor) {
