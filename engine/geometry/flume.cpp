@@ -87,6 +87,14 @@ ModelPlan plan_width(const Scene& s) {
     plan.reason = "run.dimension = 2: plane strain, forced";
     return plan;
   }
+  // Each free-slip wall is a mirror, and a mirror image is not mirrored again in the other
+  // wall: the flume must be as wide as the neighbour lists reach, or a particle misses the
+  // neighbours that images of images would be (the strip below keeps its own, wider, bound).
+  const double reach = (2.0 + SolverParameters{}.skin) * s.resolution.h_factor * dx;
+  if (f.walls == WallKind::free_slip && W < reach && (s.run.model == ModelChoice::full || s.baffles.size()))
+    throw InputError(fmt::format("{}: flume.width = {}: expected at least {:.4g} (m) at dx = {}: with "
+                                 "free-slip walls a 3D flume must be as wide as the neighbour lists "
+                                 "reach (2.15 h; images of images are not made)", s.name, W, reach, dx));
   if (s.run.model == ModelChoice::full) {
     plan.reason = "model = \"full\": the full width, forced";
     return plan;

@@ -94,6 +94,24 @@ TEST(FlumeModel, StaggeredRowsRunInTheNarrowestMirrorStrip) {
   EXPECT_EQ(coarse.strips, 3);
 }
 
+// A free-slip wall is a mirror, and images are not mirrored again in the other wall: a 3D
+// flume narrower than the lists reach (2.15 h = 37.6 mm at dx = 10 mm) would miss neighbours.
+TEST(FlumeModel, A3DFlumeWithFreeSlipWallsIsAtLeastAsWideAsTheListsReach) {
+  const std::vector<std::string> narrow = {"run.model=full", "flume.width=0.03", "container.volume=0.005"};
+  try {
+    plan_model(scene(kFlume, narrow));
+    ADD_FAILURE() << "no error for a 0.03 m flume at dx = 0.01";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("flume.width = 0.03: expected at least 0.03762"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(plan_model(scene(kFlume, {"run.model=full", "flume.width=0.04", "container.volume=0.005"})).kind,
+            ModelKind::full);
+  // No-slip walls are virtual particles, and plane strain has no walls across.
+  EXPECT_NO_THROW(plan_model(scene(kFlume, {"run.model=full", "flume.width=0.03", "container.volume=0.005",
+                                            "flume.walls=no-slip"})));
+  EXPECT_EQ(plan_model(scene(kFlume, {"flume.width=0.03", "container.volume=0.005"})).kind, ModelKind::plane_strain);
+}
+
 TEST(FlumeModel, AnAsymmetricLayoutRunsFullWidth) {
   const std::string rows = R"(
 [[baffles]]
