@@ -149,7 +149,11 @@ ModelPlan plan_model(const Scene& s) {
   ModelPlan plan = plan_width(s);
   const FlumeConfig& f = s.flume;
   plan.domain_end = f.length + f.runout_length;
-  if (s.run.measure_runout) return plan;
+  if (s.run.measure_runout) {
+    plan.crop_reason = fmt::format("the whole flume, to the end of the run-out region at {:.4g} m "
+                                   "(run.measure_runout = true)", plan.domain_end);
+    return plan;
+  }
   if (s.run.model == ModelChoice::full) {
     plan.crop_reason = "not cropped: model = \"full\" keeps the whole flume";
     return plan;

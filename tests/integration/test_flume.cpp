@@ -221,3 +221,95 @@ TEST(Cropping, ACroppedFlumeMeasuresWhatTheWholeFlumeDoes) {
               cut.number("model.domain_end_m"), cut.number("boundary_particles"),
               whole.number("boundary_particles"), cut.number("wall_time_s"), whole.number("wall_time_s"));
 }
+
+namespace {
+// |a/b - 1|, printed with its name, for the reduction tables below.
+double rel(const char* what, double reduced, double full) {
+  const double d = reduced / full - 1.0;
+  std::printf("  %-34s reduced %-11.5g full %-11.5g %+6.1f%%\n", what, reduced, full, 100.0 * d);
+  return std::abs(d);
+}
+// The time integral of a structure series (N s), over the samples of the run.
+double impulse(const RunResult& r, const std::string& path) {
+  const auto& f = r.series.named.at(path);
+  const auto& t = r.series.time;
+  double sum = 0.0;
+  for (std::size_t k = 1; k < f.size(); ++k) sum += f[k] * (t[k] - t[k - 1]);
+  return sum;
+}
+}  // namespace
+
+// Model reduction, measured (README, "Speed against error"): flume.toml in plane strain against
+// the 3D flume at the same dx = 20 mm, to t = 1 s. The 3D run is 4 particles wide (0.08 m, the
+// release scaled with it): with free-slip walls and no structures the flow is uniform across
+// the width, and between mirror walls a lattice 4 wide is the same discrete problem as one 10
+// wide (0.2 m); the lists reach 3.76 dx, within the width (2 wide they do not: images of
+// images are not made, and that run put the front 5.9% behind). Measured, plane strain
+// against 3D: the front at 1 s -3.4%, the gauge depth +2.4%, the front velocity there -1.5%,
+// the volume past 1.0 m -3.1%, E_K peak -2.1%, E_D -0.6%.
+TEST(ModelReduction, PlaneStrainAgainstThreeDForTheFlume) {
+  const std::vector<std::string> set = {"resolution.dx=0.02", "run.end_time=1.0"};
+  std::vector<std::string> full_set = set;
+  for (const char* s : {"run.model=full", "flume.width=0.08", "container.volume=0.0238"}) full_set.push_back(s);
+  const RunResult plane = run_shipped("flume", set);
+  const RunResult full = run_shipped("flume", full_set);
+  ASSERT_EQ(plane.exit_code, 0) << plane.message;
+  ASSERT_EQ(full.exit_code, 0) << full.message;
+  ASSERT_EQ(summary_value<std::string>(plane, "model.kind"), "2d");
+  ASSERT_EQ(summary_value<std::string>(full, "model.kind"), "full");
+  std::printf("plane strain against 3D, dx = 20 mm, t = 1 s:\n");
+  // Extensive results are for the flume each run models: the 3D one is 0.08 of 0.2 m wide.
+  const double w = 0.2 / 0.08;
+  EXPECT_LT(rel("gauge depth", plane.number("gauge.g1.max_depth_m"), full.number("gauge.g1.max_depth_m")), 0.05);
+  EXPECT_LT(rel("front velocity at the gauge", plane.number("gauge.g1.front_velocity_mps"),
+                full.number("gauge.g1.front_velocity_mps")), 0.05);
+  EXPECT_LT(rel("volume past 1.0 m", plane.number("flow_plane.p1.volume_m3"),
+                w * full.number("flow_plane.p1.volume_m3")), 0.05);
+  EXPECT_LT(rel("E_K peak", plane.number("energy.kinetic_peak_j"), w * full.number("energy.kinetic_peak_j")), 0.05);
+  EXPECT_LT(rel("E_D", plane.number("energy.dissipated_final_j"), w * full.number("energy.dissipated_final_j")), 0.05);
+  EXPECT_LT(rel("front at 1 s", plane.number("front_position_m"), full.number("front_position_m")), 0.05);
+  std::printf("  wall time: %.1f s against %.1f s (%.0f and %.0f particles)\n", plane.number("wall_time_s"),
+              full.number("wall_time_s"), plane.number("particles"), full.number("particles"));
+}
+
+// The same for the mirror strip (issue: "strip vs full width for flume-baffles.toml"): the
+// quick scene's staggered rows (flume-baffles.toml's layout on the scaled-down flume) in the
+// W/3 strip against the full width, to t = 0.6 s, at dx = W/21 = 9.52 mm so that the strip's
+// edges are symmetry planes of the full width's lattice (7 spacings). Measured: the front
+// -0.6%, the gauge depth -2.2%, E_K peak +0.1%, E_D 0.0%, the volume past row 1 +0.3%; row 1
+// +6.9% (lattice) and -0.6% (exchange) in the peak, +4.1% and +7.5% in the impulse. Row 2's
+// peaks are spikes one sample long of a few particles, at 2 particles per baffle width:
+// +17% and +4%, printed, not held to a bound; its impulse +1.1% and -0.8%.
+TEST(ModelReduction, MirrorStripAgainstTheFullWidthForTheBaffles) {
+  const std::vector<std::string> set = {"resolution.dx=0.009523809523809525", "run.end_time=0.6",
+                                        "run.stop_at_rest=false"};
+  std::vector<std::string> full_set = set;
+  full_set.push_back("run.model=full");
+  const RunResult strip = run_shipped("flume-baffles-quick", set);
+  const RunResult full = run_shipped("flume-baffles-quick", full_set);
+  ASSERT_EQ(strip.exit_code, 0) << strip.message;
+  ASSERT_EQ(full.exit_code, 0) << full.message;
+  ASSERT_EQ(summary_value<std::string>(strip, "model.kind"), "strip");
+  ASSERT_NEAR(strip.number("model.width_fraction"), 1.0 / 3, 1e-12);
+  std::printf("W/3 strip against the full width, dx = 9.52 mm, t = 0.6 s:\n");
+  EXPECT_LT(rel("front", strip.number("front_position_m"), full.number("front_position_m")), 0.05);
+  EXPECT_LT(rel("gauge depth", strip.number("gauge.g1.max_depth_m"), full.number("gauge.g1.max_depth_m")), 0.05);
+  EXPECT_LT(rel("E_K peak", strip.number("energy.kinetic_peak_j"), full.number("energy.kinetic_peak_j")), 0.05);
+  EXPECT_LT(rel("E_D", strip.number("energy.dissipated_final_j"), full.number("energy.dissipated_final_j")), 0.05);
+  EXPECT_LT(rel("volume past row 1", strip.number("flow_plane.p1.volume_m3"), full.number("flow_plane.p1.volume_m3")),
+            0.05);
+  EXPECT_LT(rel("row 1 peak force, exchange", strip.number("structure.row1.peak_force_boundary_n"),
+                full.number("structure.row1.peak_force_boundary_n")), 0.05);
+  EXPECT_LT(rel("row 1 peak force, lattice", strip.number("structure.row1.peak_force_n"),
+                full.number("structure.row1.peak_force_n")), 0.10);
+  for (const char* row : {"row1", "row2"})
+    for (const char* kind : {"force", "force_boundary"}) {
+      const std::string path = fmt::format("structures/{}/{}", row, kind);
+      EXPECT_LT(rel((std::string(row) + " impulse, " + kind).c_str(), impulse(strip, path), impulse(full, path)), 0.10);
+    }
+  rel("row 2 peak force, lattice", strip.number("structure.row2.peak_force_n"), full.number("structure.row2.peak_force_n"));
+  rel("row 2 peak force, exchange", strip.number("structure.row2.peak_force_boundary_n"),
+      full.number("structure.row2.peak_force_boundary_n"));
+  std::printf("  wall time: %.1f s against %.1f s (%.0f and %.0f particles)\n", strip.number("wall_time_s"),
+              full.number("wall_time_s"), strip.number("particles"), full.number("particles"));
+}

@@ -132,7 +132,7 @@ TEST(FlumeModel, CropsEightHPastTheLastMeasurementWhenTheRunOutIsNotMeasured) {
   const ModelPlan whole = plan_model(scene(kFlume + kRows + planes));
   EXPECT_FALSE(whole.cropped);
   EXPECT_DOUBLE_EQ(whole.domain_end, 6.0);  // 5 m of slope and 1 m of run-out
-  EXPECT_TRUE(whole.crop_reason.empty());
+  EXPECT_NE(whole.crop_reason.find("the whole flume"), std::string::npos) << whole.crop_reason;
   const double margin = 8 * 1.75 * 0.01;
   const ModelPlan cut = plan_model(scene(kFlume + kRows + planes, {"run.measure_runout=false"}));
   EXPECT_TRUE(cut.cropped);
