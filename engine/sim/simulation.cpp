@@ -254,15 +254,7 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
     return v;
   };
   const std::vector<double> run0 = restart ? state("run", 10) : std::vector<double>(10, 0.0);
-  // The solver's state: 8 values (7 in checkpoints from before removed_energy, taken as 0).
-  auto solver_state = [&]() {
-    std::vector<double> v = restart->get("solver");
-    if (v.size() == 7) v.insert(v.begin() + 4, 0.0);
-    if (v.size() != 8)
-      throw std::runtime_error(fmt::format("checkpoint: state 'solver' has {} values, expected 8", v.size()));
-    return v;
-  };
-  const std::int64_t step0 = restart ? static_cast<std::int64_t>(solver_state()[0]) : -1;
+  const std::int64_t step0 = restart ? static_cast<std::int64_t>(state("solver", 8)[0]) : -1;
   const double end = s.run.end_time;
   const long n_steps = std::lround(std::ceil(end / solver.dt() - 1e-9));
   if (restart && n_steps <= step0)  // before anything in the run folder changes
@@ -292,7 +284,7 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
   };
 
   if (restart) {
-    const std::vector<double> v = solver_state();
+    const std::vector<double> v = state("solver", 8);
     solver.resume({static_cast<std::int64_t>(v[0]), v[1], static_cast<std::int64_t>(v[2]), v[3], v[4], v[5],
                    static_cast<std::int64_t>(v[6]), v[7] != 0.0});
     say(fmt::format("restarted from the checkpoint of step {} (t = {} s)", solver.steps(), solver.time()));
