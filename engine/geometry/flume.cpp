@@ -143,7 +143,9 @@ ModelPlan plan_width(const Scene& s) {
 
 }  // namespace
 
-double crop_margin(const Scene& s) { return 8.0 * s.resolution.h_factor * s.resolution.dx; }
+double crop_margin(const Scene& s) {
+  return std::max(s.run.crop_margin, 8.0 * s.resolution.h_factor * s.resolution.dx);
+}
 
 ModelPlan plan_model(const Scene& s) {
   ModelPlan plan = plan_width(s);
@@ -172,15 +174,15 @@ ModelPlan plan_model(const Scene& s) {
   for (const FlowPlaneConfig& p : s.flow_planes) consider(p.distance, "flow plane " + p.name);
   const double margin = crop_margin(s), end = last + margin;
   if (end >= plan.domain_end) {
-    plan.crop_reason = fmt::format("not cropped: {} at {:.4g} m is within {:.3g} m (8h) of the "
-                                   "domain's end", what, last, margin);
+    plan.crop_reason = fmt::format("not cropped: {} at {:.4g} m is within the margin {:.3g} m of "
+                                   "the domain's end", what, last, margin);
     return plan;
   }
   plan.cropped = true;
   plan.domain_end = end;
   plan.crop_reason = fmt::format("run.measure_runout = false: cropped at {:.4g} m from the gate, "
-                                 "8h ({:.3g} m) past the last thing measured ({} at {:.4g} m); no "
-                                 "run-out, and what passes the crop leaves the domain",
+                                 "{:.3g} m (run.crop_margin, at least 8h) past the last thing measured "
+                                 "({} at {:.4g} m); no run-out, and what passes the crop leaves the domain",
                                  end, margin, what, last);
   return plan;
 }

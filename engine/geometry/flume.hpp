@@ -35,10 +35,13 @@ struct ModelPlan {
   std::string crop_reason;      // one line, for `sph check` and the log (flume scenes)
 };
 
-// How far past the last thing a cropped flume measures its domain reaches: 8h, four kernel
-// supports. The open end is a new front where the flow accelerates; measured on the 2D flume
-// at dx = 20 mm (README, "Cropping"), a flow plane 4h before it passed 3.1% more volume than
-// without the crop, 8h before it 1.3%, 12h 0.4% (one particle is 0.44%).
+// How far past the last thing a cropped flume measures its domain reaches: run.crop_margin
+// (0.5 m by default), and never less than 8h, four kernel supports. The open end is a new
+// front: the material before it drains off faster than a continuing flow lets it, and the
+// slow tail of a flow feels that far upstream. Measured on the 2D flume at dx = 10 mm, to
+// 4.8 s (README, "Speed against error"): a flow plane 0.14 m (8h) before the crop passed
+// 3.8% more volume than without it, 0.3 m before it 2.4%, 0.5 m 1.3%; in the main flow
+// (to 2.5 s) 8h gave 0.2-1.8%.
 double crop_margin(const Scene& s);
 
 // Throws InputError when the scene asks for a model it cannot have.

@@ -198,6 +198,8 @@ const Field<R> run_fields[] = {
     {.key = "model", .member = &R::model, .note = "auto | full", .choices = model_choices},
     {.key = "measure_runout", .member = &R::measure_runout,
      .note = "false: model = auto crops a flume past its last structure or probe (no run-out)"},
+    {.key = "crop_margin", .member = &R::crop_margin, .unit = "m",
+     .note = "how far past it the cropped domain reaches (at least 8h)", .range = non_negative},
     {.key = "end_time", .member = &R::end_time, .unit = "s", .note = "simulated time",
      .range = positive},
     {.key = "output_interval", .member = &R::output_interval, .unit = "s",

@@ -25,6 +25,7 @@ struct RunConfig {
   int dimension = 2;              // 2 (plane strain, x-z) or 3
   ModelChoice model = ModelChoice::automatic;
   bool measure_runout = true;     // false: model = auto crops a flume past its last structure or probe
+  double crop_margin = 0.5;       // m past the last structure or probe (at least 8h)
   double end_time = 1.0;          // s
   double output_interval = 0.01;  // s, series.h5 sampling
   double snapshot_interval = 0.1; // s, particles.h5 snapshots; 0 = none but the last

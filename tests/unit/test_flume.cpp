@@ -124,16 +124,17 @@ centres = [0.05, 0.12]
   EXPECT_EQ(plan_model(scene(kFlume + rows, {"resolution.dx=0.005"})).kind, ModelKind::full);
 }
 
-// Cropping (README, "Cropping"): only a scene that does not measure its run-out is cut, 8h
-// past the last structure, gauge or flow plane, and only by model = "auto".
-TEST(FlumeModel, CropsEightHPastTheLastMeasurementWhenTheRunOutIsNotMeasured) {
+// Cropping (README, "Cropping"): only a scene that does not measure its run-out is cut,
+// run.crop_margin (0.5 m, at least 8h) past the last structure, gauge or flow plane, and only
+// by model = "auto".
+TEST(FlumeModel, CropsPastTheLastMeasurementWhenTheRunOutIsNotMeasured) {
   const std::string planes = "[[flow_planes]]\nname = \"p1\"\ndistance = 1.5\n"
                              "[[gauges]]\nname = \"g\"\ndistance = 0.77\n";
   const ModelPlan whole = plan_model(scene(kFlume + kRows + planes));
   EXPECT_FALSE(whole.cropped);
   EXPECT_DOUBLE_EQ(whole.domain_end, 6.0);  // 5 m of slope and 1 m of run-out
   EXPECT_NE(whole.crop_reason.find("the whole flume"), std::string::npos) << whole.crop_reason;
-  const double margin = 8 * 1.75 * 0.01;
+  const double margin = 0.5;
   const ModelPlan cut = plan_model(scene(kFlume + kRows + planes, {"run.measure_runout=false"}));
   EXPECT_TRUE(cut.cropped);
   EXPECT_NEAR(cut.domain_end, 1.5 + margin, 1e-12);
@@ -153,6 +154,11 @@ TEST(FlumeModel, CropsEightHPastTheLastMeasurementWhenTheRunOutIsNotMeasured) {
   EXPECT_FALSE(near_end.cropped);
   EXPECT_DOUBLE_EQ(near_end.domain_end, 5.05);
   EXPECT_NE(near_end.crop_reason.find("not cropped"), std::string::npos) << near_end.crop_reason;
+  // The margin as set, but never under 8h (0.14 m at dx = 10 mm).
+  EXPECT_NEAR(plan_model(scene(kFlume + kRows + planes, {"run.measure_runout=false", "run.crop_margin=0.3"})).domain_end,
+              1.8, 1e-12);
+  EXPECT_NEAR(plan_model(scene(kFlume + kRows + planes, {"run.measure_runout=false", "run.crop_margin=0"})).domain_end,
+              1.5 + 8 * 1.75 * 0.01, 1e-12);
   // model = "full" keeps the whole flume.
   const ModelPlan full = plan_model(scene(kFlume + kRows + planes, {"run.measure_runout=false", "run.model=full"}));
   EXPECT_FALSE(full.cropped);
