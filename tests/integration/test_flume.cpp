@@ -171,18 +171,28 @@ T summary_value(const RunResult& r, const std::string& key) {
   throw std::out_of_range("summary has no key " + key);
 }
 
+// A shipped scene run as `set` says, and again with `extra` on top: the model and the reduced
+// one (or the reverse), each of which must finish.
+struct RunPair {
+  RunResult first, second;
+};
+RunPair run_pair(const std::string& name, const std::vector<std::string>& set,
+                 const std::vector<std::string>& extra) {
+  std::vector<std::string> both = set;
+  both.insert(both.end(), extra.begin(), extra.end());
+  RunPair r{run_shipped(name, set), run_shipped(name, both)};
+  EXPECT_EQ(r.first.exit_code, 0) << r.first.message;
+  EXPECT_EQ(r.second.exit_code, 0) << r.second.message;
+  return r;
+}
+
 // Cropping (README, "Cropping"): flume.toml in plane strain at dx = 20 mm to t = 2 s, with its
 // run-out measured (the whole 7 m) and without (run.measure_runout = false: cut 0.5 m past the
 // last flow plane, at 2.0 m). Upstream of the crop the two measure the same flow; past it the
 // cropped run removes what arrives, counts its mass and energy, and reports no front.
 TEST(Cropping, ACroppedFlumeMeasuresWhatTheWholeFlumeDoes) {
-  const std::vector<std::string> set = {"resolution.dx=0.02", "run.end_time=2.0"};
-  std::vector<std::string> cut_set = set;
-  cut_set.push_back("run.measure_runout=false");
-  const RunResult whole = run_shipped("flume", set);
-  const RunResult cut = run_shipped("flume", cut_set);
-  ASSERT_EQ(whole.exit_code, 0) << whole.message;
-  ASSERT_EQ(cut.exit_code, 0) << cut.message;
+  const auto [whole, cut] = run_pair("flume", {"resolution.dx=0.02", "run.end_time=2.0"}, {"run.measure_runout=false"});
+  ASSERT_FALSE(HasFailure());
   EXPECT_EQ(summary_value<std::string>(whole, "model.kind"), "2d");
   EXPECT_FALSE(summary_value<bool>(whole, "model.cropped"));
   EXPECT_TRUE(summary_value<bool>(cut, "model.cropped"));
@@ -249,13 +259,9 @@ double impulse(const RunResult& r, const std::string& path) {
 // against 3D: the front at 1 s -3.4%, the gauge depth +2.4%, the front velocity there -1.5%,
 // the volume past 1.0 m -3.1%, E_K peak -2.1%, E_D -0.6%.
 TEST(ModelReduction, PlaneStrainAgainstThreeDForTheFlume) {
-  const std::vector<std::string> set = {"resolution.dx=0.02", "run.end_time=1.0"};
-  std::vector<std::string> full_set = set;
-  for (const char* s : {"run.model=full", "flume.width=0.08", "container.volume=0.0238"}) full_set.push_back(s);
-  const RunResult plane = run_shipped("flume", set);
-  const RunResult full = run_shipped("flume", full_set);
-  ASSERT_EQ(plane.exit_code, 0) << plane.message;
-  ASSERT_EQ(full.exit_code, 0) << full.message;
+  const auto [plane, full] = run_pair("flume", {"resolution.dx=0.02", "run.end_time=1.0"},
+                                      {"run.model=full", "flume.width=0.08", "container.volume=0.0238"});
+  ASSERT_FALSE(HasFailure());
   ASSERT_EQ(summary_value<std::string>(plane, "model.kind"), "2d");
   ASSERT_EQ(summary_value<std::string>(full, "model.kind"), "full");
   std::printf("plane strain against 3D, dx = 20 mm, t = 1 s:\n");
@@ -282,14 +288,10 @@ TEST(ModelReduction, PlaneStrainAgainstThreeDForTheFlume) {
 // peaks are spikes one sample long of a few particles, at 2 particles per baffle width:
 // +17% and +4%, printed, not held to a bound; its impulse +1.1% and -0.8%.
 TEST(ModelReduction, MirrorStripAgainstTheFullWidthForTheBaffles) {
-  const std::vector<std::string> set = {"resolution.dx=0.009523809523809525", "run.end_time=0.6",
-                                        "run.stop_at_rest=false"};
-  std::vector<std::string> full_set = set;
-  full_set.push_back("run.model=full");
-  const RunResult strip = run_shipped("flume-baffles-quick", set);
-  const RunResult full = run_shipped("flume-baffles-quick", full_set);
-  ASSERT_EQ(strip.exit_code, 0) << strip.message;
-  ASSERT_EQ(full.exit_code, 0) << full.message;
+  const auto [strip, full] = run_pair(
+      "flume-baffles-quick", {"resolution.dx=0.009523809523809525", "run.end_time=0.6", "run.stop_at_rest=false"},
+      {"run.model=full"});
+  ASSERT_FALSE(HasFailure());
   ASSERT_EQ(summary_value<std::string>(strip, "model.kind"), "strip");
   ASSERT_NEAR(strip.number("model.width_fraction"), 1.0 / 3, 1e-12);
   std::printf("W/3 strip against the full width, dx = 9.52 mm, t = 0.6 s:\n");
