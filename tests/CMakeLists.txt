@@ -237,6 +237,27 @@ add_test(NAME Mpi.RestartMatchesUninterrupted_np2
          COMMAND $<TARGET_FILE:compare_runs> ${SPH_MPI_RUNS}/checkpoint-np1 ${SPH_MPI_RUNS}/restart-np2 1e-12 1e-10)
 set_tests_properties(Mpi.RestartMatchesUninterrupted_np2 PROPERTIES LABELS mpi
                      FIXTURES_REQUIRED "checkpoint_np1;restart_np2")
+# The same with removals: the 2D open-walls block on 1 rank has removed 36 of its particles by
+# its last checkpoint (step 800 of 1 000) and 83 at the end; the restart on 2 ranks must count
+# them once, not once per rank (it did: 119), with their mass and energy.
+sph_mpi_command(launch 1)
+add_test(NAME MpiRun.CheckpointedOpenWalls_np1
+         COMMAND ${CMAKE_COMMAND} -E env OMP_NUM_THREADS=1 ${launch} $<TARGET_FILE:sph> run
+                 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/open-walls.toml --set run.checkpoint_interval=0.02
+                 --out ${SPH_MPI_RUNS}/checkpoint-open-np1 --quiet)
+set_tests_properties(MpiRun.CheckpointedOpenWalls_np1 PROPERTIES LABELS mpi FIXTURES_SETUP checkpoint_open_np1
+                     TIMEOUT 120)
+sph_mpi_command(launch 2)
+add_test(NAME MpiRun.RestartOpenWalls_np2
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/mpi/restart_test.sh restart ${SPH_MPI_RUNS}/checkpoint-open-np1
+                 ${SPH_MPI_RUNS}/restart-open-np2 800 $<TARGET_FILE:sph> ${launch})
+set_tests_properties(MpiRun.RestartOpenWalls_np2 PROPERTIES LABELS mpi FIXTURES_REQUIRED checkpoint_open_np1
+                     FIXTURES_SETUP restart_open_np2 TIMEOUT 180 PROCESSORS 2)
+add_test(NAME Mpi.RestartWithRemovalsMatchesUninterrupted_np2
+         COMMAND $<TARGET_FILE:compare_runs> ${SPH_MPI_RUNS}/checkpoint-open-np1 ${SPH_MPI_RUNS}/restart-open-np2
+                 1e-12 1e-10)
+set_tests_properties(Mpi.RestartWithRemovalsMatchesUninterrupted_np2 PROPERTIES LABELS mpi
+                     FIXTURES_REQUIRED "checkpoint_open_np1;restart_open_np2")
 # SIGTERM to one rank of a 2-rank run: both stop with a checkpoint (exit 4); the serial restart
 # finishes the run, which must match the uninterrupted serial one as above.
 add_test(NAME MpiRun.SigtermLeavesUsableCheckpoint_np2

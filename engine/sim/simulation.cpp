@@ -284,9 +284,11 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
   };
 
   if (restart) {
+    // The checkpoint holds the removals of all ranks together: rank 0 carries them on.
     const std::vector<double> v = state("solver", 8);
-    solver.resume({static_cast<std::int64_t>(v[0]), v[1], static_cast<std::int64_t>(v[2]), v[3], v[4], v[5],
-                   static_cast<std::int64_t>(v[6]), v[7] != 0.0});
+    const double own = root ? 1.0 : 0.0;
+    solver.resume({static_cast<std::int64_t>(v[0]), v[1], static_cast<std::int64_t>(own * v[2]), own * v[3],
+                   own * v[4], v[5], static_cast<std::int64_t>(v[6]), v[7] != 0.0});
     say(fmt::format("restarted from the checkpoint of step {} (t = {} s)", solver.steps(), solver.time()));
   } else {
     solver.evaluate();
@@ -514,9 +516,21 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
   double next_out = s.run.output_interval, next_snap = 0.0, next_ckpt = 0.0;
   const double wall_before = run0[8];
   const int restarts = static_cast<int>(run0[9]) + (restart ? 1 : 0);
-  auto probe_state = [&]() {
+  // Each rank counts what it removed (and how deep anything got into a wall); a checkpoint
+  // holds the totals over the ranks, so that a restart on any number of ranks goes on from
+  // them (collective).
+  auto removed_total = [&](SolverState st) {
+    double tally[3] = {static_cast<double>(st.removed), st.removed_mass, st.removed_energy};
+    comm.sum(tally);
+    st.removed = static_cast<std::int64_t>(tally[0]);
+    st.removed_mass = tally[1];
+    st.removed_energy = tally[2];
+    st.max_penetration = comm.max(st.max_penetration);
+    return st;
+  };
+  // `st` is solver.state() with the tallies of every rank (removed_total()).
+  auto probe_state = [&](const SolverState& st) {
     std::map<std::string, std::vector<double>> m;
-    const SolverState st = solver.state();
     m["solver"] = {double(st.step), st.v_max, double(st.removed), st.removed_mass, st.removed_energy,
                    st.max_penetration, double(st.last_sort), st.rebuild ? 1.0 : 0.0};
     const double wall = std::chrono::duration<double>(Clock::now() - wall_start).count();
@@ -588,6 +602,7 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
   auto checkpoint = [&]() {
     if (!write || last_checkpoint == solver.steps()) return;
     io::Checkpoint c = checkpoint_rows<D>(solver);
+    const SolverState st = removed_total(solver.state());
     const auto [offset, total] = parallel::rows_of_rank(comm, c.id.size());
     const std::string tmp = checkpoint_path + ".tmp";
     io::write_checkpoint_rows(tmp, c, offset, total, comm.size() > 1 ? comm.native_handle() : nullptr);
@@ -595,7 +610,7 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
     if (root) {
       c.scene = to_toml(s);
       c.scene_name = s.name;
-      c.state = probe_state();
+      c.state = probe_state(st);
       c.series = series_out->data();
       io::write_checkpoint_state(tmp, c);
       io::replace_file(tmp, checkpoint_path);
