@@ -32,7 +32,7 @@ struct ModelPlan {
   // that removes what passes it. Uncropped, that is the end of the run-out region.
   double domain_end = 0.0;
   bool cropped = false;
-  std::string crop_reason;      // one line, for `sph check` and the log (flume scenes)
+  std::string crop_reason;      // one line, for `sph check` and the log: the domain and why
 };
 
 // How far past the last thing a cropped flume measures its domain reaches: run.crop_margin

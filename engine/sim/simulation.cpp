@@ -278,7 +278,7 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
                   "{} ranks x {} threads", s.name, D, n_material0, n_wall, params.h, solver.dt(),
                   comm.size(), threads));
   if (flume) say(fmt::format("model {}: {}", flume->plan.name(), flume->plan.reason));
-  if (flume && !flume->plan.crop_reason.empty()) say("domain: " + flume->plan.crop_reason);
+  if (flume) say("domain: " + flume->plan.crop_reason);
   auto say_decomposition = [&]() {
     for (const auto& line : decomposition.take_log()) say(line);
   };
@@ -716,7 +716,8 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
     put("end_reason", end_reason);
     put("mass_initial_kg", mass0);
     put("mass_final_kg", scale * global_mass());
-    put("particles_removed", comm.sum(solver.removed()));
+    const std::int64_t removed = comm.sum(solver.removed());
+    put("particles_removed", removed);
     put("mass_removed_kg", scale * comm.sum(solver.removed_mass()));
     put("max_wall_penetration_m", comm.max(solver.max_penetration()));
     // A flume: the front's distance past the toe (0 when it stops on the slope). A tank: how
@@ -724,7 +725,7 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
     // has no front to report, and the summary leaves both keys out (README, "Cropping").
     const double front_end = S.front_position.back();
     const bool past_crop = flume && flume->plan.cropped &&
-                           (comm.sum(solver.removed()) > 0 ||
+                           (removed > 0 ||
                             front_end > flume->plan.domain_end - 0.5 * crop_margin(s));
     if (!past_crop) {
       put("front_position_m", front_end);
@@ -839,7 +840,7 @@ std::string check_dim(const Scene& s) {
     const ModelPlan& m = built.flume->plan;
     out += fmt::format("model            {} ({}D, width fraction {:.4g}): {}\n", m.name(), D,
                        m.width_fraction, m.reason);
-    if (!m.crop_reason.empty()) out += fmt::format("domain           {}\n", m.crop_reason);
+    out += fmt::format("domain           {}\n", m.crop_reason);
     out += fmt::format("structures       {} simulated pieces for {} structures\n",
                        built.flume->pieces.size(), built.flume->structures.size());
   } else {

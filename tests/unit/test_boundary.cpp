@@ -172,6 +172,14 @@ TEST(BoundaryFaceContact, CriticallyDampedSpringThatNeverPulls) {
 // critically damped oscillator goes, v0 / (omega e) (1.26 mm, an eighth of dx), and leaves
 // slowly: energy only goes. The structure's load from it is minus m times the push
 // (solid_forces). Without the contact it runs in and the watchdog stops the run.
+// Steps `solver` until the watchdog fires or `steps` have run.
+template <class S>
+std::optional<Failure> first_failure(S& solver, int steps) {
+  std::optional<Failure> failure;
+  for (int s = 0; s < steps && !failure; ++s) failure = solver.step();
+  return failure;
+}
+
 TEST(BoundaryFaceContact, StopsAFastParticleAtAThinBaffleAndCountsTheLoad) {
   Particles<3> P;
   P.resize_all(1);
@@ -227,8 +235,7 @@ TEST(BoundaryFaceContact, StopsAFastParticleAtAThinBaffleAndCountsTheLoad) {
   par.structure_contact = false;
   Solver<3, Newtonian> off(P, par, Newtonian{0.0}, Vec<3>::Zero());
   off.add_solid(baffle);
-  std::optional<Failure> failure;
-  for (int s = 0; s < 400 && !failure; ++s) failure = off.step();
+  const std::optional<Failure> failure = first_failure(off, 400);
   ASSERT_TRUE(failure.has_value());
   EXPECT_NE(failure->cause.find("entered structure 0"), std::string::npos) << failure->cause;
   EXPECT_NE(failure->cause.find("face -x"), std::string::npos) << failure->cause;
@@ -348,8 +355,7 @@ TEST(BoundarySymmetryPlane, ReflectsWhatCrossesItAndNothingElse) {
   plane.kind = PlaneKind::wall;
   Solver<3, Newtonian> wall(P, par, Newtonian{0.0}, Vec<3>::Zero());
   wall.add_plane(plane);
-  std::optional<Failure> failure;
-  for (int s = 0; s < 100 && !failure; ++s) failure = wall.step();
+  const std::optional<Failure> failure = first_failure(wall, 100);
   ASSERT_TRUE(failure.has_value());
   EXPECT_NE(failure->cause.find("passed through a wall"), std::string::npos) << failure->cause;
 }
