@@ -23,12 +23,18 @@ struct Isometry {
 
 // An image generator: material particles with (x - point).normal < reach get an image
 // under `map`. Generators of the same group never combine (e.g. the two periodic ends).
+// A mirror that is one face of a kinked floor images only the material on its side of the
+// kink: `side` (a unit normal through `side_point`; zero for none) bounds the sources. A
+// mirror with friction (a Coulomb floor) gives its images the stress of CoulombTraction.
 template <int D>
 struct ImageGenerator {
   Vec<D> point;
   Vec<D> normal;  // unit, pointing into the material
   Isometry<D> map;
   int group = 0;
+  Vec<D> side_point = Vec<D>::Zero();
+  Vec<D> side = Vec<D>::Zero();
+  double friction = 0.0;  // Coulomb coefficient mu of a friction floor (0: free slip)
 
   static ImageGenerator mirror(const Vec<D>& point, const Vec<D>& normal, int group) {
     ImageGenerator g{point, normal, {}, group};
@@ -43,7 +49,16 @@ struct ImageGenerator {
     g.map.offset = shift;
     return g;
   }
-  bool near(const Vec<D>& x, double reach) const { return (x - point).dot(normal) < reach; }
+  // Sources on the bounded side only: (x - side_point).side >= 0.
+  ImageGenerator bounded(const Vec<D>& through, const Vec<D>& unit_normal) const {
+    ImageGenerator g = *this;
+    g.side_point = through;
+    g.side = unit_normal;
+    return g;
+  }
+  bool near(const Vec<D>& x, double reach) const {
+    return (x - point).dot(normal) < reach && (x - side_point).dot(side) >= 0.0;
+  }
 };
 
 // wall: material stays on its side (the watchdog fires half a spacing past it); open: what
@@ -58,8 +73,8 @@ struct DomainPlane {
   Vec<D> point;
   Vec<D> normal;  // unit, into the material
   PlaneKind kind = PlaneKind::wall;
-  bool repulsive = false;   // Eq. 21 acts on this plane (free-slip walls)
-  double friction = 0.0;    // Coulomb coefficient mu of a friction floor (0: none)
+  bool repulsive = false;   // Eq. 21 acts on this plane (free-slip and Coulomb floors)
+  double friction = 0.0;    // Coulomb coefficient mu of a friction floor, on Eq. 21 (0: none)
   double distance(const Vec<D>& x) const { return (x - point).dot(normal); }
 };
 
@@ -127,23 +142,52 @@ struct FaceContact {
   }
 };
 
-// Coulomb friction of a sliding floor on the first particle layer: the tangential
-// acceleration is limited by mu sigma_n A / m and never reverses the tangential velocity
-// within one step (static friction holds a particle whose predicted slip it can cancel).
+// Coulomb friction of a floor that the material slides on (our addition; the paper's floors
+// are no-slip), imposed as a traction through the stress of the floor's mirror images.
+//
+// In the symmetric momentum equation (Eq. 8), material over a plane with normal n and images
+// under it, the force per unit area between the two sides is that of the mean of the two
+// stresses, -(sigma_in + sigma_out) n / 2: a plain mirror (sigma_out = R sigma R^T) cancels
+// the shear and keeps the pressure. The floor's friction is a tangential traction f on the
+// material, and the image that carries it has the shear -sigma_in,tn - 2 f:
+//   sigma_out = R (sigma + 2 S) R^T,  S = f (x) n + n (x) f  (R S R^T = -S),
+//   f = -min(mu sigma_n, rho dx |v_t| / dt) v_t / |v_t|,
+// with sigma_n = max(0, -n.sigma.n) the source's compressive normal stress and v_t its
+// velocity along the floor. The images push the material off the floor with the same pairs'
+// normal stresses, so on a sliding layer the floor's friction is mu times its normal force
+// exactly. (Extrapolating sigma_n to the floor, + rho g_n d, counted the weight between the
+// sources and the floor once more than the normal force does: 6% more friction, and 28% less
+// acceleration on the 26 deg incline.)
+// The second bound is static friction: the traction that stops a layer dx thick within one
+// step; below mu sigma_n the floor holds, as a stiff damper, instead of reversing the slip.
+// The traction acts across the kernel's depth, as a no-slip floor's shear does through its
+// virtual particles; applied as a force on the first layer alone, that layer stuck and the
+// material above slid over it on its internal friction (README, "Known limitations").
 template <int D>
-struct CoulombFloor {
+struct CoulombTraction {
   double mu;
-  double area;  // dx^(D-1), the floor area one particle of the first layer covers
+  double layer_per_step;  // dx / dt
 
-  Vec<D> acceleration(const Vec<D>& normal, const Mat<D>& sigma, double mass, const Vec<D>& v,
-                      const Vec<D>& a_other, double dt) const {
-    const double sigma_n = std::max(0.0, -normal.dot(sigma * normal));
-    const Vec<D> vt = v + dt * a_other;
-    const Vec<D> slip = vt - vt.dot(normal) * normal;
-    const double s = slip.norm();
+  Vec<D> traction(const Vec<D>& n, const Mat<D>& sigma, double rho, const Vec<D>& v) const {
+    const double sigma_n = std::max(0.0, -n.dot(sigma * n));
+    const Vec<D> vt = v - v.dot(n) * n;
+    const double s = vt.norm();
     if (s == 0.0) return Vec<D>::Zero();
-    const double a_max = mu * sigma_n * area / mass;
-    return -std::min(a_max, s / dt) * slip / s;
+    return -std::min(mu * sigma_n, rho * layer_per_step * s) / s * vt;
+  }
+  // A thin sheet rests on Eq. 21 more than on its pressure (a layer or two has p near 0):
+  // that contact force a_n (per unit mass) has its friction too, mu a_n against the slip
+  // predicted at the end of the step, v_t, and never reversing it within the step.
+  Vec<D> contact(double a_n, const Vec<D>& n, const Vec<D>& v, double dt) const {
+    const Vec<D> vt = v - v.dot(n) * n;
+    const double s = vt.norm();
+    if (s == 0.0) return Vec<D>::Zero();
+    return -std::min(mu * a_n, s / dt) / s * vt;
+  }
+  // The stress of the image under R of a source with stress sigma, for the traction f.
+  static Mat<D> image_stress(const Mat<D>& R, const Mat<D>& sigma, const Vec<D>& f, const Vec<D>& n) {
+    const Mat<D> S = f * n.transpose() + n * f.transpose();
+    return R * (sigma + 2.0 * S) * R.transpose();
   }
 };
 

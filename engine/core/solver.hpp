@@ -189,7 +189,7 @@ class Solver {
     extrapolate_wall_stress();    // virtual particles: the material's shear stress
     partition().exchange(P, HaloStage::walls);
     compute_rates();              // Eqs. 9-10 (second pass) and the Eq. 28 sum
-    apply_boundary_forces();      // Eq. 21, Coulomb floor
+    apply_boundary_forces();      // Eq. 21, structure contact
     update_full_step();           // Eqs. 24-26 (ERRATA)
     shift_particles();            // Eqs. 28-33
     ++step_;
@@ -307,6 +307,7 @@ class Solver {
     const std::size_t G = images_.size();
     composite_.assign(std::size_t(1) << G, Isometry<D>{});
     valid_subset_.assign(std::size_t(1) << G, true);
+    friction_of_.assign(std::size_t(1) << G, -1);
     for (unsigned s = 1; s < (1u << G); ++s) {
       Isometry<D> m;
       unsigned groups = 0;
@@ -316,6 +317,7 @@ class Solver {
           if (groups & bit) valid_subset_[s] = false;
           groups |= bit;
           m = m.then(images_[g].map);
+          if (images_[g].friction > 0.0) friction_of_[s] = static_cast<int>(g);
         }
       composite_[s] = m;
     }
@@ -335,7 +337,16 @@ class Solver {
         P.p[g] = P.p[s];
         P.mass[g] = P.mass[s];
       } else {
-        P.sigma[g] = R * P.sigma[s] * R.transpose();
+        const int fr = friction_of_[P.ghost_transform[k]];
+        if (fr < 0) {
+          P.sigma[g] = R * P.sigma[s] * R.transpose();
+        } else {  // an image under a Coulomb floor: its stress carries the floor's traction
+          const ImageGenerator<D>& floor = images_[fr];
+          const CoulombTraction<D> coulomb{floor.friction, par_.dx / par_.dt};
+          const Vec<D>& n = floor.normal;
+          const Vec<D> f = coulomb.traction(n, P.sigma[s], P.rho[s], P.v[s]);
+          P.sigma[g] = CoulombTraction<D>::image_stress(R, P.sigma[s], f, n);
+        }
         P.grad_rho[g] = R * P.grad_rho[s];
         P.p[g] = P.p[s];
       }
@@ -452,22 +463,16 @@ class Solver {
   void apply_boundary_forces() {
     if (planes_.empty() && solids_.empty()) return;
     const double dt = par_.dt;
-    const double area = std::pow(par_.dx, D - 1);
 #pragma omp parallel for schedule(static)
     for (std::size_t i = 0; i < P.n_material; ++i) {
       for (const auto& box : solids_) P.dv[i] += structure_push(box, P.x[i], P.v[i]);
       for (const auto& pl : planes_) {
         const double d = pl.distance(P.x[i]);
-        if (pl.repulsive && d < repulsion_.r0) P.dv[i] += repulsion_.magnitude(d) * pl.normal;
-        if (pl.friction > 0.0 && d < par_.dx) {
-          // The normal stress at the floor: the particle's, plus the weight of the material
-          // between it and the floor (rho g_n d).
-          const CoulombFloor<D> floor{pl.friction, area};
-          const double g_n = std::max(0.0, -gravity_.dot(pl.normal));
-          const Mat<D> sigma_floor =
-              P.sigma[i] - (P.rho[i] * g_n * std::max(d, 0.0)) * pl.normal * pl.normal.transpose();
-          P.dv[i] += floor.acceleration(pl.normal, sigma_floor, P.mass[i], P.v[i], P.dv[i], dt);
-        }
+        if (!(pl.repulsive && d < repulsion_.r0)) continue;
+        const double a_n = repulsion_.magnitude(d);
+        P.dv[i] += a_n * pl.normal;
+        if (pl.friction > 0.0)
+          P.dv[i] += CoulombTraction<D>{pl.friction, 0.0}.contact(a_n, pl.normal, P.v[i] + dt * P.dv[i], dt);
       }
     }
   }
@@ -599,6 +604,7 @@ class Solver {
   RepulsiveWall repulsion_;
   FaceContact<D> contact_;
   std::vector<ImageGenerator<D>> images_;
+  std::vector<int> friction_of_;  // per subset of generators: the one with friction, or -1
   std::vector<Isometry<D>> composite_;
   std::vector<bool> valid_subset_;
   std::vector<DomainPlane<D>> planes_;

@@ -208,6 +208,7 @@ Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout) {
   const double dy = D == 3 ? sw / ny : 1.0;
   const double ey = layers * dy;
   const bool free_walls = f.walls == WallKind::free_slip;
+  const bool coulomb = f.floor == WallKind::coulomb;
 
   Domain<D> d;
   d.params = solver_parameters(s);
@@ -260,17 +261,33 @@ Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout) {
     P.mass.push_back(mass);
   };
 
+  auto unit = [](double x, double y, double z) { return to_solver<D>({x, y, z}); };
+  const double bx = 1.0 + cs, bz = sn;  // normal to the kink's bisector, towards the run-out
+  const Vec<D> bisector = unit(bx, 0, bz) / std::hypot(bx, bz);
+  const Vec<D> slope_normal = unit(0, 0, 1), runout_normal = unit(-sn, 0, cs);
+  // A Coulomb floor is two mirrors with friction (CoulombTraction, as in a [tank]), each
+  // imaging the material on its side of the kink's bisector.
+  // Their images leave a wedge under the kink empty (between the bisector's two reflections,
+  // 180 - 2 x 77 = 52 deg at 26 deg), too narrow to matter: half a spacing above the kink it
+  // holds 0.2% of the kernel (FlumeGeometry.CoulombFloorIsTwoMirrors...).
+  std::vector<ImageGenerator<D>> floor_mirrors;
+  if (coulomb) {
+    floor_mirrors.push_back(ImageGenerator<D>::mirror(point(0, 0, 0), slope_normal, 2).bounded(toe, -bisector));
+    floor_mirrors.push_back(ImageGenerator<D>::mirror(toe, runout_normal, 2).bounded(toe, bisector));
+    for (ImageGenerator<D>& g : floor_mirrors) g.friction = std::tan(deg(f.floor_friction_angle));
+  }
+
   // Floor and (no-slip) side walls: two lattices, one aligned with the slope and one with the
   // run-out floor, split by the bisector of the kink so that they neither overlap nor leave a
-  // gap wider than a spacing below it.
+  // gap wider than a spacing below it. Under a Coulomb floor only the no-slip side walls
+  // reach below it.
   {
     const double side_height = std::max(f.wall_height, z_gate) + e;
     const long nz_wall = free_walls ? 0 : std::lround(std::ceil(side_height / dx));
-    const double bx = 1.0 + cs, bz = sn;  // bisector direction (unnormalised)
     const long j0 = D == 3 ? -layers : 0, j1 = D == 3 ? ny + layers : 1;
     auto keep = [&](double y, double n) {
-      if (n < 0.0) return true;
-      return D == 3 && !free_walls && (y < 0.0 || y > sw);
+      const bool side_wall = D == 3 && !free_walls && (y < 0.0 || y > sw);
+      return side_wall || (n < 0.0 && !coulomb);
     };
     const double mass = rho0 * dx * cell_y * dx;
     // Below the kink the two lattices meet at the bisector; a run-out point closer than
@@ -304,11 +321,14 @@ Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout) {
         }
   }
 
-  // Structures: each a box on its own lattice, fitted to its faces.
+  // Structures: each a box on its own lattice, fitted to its faces. On a Coulomb floor a
+  // structure reaches the virtual-particle depth below it: its own mirror image, since the
+  // floor's images are made of material only.
   auto fitted = [&](double length) {
     const long n = std::max(1L, std::lround(length / dx));
     return std::pair{n, length / n};
   };
+  auto below_floor = [&](double sz) { return coulomb ? -std::lround(std::ceil(e / sz - 1e-9)) : 0L; };
   const std::size_t walls_start = P.n_material;
   auto begin_piece = [&]() {
     StructurePiece<D> piece;
@@ -361,7 +381,7 @@ Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout) {
       StructurePiece<D> piece = begin_piece();
       const double mass = rho0 * sx * syl * sz;
       for (long i = 0; i < nxl; ++i)
-        for (long k = 0; k < nzl; ++k)
+        for (long k = below_floor(sz); k < nzl; ++k)
           for (long j = 0; j < nyl; ++j) {
             const double x = row.distance + (i + 0.5) * sx, z = (k + 0.5) * sz;
             const double y = y0 + (j + 0.5) * syl;
@@ -402,7 +422,7 @@ Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout) {
     // Across: the floor's lattice, under the mirrors too when the walls are free-slip.
     const long j0 = D == 3 && free_walls ? -layers : 0, j1 = D == 3 && free_walls ? ny + layers : ny;
     for (long i = 0; i < nxl; ++i)
-      for (long k = 0; k < nzl; ++k)
+      for (long k = below_floor(sz); k < nzl; ++k)
         for (long j = j0; j < j1; ++j)
           add_wall(point(dam.distance + (i + 0.5) * sx, (j + 0.5) * dy, (k + 0.5) * sz),
                    rho0 * sx * cell_y * sz);
@@ -449,19 +469,20 @@ Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout) {
   P.grad_rho.assign(P.x.size(), Vec<D>::Zero());
   for (std::size_t i = 0; i < P.n_material; ++i) P.sigma[i] = -P.p[i] * Mat<D>::Identity();
 
-  // Planes. The floors are virtual particles (no-slip); the back wall of the container is a
-  // free-slip mirror; the side walls are mirrors (free-slip) or virtual particles; the end of
-  // the run-out region, or the crop, is open.
+  // Planes. The floors are virtual particles (no-slip) or mirrors with Coulomb friction; the
+  // back wall of the container is a free-slip mirror; the side walls are mirrors (free-slip)
+  // or virtual particles; the end of the run-out region, or the crop, is open.
   // The floors also get Eq. 21 (our addition; it acts only within dx/4 of the plane, never on
   // a particle at its lattice height dx/2): a sheet one or two particles thin has pressures
   // near zero or below, and the clamped wall pressure alone let it sink into the floor
   // (measured: the 2D flume tail at t = 6.5 s, dx = 10 mm).
-  auto unit = [](double x, double y, double z) { return to_solver<D>({x, y, z}); };
-  for (const auto& [at, normal] : {std::pair{point(0, 0, 0), unit(0, 0, 1)}, std::pair{toe, unit(-sn, 0, cs)}}) {
+  for (const auto& [at, normal] : {std::pair{point(0, 0, 0), slope_normal}, std::pair{toe, runout_normal}}) {
     DomainPlane<D> floor{at, normal};
     floor.repulsive = true;
+    if (coulomb) floor.friction = floor_mirrors[0].friction;
     d.planes.push_back(floor);
   }
+  for (const ImageGenerator<D>& g : floor_mirrors) d.images.push_back(g);
   {
     DomainPlane<D> back{point(-Lc, 0, 0), unit(1, 0, 0)};
     back.repulsive = true;

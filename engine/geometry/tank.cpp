@@ -174,8 +174,9 @@ Domain<D> build_tank(const Scene& s) {
       pl.kind = PlaneKind::open;
     } else if (f.kind == WallKind::free_slip || f.kind == WallKind::coulomb) {
       pl.repulsive = true;
-      if (f.kind == WallKind::coulomb) pl.friction = std::tan(deg(t.floor_friction_angle));
-      d.images.push_back(ImageGenerator<D>::mirror(point, normal, f.axis));
+      ImageGenerator<D> mirror = ImageGenerator<D>::mirror(point, normal, f.axis);
+      if (f.kind == WallKind::coulomb) pl.friction = mirror.friction = std::tan(deg(t.floor_friction_angle));
+      d.images.push_back(mirror);
     }
     d.planes.push_back(pl);
   }

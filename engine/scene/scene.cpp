@@ -765,10 +765,6 @@ struct StructureSpan {
 void validate_flume(const Context& c, const Scene& s) {
   const FlumeConfig& f = s.flume;
   const double dx = s.resolution.dx, W = f.width;
-  if (f.floor == WallKind::coulomb)
-    c.fail("flume.floor", "\"coulomb\"",
-           "\"no-slip\": the Coulomb floor is not available in the flume in this build (the "
-           "paper's flume floor is no-slip; use a [tank] with floor = \"coulomb\")");
   if (s.run.dimension == 2 && !s.baffles.empty())
     c.fail("run.dimension", "2",
            "3: baffles break the uniformity across the width (model = \"auto\" picks the "

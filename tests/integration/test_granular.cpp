@@ -7,6 +7,7 @@
 #include <numbers>
 
 #include "scenes.hpp"
+#include "geometry/flume.hpp"
 #include "probes/probes.hpp"
 #include "sim/setup.hpp"
 #include "sim/simulation.hpp"
@@ -189,7 +190,71 @@ TEST(Incline, SlidesOnCoulombFloor) {
   const double expected = g * (std::sin(theta) - mu * std::cos(theta));
   const double a = layer_acceleration(s, 0.1, 0.4);
   std::printf("Coulomb floor at 26 deg: mean acceleration %.3f m/s2, g(sin - mu cos) = %.3f\n", a, expected);
-  EXPECT_NEAR(a, expected, 0.15 * expected);
+  // 0.810 against 0.774 (the friction 0.396 for 0.40). Applied as a force on the first layer
+  // (before CoulombTraction), 0.67: that layer stuck and the rest slid over it.
+  EXPECT_NEAR(a, expected, 0.08 * expected);
+}
+
+// The flume on a Coulomb floor: a small triangular heap released on the 26 deg slope, clear
+// of the container's back wall, so that gravity and the floor are the only external forces.
+// The floor's friction is at most mu times its normal force, so the centre of mass
+// accelerates along the slope at least at
+//   a_x = g sin(theta) - mu (g cos(theta) + a_n),
+// with a_n its acceleration normal to the bed (the heap's collapse), and at exactly that where
+// the whole base slides (it does here: 181 of 182 base particles slip forward at 0.15 s). The
+// no-slip floor shears the first layer at the sand's tan(27.5 deg) and brakes harder.
+// Measured at dx = 5 mm over 0.1-0.4 s: a_x = 1.11 m/s2 against 0.65 by Coulomb's law, the
+// friction 68% of mu N (a block in a [tank] collapsing on that floor: 1.2 against 0.66); the
+// uniform layer of Incline.SlidesOnCoulombFloor is within 5% of it. Not understood yet (README,
+// "Known limitations"), so the lower bound is held here, not the equality.
+TEST(FlumeFloor, ACoulombFloorBrakesTheFlowNoMoreThanCoulombsLawAllows) {
+  const std::string text = R"(
+[run]
+dimension = 2
+end_time = 0.4
+[resolution]
+dx = 0.005
+[flume]
+slope = 26.0
+length = 2.0
+width = 0.2
+runout_length = 0.5
+floor = "coulomb"
+floor_friction_angle = 21.8
+[container]
+length = 0.3
+height = 0.2
+volume = 0.002
+)";
+  const double theta = radians(26.0), mu = std::tan(radians(21.8));
+  auto accelerations = [&](const std::vector<std::string>& set) {
+    const Scene s = parse_scene(text, set, "coulomb-flume.toml");
+    FlumeLayout<2> layout;
+    auto solver = make_solver<2>(build_flume<2>(s, layout), granular_rheology(s));
+    double heap_back = 0.0;  // the heap's tail stays clear of the back wall at -0.3 m
+    for (std::size_t i = 0; i < solver.P.n_material; ++i) heap_back = std::min(heap_back, solver.P.x[i][0]);
+    EXPECT_GT(heap_back, -0.25);
+    const std::size_t n = solver.P.n_material;
+    auto mean_v = [&]() {
+      Vec<2> v = Vec<2>::Zero();
+      for (std::size_t i = 0; i < n; ++i) v += solver.P.v_n[i];
+      return Vec<2>(v / n);  // equal masses
+    };
+    advance<2>(solver, 0.1);
+    const Vec<2> v0 = mean_v();
+    const double t0 = solver.time();
+    advance<2>(solver, 0.4);
+    EXPECT_EQ(solver.P.n_material, n);
+    return Vec<2>((mean_v() - v0) / (solver.time() - t0));
+  };
+  const Vec<2> a = accelerations({});
+  const double law = g * std::sin(theta) - mu * (g * std::cos(theta) + a[1]);
+  const Vec<2> a_noslip = accelerations({"flume.floor=no-slip"});
+  std::printf("Coulomb flume floor: a_x %.3f m/s2 (a_n %.3f), Coulomb's law %.3f; no-slip floor a_x %.3f\n",
+              a[0], a[1], law, a_noslip[0]);
+  EXPECT_GT(a[0], 0.97 * law);           // no more friction than mu N
+  EXPECT_LT(a_noslip[0], 0.7 * law);     // the no-slip floor holds more
+  EXPECT_GT(a[0] - a_noslip[0], 0.3);    // m/s2: the floor's friction is what differs
 }
 
 // An open wall removes and counts what leaves; the mass balance closes exactly.

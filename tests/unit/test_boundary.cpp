@@ -8,6 +8,7 @@
 #include <omp.h>
 
 #include "core/boundary.hpp"
+#include "core/kernel.hpp"
 #include "core/solver.hpp"
 
 namespace {
@@ -241,70 +242,89 @@ TEST(BoundaryFaceContact, StopsAFastParticleAtAThinBaffleAndCountsTheLoad) {
   EXPECT_NE(failure->cause.find("face -x"), std::string::npos) << failure->cause;
 }
 
-// Coulomb floor z = 0 (normal +z), one particle of the first layer.
-TEST(BoundaryCoulombFloor, CappedByMuSigmaNAreaOverMass) {
-  const double mu = 0.40, dx = 0.0025, dt = 2.5e-5, m = 1680.0 * dx * dx;
-  const CoulombFloor<2> floor{mu, dx};
+// Coulomb floor z = 0 (normal +z), through the stress of its mirror images.
+TEST(BoundaryCoulombTraction, OpposesTheSlipWithMuTimesTheNormalStress) {
+  const double mu = 0.40, rho = 1680.0, dx = 0.005, dt = 4e-5;
+  const CoulombTraction<2> floor{mu, dx / dt};
   const Vec<2> n(0.0, 1.0);
-  const double sn = 800.0;  // compressive normal stress (Pa)
-  const Mat<2> sigma = -sn * Mat<2>::Identity();
-  const Vec<2> v(1.5, -0.01), a_other(3.0, -9.81);
-  const Vec<2> a = floor.acceleration(n, sigma, m, v, a_other, dt);
-  const double cap = mu * sn * dx / m;
-  EXPECT_NEAR(a.norm(), cap, 1e-12 * cap);
-  EXPECT_LT(a[0], 0.0);  // opposes the slip
-  EXPECT_EQ(a[1], 0.0);  // purely tangential
-  // The slip stays forward after the step.
-  EXPECT_GT(v[0] + dt * (a_other[0] + a[0]), 0.0);
-  // Only the normal stress counts: shear or tangential normal stresses do not change the cap.
-  Mat<2> sigma2 = sigma;
-  sigma2(0, 1) = sigma2(1, 0) = 300.0;
-  sigma2(0, 0) = -5000.0;
-  EXPECT_NEAR(floor.acceleration(n, sigma2, m, v, a_other, dt).norm(), cap, 1e-12 * cap);
+  const double sigma_n = 800.0;  // the source's compressive normal stress (Pa)
+  Mat<2> sigma = -sigma_n * Mat<2>::Identity();
+  sigma(0, 1) = sigma(1, 0) = 300.0;  // shear and tangential normal stress do not count
+  sigma(0, 0) = -5000.0;
+  const Vec<2> v(1.5, -0.01);
+  const Vec<2> f = floor.traction(n, sigma, rho, v);
+  EXPECT_NEAR(f[0], -mu * sigma_n, 1e-12 * sigma_n);
+  EXPECT_EQ(f[1], 0.0);  // tangential
+  // The slip along the floor in 3D sets the direction.
+  const CoulombTraction<3> floor3{mu, dx / dt};
+  const Vec<3> f3 = floor3.traction(Vec<3>(0, 0, 1), -sigma_n * Mat<3>::Identity(), rho, Vec<3>(0.3, -0.4, 2.0));
+  EXPECT_NEAR(f3[0], -mu * sigma_n * 0.6, 1e-9);
+  EXPECT_NEAR(f3[1], mu * sigma_n * 0.8, 1e-9);
+  EXPECT_EQ(f3[2], 0.0);
 }
 
-TEST(BoundaryCoulombFloor, NeverReversesSlipWithinOneStep) {
-  std::mt19937 rng(3);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  const double mu = 0.4, dx = 0.0025, dt = 2.5e-5, m = 1680.0 * dx * dx * dx;
-  const CoulombFloor<3> floor{mu, dx * dx};
-  const Vec<3> n(0.0, 0.0, 1.0);
-  int capped = 0, held = 0;
-  for (int t = 0; t < 500; ++t) {
-    const Vec<3> v = Vec<3>(u(rng), u(rng), 0.01 * u(rng)) * std::pow(10.0, 2 * u(rng) - 3.0);
-    const Vec<3> a_other(5.0 * u(rng), 5.0 * u(rng), -9.81);
-    const Mat<3> sigma = -(1000.0 * (1.0 + u(rng))) * Mat<3>::Identity();
-    const Vec<3> a = floor.acceleration(n, sigma, m, v, a_other, dt);
-    const Vec<3> vt = v + dt * a_other, vt_new = vt + dt * a;
-    const Vec<3> slip = vt - vt.dot(n) * n, slip_new = vt_new - vt_new.dot(n) * n;
-    EXPECT_GE(slip_new.dot(slip), -1e-15 * slip.squaredNorm());  // not reversed
-    EXPECT_LE(slip_new.norm(), slip.norm() * (1.0 + 1e-12));       // friction only slows
-    EXPECT_LE(a.norm(), mu * -sigma(2, 2) * dx * dx / m * (1.0 + 1e-12));
-    EXPECT_NEAR(a.dot(n), 0.0, 1e-12 * a.norm());
-    if (slip_new.norm() < 1e-12 * slip.norm()) ++held;
-    else ++capped;
+TEST(BoundaryCoulombTraction, HoldsSlowSlipAndNothingInTension) {
+  const double mu = 0.40, rho = 1680.0, dx = 0.005, dt = 4e-5;
+  const CoulombTraction<2> floor{mu, dx / dt};
+  const Vec<2> n(0.0, 1.0);
+  const Mat<2> sigma = -800.0 * Mat<2>::Identity();
+  // Slow: the traction that stops a layer dx thick in one step, below mu sigma_n.
+  const Vec<2> slow(1e-5, 0.0);
+  EXPECT_NEAR(floor.traction(n, sigma, rho, slow)[0], -rho * dx * 1e-5 / dt, 1e-12);
+  EXPECT_LT(rho * dx * 1e-5 / dt, mu * 800.0);
+  // No slip, no traction (and no division by zero); no compression, no friction.
+  EXPECT_EQ(floor.traction(n, sigma, rho, Vec<2>(0.0, -0.1)), Vec<2>::Zero());
+  EXPECT_EQ(floor.traction(n, 500.0 * Mat<2>::Identity(), rho, Vec<2>(1.0, 0.0)), Vec<2>::Zero());
+  // mu = 0: a plain mirror.
+  const CoulombTraction<2> smooth{0.0, dx / dt};
+  EXPECT_EQ(smooth.traction(n, sigma, rho, Vec<2>(1.0, 0.0)), Vec<2>::Zero());
+}
+
+// The friction of Eq. 21's contact force: mu a_n against the slip, never reversing it.
+TEST(BoundaryCoulombTraction, ContactFrictionIsMuTimesTheContactForce) {
+  const CoulombTraction<2> floor{0.4, 0.0};
+  const Vec<2> n(0.0, 1.0);
+  const double dt = 1e-4;
+  const Vec<2> a = floor.contact(50.0, n, Vec<2>(2.0, -0.3), dt);
+  EXPECT_NEAR(a[0], -0.4 * 50.0, 1e-12);
+  EXPECT_EQ(a[1], 0.0);
+  const Vec<2> slow = floor.contact(50.0, n, Vec<2>(1e-4, 0.0), dt);  // stopped, not reversed
+  EXPECT_NEAR(slow[0], -1e-4 / dt, 1e-12);
+  EXPECT_EQ(floor.contact(50.0, n, Vec<2>(0.0, -1.0), dt), Vec<2>::Zero());
+}
+
+// The momentum equation (Eq. 8) between a uniform layer and its images: per unit area of
+// floor the images push the material with its pressure and pull it along the floor with the
+// traction f, and a plain mirror (f = 0) with no shear at all, whatever the material's.
+TEST(BoundaryCoulombTraction, ImagesPutTheTractionOnTheMaterial) {
+  const double dx = 0.01, h = 1.75 * dx, rho = 1680.0, m = rho * dx * dx;
+  const WendlandC2<2> W(h);
+  const auto mirror = ImageGenerator<2>::mirror(Vec<2>::Zero(), Vec<2>(0.0, 1.0), 0);
+  Mat<2> sigma;
+  sigma << -900.0, 250.0, 250.0, -1000.0;  // p = 1000 Pa at the floor, tau_xz = 250 Pa
+  std::vector<Vec<2>> layer;
+  for (int i = -40; i < 40; ++i)
+    for (int k = 0; k < 8; ++k) layer.push_back(Vec<2>((i + 0.5) * dx, (k + 0.5) * dx));
+  for (const Vec<2>& f : {Vec<2>(0.0, 0.0), Vec<2>(-0.4 * 1000.0, 0.0), Vec<2>(150.0, 0.0)}) {
+    const Mat<2> image = CoulombTraction<2>::image_stress(mirror.map.R, sigma, f, mirror.normal);
+    Vec<2> force = Vec<2>::Zero();  // on the material of the central 20 dx, from the images
+    for (const Vec<2>& xi : layer) {
+      if (std::abs(xi[0]) > 10 * dx) continue;
+      for (const Vec<2>& xs : layer) {
+        const Vec<2> xj = mirror.map.apply(xs), xij = xi - xj;
+        const double r = xij.norm();
+        if (r >= 2 * h) continue;
+        force += m * m * ((sigma + image) / (rho * rho)) * W.grad(xij);
+      }
+    }
+    force /= 20 * dx;
+    EXPECT_NEAR(force[0], f[0], 0.01 * 1000.0) << f[0];
+    EXPECT_NEAR(force[1], 1000.0, 0.01 * 1000.0) << f[0];
   }
-  // Both regimes occurred: static friction (slip cancelled) and kinetic (capped).
-  EXPECT_GT(held, 10);
-  EXPECT_GT(capped, 10);
-}
-
-TEST(BoundaryCoulombFloor, NoFrictionWithoutCompression) {
-  const CoulombFloor<2> floor{0.4, 0.0025};
-  const Vec<2> n(0.0, 1.0), v(1.0, 0.0), a(0.0, -9.81);
-  const double m = 0.01;
-  EXPECT_EQ(floor.acceleration(n, Mat<2>::Zero(), m, v, a, 1e-4), Vec<2>::Zero());
-  EXPECT_EQ(floor.acceleration(n, 500.0 * Mat<2>::Identity(), m, v, a, 1e-4), Vec<2>::Zero());  // tension
-  // No slip, no friction (and no division by zero).
-  const Vec<2> a0 = floor.acceleration(n, -1e3 * Mat<2>::Identity(), m, Vec<2>(0.0, -0.1), a, 1e-4);
-  EXPECT_EQ(a0, Vec<2>::Zero());
-  // mu = 0: frictionless.
-  const CoulombFloor<2> smooth{0.0, 0.0025};
-  EXPECT_EQ(smooth.acceleration(n, -1e3 * Mat<2>::Identity(), m, v, a, 1e-4), Vec<2>::Zero());
 }
 
 TEST(BoundaryDomainPlane, SignedDistance) {
-  const DomainPlane<3> p{Vec<3>(0.0, 0.0, 0.1), Vec<3>(0.0, 0.0, 1.0), PlaneKind::wall, true, 0.0};
+  const DomainPlane<3> p{Vec<3>(0.0, 0.0, 0.1), Vec<3>(0.0, 0.0, 1.0), PlaneKind::wall, true};
   EXPECT_DOUBLE_EQ(p.distance(Vec<3>(5.0, -2.0, 0.15)), 0.05);
   EXPECT_DOUBLE_EQ(p.distance(Vec<3>(5.0, -2.0, 0.05)), -0.05);
 }

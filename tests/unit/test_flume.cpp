@@ -275,6 +275,52 @@ TEST(FlumeGeometry, FloorHasNoGapOrOverlapAtTheKink) {
   }
 }
 
+// A Coulomb floor is a pair of mirrors, one each side of the kink's bisector, with the
+// friction on the floor planes, and no virtual particles. Over a uniform layer of material, a
+// point half a spacing above the floor sees the same share of a kernel outside the material
+// everywhere, across the kink too: no gap, and no double layer where the two mirrors meet.
+TEST(FlumeGeometry, CoulombFloorIsTwoMirrorsThatMeetAtTheKink) {
+  const Scene s = scene(kFlume, {"flume.floor=coulomb", "flume.floor_friction_angle=21.8"});
+  FlumeLayout<2> f;
+  const Domain<2> d = build_flume<2>(s, f);
+  const auto& P = d.particles;
+  const double th = 26.0 * std::numbers::pi / 180.0, dx = 0.01, h = 0.0175;
+  const double c = std::cos(th), sn = std::sin(th);
+  const WendlandC2<2> W(h);
+  int floors = 0;
+  for (const auto& g : d.images)
+    if (std::abs(g.normal[0]) < 0.5) {  // the two floors, not the back wall
+      EXPECT_NEAR(g.friction, 0.4, 1e-3);
+      ++floors;
+    }
+  EXPECT_EQ(floors, 2);
+  EXPECT_EQ(P.n_owned(), P.n_material);  // no virtual particles in 2D
+  // A layer 0.1 m deep over the kink, on the slope's lattice before the bisector and on the
+  // run-out floor's after it, and its images.
+  const Vec<2> b = Vec<2>(1.0 + c, sn).normalized();
+  std::vector<Vec<2>> layer;
+  for (long i = -60; i < 60; ++i)
+    for (long k = 0; k < 10; ++k) {
+      const double a = (i + 0.5) * dx, n = (k + 0.5) * dx;
+      const Vec<2> q = a < 0 ? Vec<2>(5.0 + a, n) : Vec<2>(5.0 + a * c - n * sn, a * sn + n * c);
+      if ((a < 0) == ((q - Vec<2>(5.0, 0.0)).dot(b) <= 0.0)) layer.push_back(q);
+    }
+  std::vector<Vec<2>> outside;
+  for (const Vec<2>& q : layer)
+    for (const auto& g : d.images)
+      if (g.near(q, 2.15 * h)) outside.push_back(g.map.apply(q));
+  for (double a = -0.3; a <= 0.3; a += 0.013) {
+    const Vec<2> p = a < 0 ? Vec<2>(5.0 + a, 0.5 * dx)
+                           : Vec<2>(5.0 + a * c, a * sn) + 0.5 * dx * Vec<2>(-sn, c);
+    double sum = 0.0;
+    for (const Vec<2>& q : outside) sum += dx * dx * W.W((p - q).norm());
+    // A flat floor gives 0.288 here, the concave kink 0.319 (the wedge under it that neither
+    // mirror fills would add 0.0007), a gap much less, a double layer much more.
+    EXPECT_GT(sum, 0.28) << "a = " << a;
+    EXPECT_LT(sum, 0.33) << "a = " << a;
+  }
+}
+
 TEST(FlumeGeometry, StripStructuresReportEveryBaffleOfTheWholeFlume) {
   const Scene s = scene(kFlume + kRows, {"resolution.dx=0.005"});
   FlumeLayout<3> f;

@@ -732,8 +732,6 @@ std::vector<ErrorCase> flume_cases() {
        "baffles break the uniformity", {"run.dimension=2"}},
       {"GravityInAFlume", kFlumeScene + "[gravity]\ng = 9.81\n", "gravity = {g = 9.81}",
        "no [gravity] in a [flume] scene"},
-      {"CoulombFlumeFloor", kFlumeScene, "flume.floor = \"coulomb\"", "not available in the flume",
-       {"flume.floor=coulomb"}},
   };
 }
 INSTANTIATE_TEST_SUITE_P(SceneFlume, SceneErrors, testing::ValuesIn(flume_cases()), case_name);
