@@ -203,10 +203,12 @@ TEST(Incline, SlidesOnCoulombFloor) {
 // with a_n its acceleration normal to the bed (the heap's collapse), and at exactly that where
 // the whole base slides (it does here: 181 of 182 base particles slip forward at 0.15 s). The
 // no-slip floor shears the first layer at the sand's tan(27.5 deg) and brakes harder.
-// Measured at dx = 5 mm over 0.1-0.4 s: a_x = 1.11 m/s2 against 0.65 by Coulomb's law, the
-// friction 68% of mu N (a block in a [tank] collapsing on that floor: 1.2 against 0.66); the
-// uniform layer of Incline.SlidesOnCoulombFloor is within 5% of it. Not understood yet (README,
-// "Known limitations"), so the lower bound is held here, not the equality.
+// The images' own forces (Eq. 8 between the material and the floor's images, summed at
+// t = 0.25 s) pull along the floor with mu times their push off it: 0.387 for 0.40.
+// But the heap accelerates at 1.09 m/s2 over 0.1-0.4 s, against 0.65 by Coulomb's law: the
+// artificial viscosity between the material and the images (Eq. 10, the heap settling onto
+// the floor) carries 9% of its weight at 0.25 s, and that normal force has no friction
+// (README, "Known limitations"). So the lower bound is held here, not the equality.
 TEST(FlumeFloor, ACoulombFloorBrakesTheFlowNoMoreThanCoulombsLawAllows) {
   const std::string text = R"(
 [run]
@@ -243,6 +245,23 @@ volume = 0.002
     advance<2>(solver, 0.1);
     const Vec<2> v0 = mean_v();
     const double t0 = solver.time();
+    advance<2>(solver, 0.25);
+    if (s.flume.floor == WallKind::coulomb) {
+      // The force of Eq. 8 from the images on the material, as ForcePass sums it.
+      const auto& P = solver.P;
+      Vec<2> F = Vec<2>::Zero();
+      for (std::size_t i = 0; i < n; ++i)
+        for (std::size_t k = P.n_owned(); k < P.x.size(); ++k) {
+          const Vec<2> xij = P.x[i] - P.x[k];
+          if (xij.norm() >= solver.kernel().support()) continue;
+          const Mat<2> S = P.sigma[i] / (P.rho[i] * P.rho[i]) + P.sigma[k] / (P.rho[k] * P.rho[k]);
+          F += P.mass[i] * P.mass[k] * S * solver.kernel().grad(xij);
+        }
+      std::printf("images on the heap at 0.25 s: %.3f N/m along the floor, %.3f N/m off it: %.3f\n", F[0], F[1],
+                  -F[0] / F[1]);
+      EXPECT_GT(F[1], 0.0);
+      EXPECT_NEAR(-F[0] / F[1], mu, 0.05 * mu);
+    }
     advance<2>(solver, 0.4);
     EXPECT_EQ(solver.P.n_material, n);
     return Vec<2>((mean_v() - v0) / (solver.time() - t0));
