@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "geometry/tank.hpp"
+#include "probes/probes.hpp"
 
 namespace sph {
 
@@ -87,6 +88,13 @@ struct FlumeLayout {
     // The bisector of the kink has the direction (t1 + t2) / |t1 + t2|, t2 = (cos, sin).
     if (dx * (1.0 + c) + dz * s <= 0.0) return p[0];
     return toe + dx * c + dz * s;
+  }
+  // A gauge at `at` from the gate: on the slope, or on the run-out floor past the toe.
+  GaugeLine<D> gauge_line(double at) const {
+    auto v = [](double x, double z) { Vec<D> r = Vec<D>::Zero(); r[0] = x; r[D - 1] = z; return r; };
+    if (at <= toe) return {v(at, 0.0), v(1.0, 0.0), v(0.0, 1.0)};
+    const double c = std::cos(slope), s = std::sin(slope);
+    return {v(toe + (at - toe) * c, (at - toe) * s), v(c, s), v(-s, c)};
   }
 };
 

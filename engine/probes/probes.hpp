@@ -152,15 +152,22 @@ class KeyGroups {
   std::vector<Range> ranges_;  // sorted by lo, disjoint
 };
 
-// Flow depth normal to the floor (z = 0) at x = xg: the top of the continuum particles
-// within one spacing of the gauge, or 0 when there are none.
+// Where a gauge stands: the point of the floor under it, the floor's direction there and its
+// normal into the material (z = 0 of a tank or of the slope, or the run-out floor).
 template <int D>
-double gauge_depth(const Particles<D>& P, double xg, double dx) {
+struct GaugeLine {
+  Vec<D> origin, along, normal;
+  bool covers(const Vec<D>& x, double dx) const { return std::abs((x - origin).dot(along)) < dx; }
+};
+
+// Flow depth normal to the floor at the gauge: the top of the continuum particles within one
+// spacing of it (along the floor), or 0 when there are none.
+template <int D>
+double gauge_depth(const Particles<D>& P, const GaugeLine<D>& g, double dx) {
   double top = 0.0;
   for (std::size_t i = 0; i < P.n_material; ++i) {
-    if (P.kernel_sum[i] < continuum_kernel_sum) continue;
-    if (std::abs(P.x_n[i][0] - xg) >= dx) continue;
-    top = std::max(top, P.x_n[i][D - 1] + 0.5 * dx);
+    if (P.kernel_sum[i] < continuum_kernel_sum || !g.covers(P.x_n[i], dx)) continue;
+    top = std::max(top, (P.x_n[i] - g.origin).dot(g.normal) + 0.5 * dx);
   }
   return top;
 }

@@ -843,9 +843,10 @@ void validate_flume(const Context& c, const Scene& s) {
   for (std::size_t i = 0; i < s.gauges.size(); ++i) {
     const double g = s.gauges[i].distance;
     const std::string key = fmt::format("gauges[{}].distance", i);
-    if (!(g >= 0 && g <= f.length))
+    if (!(g >= 0 && g <= f.length + f.runout_length))
       c.fail(key, format_double(g),
-             fmt::format("a number in [0, {}] (m, on the slope)", format_bound(f.length)));
+             fmt::format("a number in [0, {}] (m, on the slope or the run-out floor)",
+                         format_bound(f.length + f.runout_length)));
     for (const StructureSpan& sp : spans)
       if (g > sp.x0 && g < sp.x1)
         c.fail(key, format_double(g),

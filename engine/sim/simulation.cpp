@@ -317,8 +317,13 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
   RunResult result;
   Series& S = result.series;
   std::vector<GaugeTrack> gauges;
+  std::vector<GaugeLine<D>> gauge_lines;  // where each stands: on a tank's floor, the slope or the run-out
   for (const auto& g : s.gauges) {
     gauges.push_back(GaugeTrack{g.name, g.distance, 0.0, std::nullopt, std::nullopt});
+    Vec<D> origin = Vec<D>::Zero();
+    origin[0] = g.distance;
+    gauge_lines.push_back(flume ? flume->gauge_line(g.distance)
+                                : GaugeLine<D>{origin, Vec<D>::Unit(0), Vec<D>::Unit(D - 1)});
     S.gauge_names.push_back(g.name);
   }
   S.gauge_depth.resize(gauges.size());
@@ -462,14 +467,15 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
     const std::size_t k = S.time.size() - 1;
     for (std::size_t g = 0; g < gauges.size(); ++g) {
       GaugeTrack& G = gauges[g];
-      const double depth = comm.max(gauge_depth(P, G.x, dx));
+      const GaugeLine<D>& line = gauge_lines[g];
+      const double depth = comm.max(gauge_depth(P, line, dx));
       G.max_depth = std::max(G.max_depth, depth);
-      // Mean downslope velocity of the material at the gauge (0 when dry).
+      // Mean velocity along the floor of the material at the gauge (0 when dry).
       double vsum = 0.0;
       double cnt = 0;
       for (std::size_t i = 0; i < P.n_material; ++i)
-        if (P.kernel_sum[i] >= continuum_kernel_sum && std::abs(P.x_n[i][0] - G.x) < dx) {
-          vsum += P.v_n[i][0];
+        if (P.kernel_sum[i] >= continuum_kernel_sum && line.covers(P.x_n[i], dx)) {
+          vsum += P.v_n[i].dot(line.along);
           ++cnt;
         }
       double vc[2] = {vsum, cnt};
@@ -731,7 +737,8 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
       put("front_position_m", front_end);
       put("runout_m", flume ? std::max(0.0, front_end - flume->toe) : std::max(0.0, front_end - front0));
     }
-    for (GaugeTrack& G : gauges) {
+    for (std::size_t g = 0; g < gauges.size(); ++g) {
+      GaugeTrack& G = gauges[g];
       // The front velocity at the gauge: the slope of a least-squares line through the front
       // positions within 0.05 s of the arrival, so that a clump joining the front between
       // two samples does not pass for speed (the difference quotient read 9.8 m/s once).
@@ -752,7 +759,7 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
         put("gauge." + G.name + ".front_velocity_mps", *G.front_velocity);
         if (G.max_depth > 0.0)
           put("gauge." + G.name + ".froude",
-              *G.front_velocity / std::sqrt(-gravity[D - 1] * G.max_depth));
+              *G.front_velocity / std::sqrt(-gravity.dot(gauge_lines[g].normal) * G.max_depth));
       }
     }
     put("model.kind", flume ? flume->plan.name() : std::string(D == 2 ? "2d" : "full"));

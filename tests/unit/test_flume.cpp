@@ -213,6 +213,39 @@ TEST(FlumeGeometry, DistanceFollowsTheSlopeThenTheRunOutFloor) {
   EXPECT_NEAR(f.distance(p), 5.5, 1e-12);
 }
 
+// A gauge on the slope measures normal to the slope; one past the toe normal to the run-out
+// floor, over the particles within a spacing of it along that floor.
+TEST(FlumeProbes, AGaugePastTheToeMeasuresTheDepthNormalToTheRunOutFloor) {
+  FlumeLayout<2> f;
+  f.slope = 26.0 * std::numbers::pi / 180.0;
+  f.toe = 5.0;
+  const double c = std::cos(f.slope), sn = std::sin(f.slope), dx = 0.01;
+  Particles<2> P;
+  auto add = [&](const Vec<2>& x) {
+    P.x_n.push_back(x);
+    P.kernel_sum.push_back(1.0);
+  };
+  // A layer 4 particles deep on the run-out floor from 5.3 to 5.7, and one 7 deep on the slope
+  // at 4.0 to 4.2.
+  for (double a = 0.305; a < 0.7; a += dx)
+    for (int k = 0; k < 4; ++k) {
+      const double n = (k + 0.5) * dx;
+      add(Vec<2>(5.0 + a * c - n * sn, a * sn + n * c));
+    }
+  for (double x = 4.005; x < 4.2; x += dx)
+    for (int k = 0; k < 7; ++k) add(Vec<2>(x, (k + 0.5) * dx));
+  P.n_material = P.x_n.size();
+  EXPECT_NEAR(gauge_depth(P, f.gauge_line(5.5), dx), 0.04, 1e-12);
+  EXPECT_NEAR(gauge_depth(P, f.gauge_line(4.1), dx), 0.07, 1e-12);
+  EXPECT_EQ(gauge_depth(P, f.gauge_line(5.9), dx), 0.0);  // dry, past the layer
+  EXPECT_EQ(gauge_depth(P, f.gauge_line(4.5), dx), 0.0);
+  // The line's frame: the run-out floor's direction and normal.
+  const GaugeLine<2> g = f.gauge_line(6.0);
+  EXPECT_NEAR(g.along.dot(Vec<2>(c, sn)), 1.0, 1e-12);
+  EXPECT_NEAR(g.normal.dot(Vec<2>(-sn, c)), 1.0, 1e-12);
+  EXPECT_NEAR(f.distance(g.origin + 0.03 * g.normal), 6.0, 1e-12);
+}
+
 TEST(FlumeGeometry, ContainerHoldsTheVolumeWithAHorizontalSurfaceAndHydrostaticStress) {
   const Scene s = scene(kFlume);
   FlumeLayout<2> f;
