@@ -280,11 +280,16 @@ Lane<D> lane(const Vec<D>& v) {
   return l;
 }
 
-template <int D>
+// With Friction, the pass also sums for each i the viscous force of Eq. 10 from the images of
+// Coulomb floors, weighted by their mu (image_mu[j]; 0 for all other particles), into
+// floor_push[i]: a normal force of the floor that its friction must follow (CoulombTraction).
+template <int D, bool Friction = false>
 struct ForcePass {
   Particles<D>& P;
   ForceParameters k;
   Vec<D> gravity;
+  const double* image_mu = nullptr;  // Friction only
+  Vec<D>* floor_push = nullptr;      // Friction only, per material particle
 
   struct Acc {
     double drho = 0.0;
@@ -294,6 +299,7 @@ struct ForcePass {
     double rho_i, visc_i;  // visc_i = alpha h c rho0 / rho_i
     Vec<D> v_i, grad_rho_i;
     Mat<D> sigma_rho2_i;
+    Vec<D> floor_push = Vec<D>::Zero();
   };
   double diffusion = k.delta * k.h * k.sound_speed;  // Eq. 9: delta h c
   double eta2 = 0.01 * k.h * k.h;                    // Eq. 10
@@ -325,7 +331,9 @@ struct ForcePass {
     for (int q = 0; q < D * D; ++q) Si[q] = a.sigma_rho2_i.data()[q];
     // Scalar accumulators (array sections do not vectorise with GCC 12): x, y (3D only), z.
     double drho = 0.0, dv0 = 0.0, dv1 = 0.0, dv2 = 0.0, sh0 = 0.0, sh1 = 0.0, sh2 = 0.0;
-#pragma omp simd reduction(+ : drho, dv0, dv1, dv2, sh0, sh1, sh2)
+    double fv0 = 0.0, fv1 = 0.0, fv2 = 0.0;
+    const double* mu_img = image_mu;
+#pragma omp simd reduction(+ : drho, dv0, dv1, dv2, sh0, sh1, sh2, fv0, fv1, fv2)
     for (int s = 0; s < c.n; ++s) {
       const std::uint32_t j = c.j[s];
       const bool wall = (j >= n_material) & ((j < n_owned) | (j >= halo_walls));  // no branch
@@ -359,6 +367,19 @@ struct ForcePass {
       }
       dv2 += acc.c[D - 1];
       sh2 += sc * g.c[D - 1];
+      if constexpr (Friction) {  // the Eq. 10 part of acc, times the image's mu
+        double vx = 0.0;
+        for (int q = 0; q < D; ++q) vx += vij.c[q] * x.c[q];
+        const double pv = vx < 0.0 ? mu_img[j] * visc_i * Vj * vx / (c.r2[s] + eta2_) : 0.0;
+        fv0 += pv * g.c[0];
+        if constexpr (D == 3) fv1 += pv * g.c[1];
+        fv2 += pv * g.c[D - 1];
+      }
+    }
+    if constexpr (Friction) {
+      a.floor_push[0] += fv0;
+      if constexpr (D == 3) a.floor_push[1] += fv1;
+      a.floor_push[D - 1] += fv2;
     }
     a.drho += drho;
     a.dv[0] += dv0;
@@ -374,6 +395,7 @@ struct ForcePass {
     P.drho[i] = a.drho;
     P.dv[i] = a.dv + gravity;
     P.shift[i] = a.shift;
+    if constexpr (Friction) floor_push[i] = a.floor_push;
   }
 };
 

@@ -271,6 +271,19 @@ class Solver {
     make_images();
     partition().build_halo(P, list_radius());
     find_neighbours();
+    find_friction_images();
+  }
+
+  // The mu of each image of a Coulomb floor, this rank's or the halo's (0 for all others):
+  // empty when no floor has friction.
+  void find_friction_images() {
+    image_mu_.clear();
+    if (std::none_of(images_.begin(), images_.end(), [](const auto& g) { return g.friction > 0.0; })) return;
+    image_mu_.assign(P.size(), 0.0);
+    for (std::size_t j = P.n_owned(); j < P.size(); ++j) {
+      const int fr = friction_of_[P.key[j] & Particles<D>::image_bits];
+      if (fr >= 0) image_mu_[j] = images_[fr].friction;
+    }
   }
 
   void make_images() {
@@ -432,8 +445,14 @@ class Solver {
   void compute_rates() {
     times_.forces += timed([&] {
       P.refresh_sigma_rho2();
-      ForcePass<D> pass{P, force_parameters(), gravity_};
-      pair_loop<D>(P.x, nl_, kernel_, 0, P.n_material, pass);
+      if (image_mu_.empty()) {
+        ForcePass<D> pass{P, force_parameters(), gravity_};
+        pair_loop<D>(P.x, nl_, kernel_, 0, P.n_material, pass);
+      } else {
+        floor_push_.resize(P.n_material);
+        ForcePass<D, true> pass{P, force_parameters(), gravity_, image_mu_.data(), floor_push_.data()};
+        pair_loop<D>(P.x, nl_, kernel_, 0, P.n_material, pass);
+      }
     });
   }
 
@@ -473,6 +492,13 @@ class Solver {
         P.dv[i] += a_n * pl.normal;
         if (pl.friction > 0.0)
           P.dv[i] += CoulombTraction<D>{pl.friction, 0.0}.contact(a_n, pl.normal, P.v[i] + dt * P.dv[i], dt);
+      }
+      // The viscous push of a Coulomb floor's images (Eq. 10, weighted by mu in the force
+      // pass) has its friction too: a heap settling onto the floor leans on it.
+      if (!image_mu_.empty()) {
+        const double push = floor_push_[i].norm();
+        if (push > 0.0)
+          P.dv[i] += CoulombTraction<D>{1.0, 0.0}.contact(push, floor_push_[i] / push, P.v[i] + dt * P.dv[i], dt);
       }
     }
   }
@@ -605,6 +631,8 @@ class Solver {
   FaceContact<D> contact_;
   std::vector<ImageGenerator<D>> images_;
   std::vector<int> friction_of_;  // per subset of generators: the one with friction, or -1
+  std::vector<double> image_mu_;  // per particle: mu of a Coulomb floor's image, else 0
+  std::vector<Vec<D>> floor_push_;  // per material particle: mu x the images' Eq. 10 force
   std::vector<Isometry<D>> composite_;
   std::vector<bool> valid_subset_;
   std::vector<DomainPlane<D>> planes_;

@@ -190,9 +190,10 @@ TEST(Incline, SlidesOnCoulombFloor) {
   const double expected = g * (std::sin(theta) - mu * std::cos(theta));
   const double a = layer_acceleration(s, 0.1, 0.4);
   std::printf("Coulomb floor at 26 deg: mean acceleration %.3f m/s2, g(sin - mu cos) = %.3f\n", a, expected);
-  // 0.810 against 0.774 (the friction 0.396 for 0.40). Applied as a force on the first layer
-  // (before CoulombTraction), 0.67: that layer stuck and the rest slid over it.
-  EXPECT_NEAR(a, expected, 0.08 * expected);
+  // 0.774 against 0.774; 0.810 without the friction of the images' viscous push, and 0.67 with
+  // the friction as a force on the first layer (before CoulombTraction): that layer stuck and
+  // the rest slid over it.
+  EXPECT_NEAR(a, expected, 0.05 * expected);
 }
 
 // The flume on a Coulomb floor: a small triangular heap released on the 26 deg slope, clear
@@ -204,12 +205,12 @@ TEST(Incline, SlidesOnCoulombFloor) {
 // the whole base slides (it does here: 181 of 182 base particles slip forward at 0.15 s). The
 // no-slip floor shears the first layer at the sand's tan(27.5 deg) and brakes harder.
 // The images' own forces (Eq. 8 between the material and the floor's images, summed at
-// t = 0.25 s) pull along the floor with mu times their push off it: 0.387 for 0.40.
-// But the heap accelerates at 1.09 m/s2 over 0.1-0.4 s, against 0.65 by Coulomb's law: the
+// t = 0.25 s) pull along the floor with mu times their push off it: 0.384 for 0.40. The
 // artificial viscosity between the material and the images (Eq. 10, the heap settling onto
-// the floor) carries 9% of its weight at 0.25 s, and that normal force has no friction
-// (README, "Known limitations"). So the lower bound is held here, not the equality.
-TEST(FlumeFloor, ACoulombFloorBrakesTheFlowNoMoreThanCoulombsLawAllows) {
+// the floor) carries 9% of the heap's weight at 0.25 s; with its friction as well the heap
+// accelerates at 0.84 m/s2 over 0.1-0.4 s against 0.66 by Coulomb's law (1.09 without it):
+// +28%, most of it the images' 0.384. Held: no more friction than mu N, and within 35% of it.
+TEST(FlumeFloor, ACoulombFloorBrakesTheFlowAsCoulombsLawAllows) {
   const std::string text = R"(
 [run]
 dimension = 2
@@ -272,6 +273,7 @@ volume = 0.002
   std::printf("Coulomb flume floor: a_x %.3f m/s2 (a_n %.3f), Coulomb's law %.3f; no-slip floor a_x %.3f\n",
               a[0], a[1], law, a_noslip[0]);
   EXPECT_GT(a[0], 0.97 * law);           // no more friction than mu N
+  EXPECT_LT(a[0], 1.35 * law);           // and not much less
   EXPECT_LT(a_noslip[0], 0.7 * law);     // the no-slip floor holds more
   EXPECT_GT(a[0] - a_noslip[0], 0.3);    // m/s2: the floor's friction is what differs
 }

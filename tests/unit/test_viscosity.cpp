@@ -57,6 +57,28 @@ TEST(ViscosityArtificial, ApproachingPairIsPushedApart) {
   EXPECT_NEAR(P.dv[0][0], 2.0 * expected[0], 1e-12 * std::abs(expected[0]));
 }
 
+// With a Coulomb floor the force pass also sums, per particle, the viscosity from the floor's
+// images weighted by their mu (the normal push that the floor's friction follows), and
+// leaves dv as it was.
+TEST(ViscosityArtificial, FloorPushIsTheViscosityOfFrictionImagesTimesMu) {
+  const double h = 1.75 * kDx, d = 1.3 * kDx;
+  const WendlandC2<2> kernel(h);
+  const auto fp = force_parameters_d<2>(kDx, 0.04, 0.1);
+  auto P = pair_of(d, Vec<2>(0.5, 0.1), Vec<2>(-0.7, 0.2));
+  const auto nl = neighbours_of(P, kernel.support());
+  run_force_pass<2>(P, nl, kernel, fp, Vec<2>::Zero());
+  const std::vector<Vec<2>> plain = P.dv;
+  // Particle 1 stands for an image of a floor with mu = 0.4; particle 0 for no image.
+  const std::vector<double> mu{0.0, 0.4};
+  std::vector<Vec<2>> push(2, Vec<2>::Constant(7.0));
+  ForcePass<2, true> pass{P, fp, Vec<2>::Zero(), mu.data(), push.data()};
+  pair_loop<2>(P.x, nl, kernel, 0, P.n_material, pass);
+  EXPECT_LT((P.dv[0] - plain[0]).norm(), 1e-14 * plain[0].norm());
+  EXPECT_LT((P.dv[1] - plain[1]).norm(), 1e-14 * plain[1].norm());
+  EXPECT_LT((push[0] - 0.4 * plain[0]).norm(), 1e-12 * plain[0].norm());  // all of dv[0] is viscous here
+  EXPECT_EQ(push[1], Vec<2>::Zero());  // its neighbour is no image
+}
+
 TEST(ViscosityArtificial, SeparatingPairFeelsNothing) {
   const double h = 1.75 * kDx;
   const WendlandC2<2> kernel(h);
