@@ -281,8 +281,8 @@ class Solver {
     if (std::none_of(images_.begin(), images_.end(), [](const auto& g) { return g.friction > 0.0; })) return;
     image_mu_.assign(P.size(), 0.0);
     for (std::size_t j = P.n_owned(); j < P.size(); ++j) {
-      const int fr = friction_of_[P.key[j] & Particles<D>::image_bits];
-      if (fr >= 0) image_mu_[j] = images_[fr].friction;
+      for (const int fr : friction_of_[P.key[j] & Particles<D>::image_bits])
+        image_mu_[j] = std::max(image_mu_[j], images_[fr].friction);
     }
   }
 
@@ -320,7 +320,7 @@ class Solver {
     const std::size_t G = images_.size();
     composite_.assign(std::size_t(1) << G, Isometry<D>{});
     valid_subset_.assign(std::size_t(1) << G, true);
-    friction_of_.assign(std::size_t(1) << G, -1);
+    friction_of_.assign(std::size_t(1) << G, {});
     for (unsigned s = 1; s < (1u << G); ++s) {
       Isometry<D> m;
       unsigned groups = 0;
@@ -330,7 +330,7 @@ class Solver {
           if (groups & bit) valid_subset_[s] = false;
           groups |= bit;
           m = m.then(images_[g].map);
-          if (images_[g].friction > 0.0) friction_of_[s] = static_cast<int>(g);
+          if (images_[g].friction > 0.0) friction_of_[s].push_back(static_cast<int>(g));
         }
       composite_[s] = m;
     }
@@ -350,16 +350,16 @@ class Solver {
         P.p[g] = P.p[s];
         P.mass[g] = P.mass[s];
       } else {
-        const int fr = friction_of_[P.ghost_transform[k]];
-        if (fr < 0) {
-          P.sigma[g] = R * P.sigma[s] * R.transpose();
-        } else {  // an image under a Coulomb floor: its stress carries the floor's traction
-          const ImageGenerator<D>& floor = images_[fr];
-          const CoulombTraction<D> coulomb{floor.friction, par_.dx / par_.dt};
-          const Vec<D>& n = floor.normal;
-          const Vec<D> f = coulomb.traction(n, P.sigma[s], P.rho[s], P.v[s]);
-          P.sigma[g] = CoulombTraction<D>::image_stress(R, P.sigma[s], f, n);
+        // An image across Coulomb floors or walls carries their tractions in its stress (an
+        // edge image both: the mirror of each one's image in the other).
+        Mat<D> sigma = P.sigma[s];
+        for (const int fr : friction_of_[P.ghost_transform[k]]) {
+          const ImageGenerator<D>& plane = images_[fr];
+          const CoulombTraction<D> coulomb{plane.friction, par_.dx / par_.dt};
+          const Vec<D>& n = plane.normal;
+          sigma += CoulombTraction<D>::image_stress_increment(n, coulomb.traction(n, P.sigma[s], P.rho[s], P.v[s]));
         }
+        P.sigma[g] = R * sigma * R.transpose();
         P.grad_rho[g] = R * P.grad_rho[s];
         P.p[g] = P.p[s];
       }
@@ -630,7 +630,7 @@ class Solver {
   RepulsiveWall repulsion_;
   FaceContact<D> contact_;
   std::vector<ImageGenerator<D>> images_;
-  std::vector<int> friction_of_;  // per subset of generators: the one with friction, or -1
+  std::vector<std::vector<int>> friction_of_;  // per subset of generators: those with friction
   std::vector<double> image_mu_;  // per particle: mu of a Coulomb floor's image, else 0
   std::vector<Vec<D>> floor_push_;  // per material particle: mu x the images' Eq. 10 force
   std::vector<Isometry<D>> composite_;

@@ -91,16 +91,17 @@ ModelPlan plan_width(const Scene& s) {
   // wall: the flume must be as wide as the neighbour lists reach, or a particle misses the
   // neighbours that images of images would be (the strip below keeps its own, wider, bound).
   const double reach = (2.0 + SolverParameters{}.skin) * s.resolution.h_factor * dx;
-  if (f.walls == WallKind::free_slip && W < reach && (s.run.model == ModelChoice::full || s.baffles.size()))
+  if (f.walls != WallKind::no_slip && W < reach && (s.run.model == ModelChoice::full || s.baffles.size()))
     throw InputError(fmt::format("{}: flume.width = {}: expected at least {:.4g} (m) at dx = {}: with "
-                                 "free-slip walls a 3D flume must be as wide as the neighbour lists "
+                                 "mirror (free-slip or Coulomb) walls a 3D flume must be as wide as the neighbour lists "
                                  "reach (2.15 h; images of images are not made)", s.name, W, reach, dx));
   if (s.run.model == ModelChoice::full) {
     plan.reason = "model = \"full\": the full width, forced";
     return plan;
   }
-  if (f.walls == WallKind::no_slip) {
-    plan.reason = "no-slip side walls: the flow varies across the width, full width";
+  if (f.walls != WallKind::free_slip) {
+    plan.reason = fmt::format("{} side walls: the flow varies across the width, full width",
+                              f.walls == WallKind::coulomb ? "Coulomb" : "no-slip");
     return plan;
   }
   if (s.baffles.empty()) {
@@ -207,7 +208,7 @@ Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout) {
   const long ny = D == 3 ? std::lround(sw / spacing_across(sw, dx)) : 1;
   const double dy = D == 3 ? sw / ny : 1.0;
   const double ey = layers * dy;
-  const bool free_walls = f.walls == WallKind::free_slip;
+  const bool mirror_walls = f.walls != WallKind::no_slip;  // free-slip or Coulomb: mirrors
   const bool coulomb = f.floor == WallKind::coulomb;
 
   Domain<D> d;
@@ -283,10 +284,10 @@ Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout) {
   // reach below it.
   {
     const double side_height = std::max(f.wall_height, z_gate) + e;
-    const long nz_wall = free_walls ? 0 : std::lround(std::ceil(side_height / dx));
+    const long nz_wall = mirror_walls ? 0 : std::lround(std::ceil(side_height / dx));
     const long j0 = D == 3 ? -layers : 0, j1 = D == 3 ? ny + layers : 1;
     auto keep = [&](double y, double n) {
-      const bool side_wall = D == 3 && !free_walls && (y < 0.0 || y > sw);
+      const bool side_wall = D == 3 && !mirror_walls && (y < 0.0 || y > sw);
       return side_wall || (n < 0.0 && !coulomb);
     };
     const double mass = rho0 * dx * cell_y * dx;
@@ -389,7 +390,7 @@ Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout) {
             add_wall(point(x, y, z), mass);
             // Reflections across the mirrors the kernel reaches over: the walls (when
             // free-slip) and the strip's far side.
-            const bool mirror_lo = free_walls, mirror_hi = free_walls || sw < W;
+            const bool mirror_lo = mirror_walls, mirror_hi = mirror_walls || sw < W;
             if (mirror_lo && y < ey && y > 1e-12) add_wall(point(x, -y, z), mass);
             if (mirror_hi && y > sw - ey && sw - y > 1e-12) add_wall(point(x, 2 * sw - y, z), mass);
           }
@@ -420,7 +421,7 @@ Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout) {
     const auto [nzl, sz] = fitted(dam.height);
     StructurePiece<D> piece = begin_piece();
     // Across: the floor's lattice, under the mirrors too when the walls are free-slip.
-    const long j0 = D == 3 && free_walls ? -layers : 0, j1 = D == 3 && free_walls ? ny + layers : ny;
+    const long j0 = D == 3 && mirror_walls ? -layers : 0, j1 = D == 3 && mirror_walls ? ny + layers : ny;
     for (long i = 0; i < nxl; ++i)
       for (long k = below_floor(sz); k < nzl; ++k)
         for (long j = j0; j < j1; ++j)
@@ -495,10 +496,13 @@ Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout) {
       // The far edge of a strip is a symmetry plane, not a wall: no Eq. 21 there (nothing
       // pushes the whole flume's material off that plane), and what crosses it is reflected.
       const bool edge = upper && sw < W;
-      if (edge || free_walls) {
+      if (edge || mirror_walls) {
         side.repulsive = !edge;
         if (edge) side.kind = PlaneKind::symmetry;
-        d.images.push_back(ImageGenerator<D>::mirror(side.point, side.normal, 1));
+        ImageGenerator<D> mirror = ImageGenerator<D>::mirror(side.point, side.normal, 1);
+        if (!edge && f.walls == WallKind::coulomb)
+          side.friction = mirror.friction = std::tan(deg(f.wall_friction_angle));
+        d.images.push_back(mirror);
       }
       d.planes.push_back(side);
     }

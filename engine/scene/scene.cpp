@@ -169,7 +169,8 @@ constexpr Choice wall_choices[] = {choice("no-slip", WallKind::no_slip),
 constexpr Choice flume_floor_choices[] = {choice("no-slip", WallKind::no_slip),
                                           choice("coulomb", WallKind::coulomb)};
 constexpr Choice flume_wall_choices[] = {choice("free-slip", WallKind::free_slip),
-                                         choice("no-slip", WallKind::no_slip)};
+                                         choice("no-slip", WallKind::no_slip),
+                                         choice("coulomb", WallKind::coulomb)};
 
 using Vec3 = std::array<double, 3>;
 using Numbers = std::vector<double>;
@@ -320,8 +321,10 @@ const Field<Fl> flume_fields[] = {
      .choices = flume_floor_choices},
     {.key = "floor_friction_angle", .member = &Fl::floor_friction_angle, .unit = "deg",
      .note = "coulomb floor only", .range = closed_open(0, 90)},
-    {.key = "walls", .member = &Fl::walls, .note = "free-slip | no-slip",
+    {.key = "walls", .member = &Fl::walls, .note = "free-slip | no-slip | coulomb",
      .choices = flume_wall_choices},
+    {.key = "wall_friction_angle", .member = &Fl::wall_friction_angle, .unit = "deg",
+     .note = "coulomb walls only", .range = closed_open(0, 90)},
 };
 
 using Co = ContainerConfig;
@@ -769,8 +772,9 @@ void validate_flume(const Context& c, const Scene& s) {
     c.fail("run.dimension", "2",
            "3: baffles break the uniformity across the width (model = \"auto\" picks the "
            "cheapest valid model)");
-  if (s.run.dimension == 2 && f.walls == WallKind::no_slip)
-    c.fail("run.dimension", "2", "3: no-slip side walls make the flow vary across the width");
+  if (s.run.dimension == 2 && f.walls != WallKind::free_slip)
+    c.fail("run.dimension", "2", fmt::format("3: {} side walls make the flow vary across the width",
+                                             f.walls == WallKind::coulomb ? "Coulomb" : "no-slip"));
   const double cap = container_capacity(f, s.container);
   if (s.container.volume > cap * (1 + 1e-12))
     c.fail("container.volume", format_double(s.container.volume),

@@ -117,7 +117,8 @@ struct FlumeConfig {
   double runout_length = 2.0;   // m, horizontal run-out region past the toe
   WallKind floor = WallKind::no_slip;    // no_slip | coulomb
   double floor_friction_angle = 21.8;    // deg, coulomb floor only
-  WallKind walls = WallKind::free_slip;  // free_slip | no_slip
+  WallKind walls = WallKind::free_slip;  // free_slip | no_slip | coulomb
+  double wall_friction_angle = 21.8;     // deg, coulomb walls only
 
   bool operator==(const FlumeConfig&) const = default;
 };

@@ -278,6 +278,64 @@ volume = 0.002
   EXPECT_GT(a[0] - a_noslip[0], 0.3);    // m/s2: the floor's friction is what differs
 }
 
+// Coulomb side walls: in a 3D heap released between them, the images of a side wall (not
+// those across its edge with the floor) pull the material along the wall with mu_w times
+// their push off it, as the floor's do. Over the pairs of particles that slide along x (the
+// friction of particles sliding in other directions does not add up to mu_w in magnitude:
+// over all pairs 0.43 for 0.58 at 0.2 s, the heap collapsing as it slides; over those
+// within 17 deg of x at 0.3 s, 0.55).
+TEST(FlumeWalls, CoulombSideWallsPullWithMuTimesTheirPush) {
+  const std::string text = R"(
+[run]
+end_time = 0.3
+[resolution]
+dx = 0.01
+[flume]
+slope = 26.0
+length = 2.0
+width = 0.1
+runout_length = 0.5
+floor = "coulomb"
+floor_friction_angle = 21.8
+walls = "coulomb"
+wall_friction_angle = 30.0
+[container]
+length = 0.3
+height = 0.2
+volume = 0.001
+)";
+  const Scene s = parse_scene(text, {}, "coulomb-walls.toml");
+  FlumeLayout<3> layout;
+  auto solver = make_solver<3>(build_flume<3>(s, layout), granular_rheology(s));
+  advance<3>(solver, 0.3);
+  const auto& P = solver.P;
+  auto along_x = [&](std::size_t i) { return std::hypot(P.v[i][1], P.v[i][2]) < 0.3 * P.v[i][0]; };
+  Vec<3> F[2] = {Vec<3>::Zero(), Vec<3>::Zero()};  // from the images of the walls y = 0 and y = W
+  int pairs = 0;
+  for (std::size_t i = 0; i < P.n_material; ++i)
+    for (std::size_t k = P.n_owned(); k < P.images_end(); ++k) {
+      const Vec<3>& xk = P.x[k];
+      if (xk[2] < 0.0 || xk[0] < -0.3 || (xk[1] > 0.0 && xk[1] < 0.1)) continue;
+      if (!along_x(i) || !along_x(P.ghost_source[k - P.n_owned()])) continue;
+      const Vec<3> xij = P.x[i] - xk;
+      if (xij.norm() >= solver.kernel().support()) continue;
+      const Mat<3> S = P.sigma[i] / (P.rho[i] * P.rho[i]) + P.sigma[k] / (P.rho[k] * P.rho[k]);
+      F[xk[1] < 0.0 ? 0 : 1] += P.mass[i] * P.mass[k] * S * solver.kernel().grad(xij);
+      ++pairs;
+    }
+  EXPECT_GT(pairs, 1000);
+  const double mu = std::tan(radians(30.0));
+  for (int w = 0; w < 2; ++w) {
+    const double push = w == 0 ? F[w][1] : -F[w][1];
+    const double pull = std::hypot(F[w][0], F[w][2]);
+    std::printf("wall %d images at 0.3 s: push %.3f N, pull %.3f N along it: %.3f (mu_w %.3f)\n", w, push,
+                pull, pull / push, mu);
+    EXPECT_GT(push, 0.0);
+    EXPECT_NEAR(pull / push, mu, 0.05 * mu);
+    EXPECT_LT(F[w][0], 0.0);  // against the downslope slide
+  }
+}
+
 // An open wall removes and counts what leaves; the mass balance closes exactly.
 TEST(HardCases, OpenWallRemovesAndCounts) {
   Scene s = sph::testing::granular_column(2, 0.3, 0.05, 0.01, 0.3);

@@ -77,9 +77,42 @@ TEST(FlumeModel, UniformSceneRunsInPlaneStrain) {
   EXPECT_EQ(m.width_fraction, 1.0);
 }
 
-TEST(FlumeModel, FullIsForcedByTheSceneOrByNoSlipWalls) {
+TEST(FlumeModel, FullIsForcedByTheSceneOrByNoSlipOrCoulombWalls) {
   EXPECT_EQ(plan_model(scene(kFlume, {"run.model=full"})).kind, ModelKind::full);
   EXPECT_EQ(plan_model(scene(kFlume + kRows, {"flume.walls=no-slip"})).kind, ModelKind::full);
+  const ModelPlan m = plan_model(scene(kFlume, {"flume.walls=coulomb"}));
+  EXPECT_EQ(m.kind, ModelKind::full);
+  EXPECT_NE(m.reason.find("Coulomb side walls"), std::string::npos) << m.reason;
+}
+
+// Coulomb side walls are mirrors with friction, on the planes (for Eq. 21's contact) and on
+// the images, and no virtual particles; a Coulomb floor under them adds its own.
+TEST(FlumeGeometry, CoulombWallsAreMirrorsWithFriction) {
+  const Scene s = scene(kFlume, {"flume.walls=coulomb", "flume.wall_friction_angle=30", "flume.floor=coulomb",
+                                 "flume.floor_friction_angle=21.8", "resolution.dx=0.02"});
+  FlumeLayout<3> f;
+  const Domain<3> d = build_flume<3>(s, f);
+  EXPECT_EQ(d.particles.n_owned(), d.particles.n_material);
+  int walls = 0, floors = 0;
+  for (const auto& g : d.images) {
+    if (std::abs(g.normal[1]) > 0.5) {
+      EXPECT_NEAR(g.friction, std::tan(30.0 * std::numbers::pi / 180.0), 1e-12);
+      ++walls;
+    } else if (std::abs(g.normal[0]) < 0.5) {
+      EXPECT_NEAR(g.friction, 0.4, 1e-3);
+      ++floors;
+    }
+  }
+  EXPECT_EQ(walls, 2);
+  EXPECT_EQ(floors, 2);
+  int planes = 0;
+  for (const auto& pl : d.planes)
+    if (std::abs(pl.normal[1]) > 0.5) {
+      EXPECT_TRUE(pl.repulsive);
+      EXPECT_NEAR(pl.friction, std::tan(30.0 * std::numbers::pi / 180.0), 1e-12);
+      ++planes;
+    }
+  EXPECT_EQ(planes, 2);
 }
 
 TEST(FlumeModel, StaggeredRowsRunInTheNarrowestMirrorStrip) {
