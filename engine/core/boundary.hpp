@@ -25,7 +25,8 @@ struct Isometry {
 // under `map`. Generators of the same group never combine (e.g. the two periodic ends).
 // A mirror that is one face of a kinked floor images only the material on its side of the
 // kink: `side` (a unit normal through `side_point`; zero for none) bounds the sources. A
-// mirror with friction (a Coulomb floor) gives its images the stress of CoulombTraction.
+// mirror with friction (a Coulomb floor or wall) gives its images the stress of
+// CoulombTraction.
 template <int D>
 struct ImageGenerator {
   Vec<D> point;
@@ -34,7 +35,7 @@ struct ImageGenerator {
   int group = 0;
   Vec<D> side_point = Vec<D>::Zero();
   Vec<D> side = Vec<D>::Zero();
-  double friction = 0.0;  // Coulomb coefficient mu of a friction floor (0: free slip)
+  double friction = 0.0;  // Coulomb coefficient mu of a friction floor or wall (0: free slip)
 
   static ImageGenerator mirror(const Vec<D>& point, const Vec<D>& normal, int group) {
     ImageGenerator g{point, normal, {}, group};
@@ -73,8 +74,8 @@ struct DomainPlane {
   Vec<D> point;
   Vec<D> normal;  // unit, into the material
   PlaneKind kind = PlaneKind::wall;
-  bool repulsive = false;   // Eq. 21 acts on this plane (free-slip and Coulomb floors)
-  double friction = 0.0;    // Coulomb coefficient mu of a friction floor, on Eq. 21 (0: none)
+  bool repulsive = false;   // Eq. 21 acts on this plane (free-slip and Coulomb planes)
+  double friction = 0.0;    // Coulomb mu of a friction floor or wall, on Eq. 21 (0: none)
   double distance(const Vec<D>& x) const { return (x - point).dot(normal); }
 };
 
@@ -142,8 +143,8 @@ struct FaceContact {
   }
 };
 
-// Coulomb friction of a floor that the material slides on (our addition; the paper's floors
-// are no-slip), imposed as a traction through the stress of the floor's mirror images.
+// Coulomb friction of a floor (or side wall) that the material slides on (our addition; the
+// paper's floors are no-slip), imposed as a traction through the stress of its mirror images.
 //
 // In the symmetric momentum equation (Eq. 8), material over a plane with normal n and images
 // under it, the force per unit area between the two sides is that of the mean of the two

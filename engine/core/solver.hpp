@@ -274,8 +274,8 @@ class Solver {
     find_friction_images();
   }
 
-  // The mu of each image of a Coulomb floor, this rank's or the halo's (0 for all others):
-  // empty when no floor has friction.
+  // The mu of each image of a Coulomb floor or wall, this rank's or the halo's (the largest
+  // for an edge image; 0 for all others): empty when no mirror has friction.
   void find_friction_images() {
     image_mu_.clear();
     if (std::none_of(images_.begin(), images_.end(), [](const auto& g) { return g.friction > 0.0; })) return;
