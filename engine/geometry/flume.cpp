@@ -471,8 +471,8 @@ Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout) {
   for (std::size_t i = 0; i < P.n_material; ++i) P.sigma[i] = -P.p[i] * Mat<D>::Identity();
 
   // Planes. The floors are virtual particles (no-slip) or mirrors with Coulomb friction; the
-  // back wall of the container is a free-slip mirror; the side walls are mirrors (free-slip)
-  // or virtual particles; the end of the run-out region, or the crop, is open.
+  // back wall of the container is a free-slip mirror; the side walls are mirrors (free-slip
+  // or Coulomb) or virtual particles; the end of the run-out region, or the crop, is open.
   // The floors also get Eq. 21 (our addition; it acts only within dx/4 of the plane, never on
   // a particle at its lattice height dx/2): a sheet one or two particles thin has pressures
   // near zero or below, and the clamped wall pressure alone let it sink into the floor
