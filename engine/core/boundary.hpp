@@ -185,13 +185,10 @@ struct CoulombTraction {
     if (s == 0.0) return Vec<D>::Zero();
     return -std::min(mu * a_n, s / dt) / s * vt;
   }
-  // The stress of the image under R of a source with stress sigma, for the traction f:
-  // R (sigma + image_stress_increment) R^T.
+  // What the traction f adds to the source's stress sigma before the mirror R maps it: the
+  // image's stress is R (sigma + image_stress_increment) R^T.
   static Mat<D> image_stress_increment(const Vec<D>& n, const Vec<D>& f) {
     return 2.0 * (f * n.transpose() + n * f.transpose());
-  }
-  static Mat<D> image_stress(const Mat<D>& R, const Mat<D>& sigma, const Vec<D>& f, const Vec<D>& n) {
-    return R * (sigma + image_stress_increment(n, f)) * R.transpose();
   }
 };
 

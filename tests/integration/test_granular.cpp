@@ -146,6 +146,16 @@ double layer_acceleration(const Scene& s, double t0, double t1) {
 }
 
 double radians(double deg) { return deg * std::numbers::pi / 180.0; }
+
+// The stress part of Eq. 8 between particles i and k, as ForcePass sums it: the force on i.
+template <int D, class S>
+Vec<D> stress_force(const S& solver, std::size_t i, std::size_t k) {
+  const auto& P = solver.P;
+  const Vec<D> xij = P.x[i] - P.x[k];
+  if (xij.norm() >= solver.kernel().support()) return Vec<D>::Zero();
+  const Mat<D> sr = P.sigma[i] / (P.rho[i] * P.rho[i]) + P.sigma[k] / (P.rho[k] * P.rho[k]);
+  return P.mass[i] * P.mass[k] * sr * solver.kernel().grad(xij);
+}
 }  // namespace
 
 TEST(Incline, HoldsBelowFrictionAngle) {
@@ -248,16 +258,10 @@ volume = 0.002
     const double t0 = solver.time();
     advance<2>(solver, 0.25);
     if (s.flume.floor == WallKind::coulomb) {
-      // The force of Eq. 8 from the images on the material, as ForcePass sums it.
-      const auto& P = solver.P;
+      // The force of Eq. 8 from the images on the material.
       Vec<2> F = Vec<2>::Zero();
       for (std::size_t i = 0; i < n; ++i)
-        for (std::size_t k = P.n_owned(); k < P.x.size(); ++k) {
-          const Vec<2> xij = P.x[i] - P.x[k];
-          if (xij.norm() >= solver.kernel().support()) continue;
-          const Mat<2> S = P.sigma[i] / (P.rho[i] * P.rho[i]) + P.sigma[k] / (P.rho[k] * P.rho[k]);
-          F += P.mass[i] * P.mass[k] * S * solver.kernel().grad(xij);
-        }
+        for (std::size_t k = solver.P.n_owned(); k < solver.P.x.size(); ++k) F += stress_force<2>(solver, i, k);
       std::printf("images on the heap at 0.25 s: %.3f N/m along the floor, %.3f N/m off it: %.3f\n", F[0], F[1],
                   -F[0] / F[1]);
       EXPECT_GT(F[1], 0.0);
@@ -317,10 +321,8 @@ volume = 0.001
       const Vec<3>& xk = P.x[k];
       if (xk[2] < 0.0 || xk[0] < -0.3 || (xk[1] > 0.0 && xk[1] < 0.1)) continue;
       if (!along_x(i) || !along_x(P.ghost_source[k - P.n_owned()])) continue;
-      const Vec<3> xij = P.x[i] - xk;
-      if (xij.norm() >= solver.kernel().support()) continue;
-      const Mat<3> S = P.sigma[i] / (P.rho[i] * P.rho[i]) + P.sigma[k] / (P.rho[k] * P.rho[k]);
-      F[xk[1] < 0.0 ? 0 : 1] += P.mass[i] * P.mass[k] * S * solver.kernel().grad(xij);
+      if ((P.x[i] - xk).norm() >= solver.kernel().support()) continue;
+      F[xk[1] < 0.0 ? 0 : 1] += stress_force<3>(solver, i, k);
       ++pairs;
     }
   EXPECT_GT(pairs, 1000);

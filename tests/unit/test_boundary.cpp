@@ -306,7 +306,8 @@ TEST(BoundaryCoulombTraction, ImagesPutTheTractionOnTheMaterial) {
   for (int i = -40; i < 40; ++i)
     for (int k = 0; k < 8; ++k) layer.push_back(Vec<2>((i + 0.5) * dx, (k + 0.5) * dx));
   for (const Vec<2>& f : {Vec<2>(0.0, 0.0), Vec<2>(-0.4 * 1000.0, 0.0), Vec<2>(150.0, 0.0)}) {
-    const Mat<2> image = CoulombTraction<2>::image_stress(mirror.map.R, sigma, f, mirror.normal);
+    const Mat<2>& R = mirror.map.R;
+    const Mat<2> image = R * (sigma + CoulombTraction<2>::image_stress_increment(mirror.normal, f)) * R.transpose();
     Vec<2> force = Vec<2>::Zero();  // on the material of the central 20 dx, from the images
     for (const Vec<2>& xi : layer) {
       if (std::abs(xi[0]) > 10 * dx) continue;
