@@ -8,11 +8,151 @@
 #include <cmath>
 #include <cstdint>
 #include <stdexcept>
+#include <type_traits>
 #include <vector>
 
 #include "core/types.hpp"
 
+#if defined(__AVX512F__) && defined(__AVX512VL__)
+#include <immintrin.h>
+#define SPH_SELECT_AVX512 1
+#endif
+
 namespace sph {
+
+// Per-particle rows of W doubles, the array 64-byte aligned.
+template <int W>
+class Records {
+ public:
+  static constexpr int width = W;
+  void resize(std::size_t n) {
+    if (store_.size() < n * W + 8) store_.resize(n * W + 8);
+    const auto a = reinterpret_cast<std::uintptr_t>(store_.data());
+    data_ = store_.data() + ((64 - a % 64) % 64) / sizeof(double);
+  }
+  double* row(std::size_t j) { return data_ + j * W; }
+  const double* data() const { return data_; }
+
+ private:
+  std::vector<double> store_;
+  double* data_ = nullptr;
+};
+
+// Coordinates as rows of `stride` doubles: a Vec<D> array (stride D), or PaddedPoints.
+template <int D>
+struct Points {
+  const double* x;
+  int stride;
+  Points(const std::vector<Vec<D>>& v) : x(reinterpret_cast<const double*>(v.data())), stride(D) {}
+  Points(const double* x_, int stride_) : x(x_), stride(stride_) {}
+  const double* operator[](std::size_t i) const { return x + i * stride; }
+};
+
+// A copy of the coordinates, 4 doubles per point in 3D (x, y, z, 0): the SIMD selection loads
+// a point whole (one 32-byte load) instead of gathering its coordinates one by one.
+template <int D>
+class PaddedPoints {
+ public:
+  static constexpr int stride = D == 3 ? 4 : D;
+  void assign(const std::vector<Vec<D>>& x) {
+    rows_.resize(x.size());
+#pragma omp parallel for schedule(static)
+    for (std::size_t i = 0; i < x.size(); ++i) {
+      double* o = rows_.row(i);
+      for (int a = 0; a < D; ++a) o[a] = x[i][a];
+      for (int a = D; a < stride; ++a) o[a] = 0.0;
+    }
+  }
+  Points<D> view() const { return {rows_.data(), stride}; }
+
+ private:
+  Records<stride> rows_;
+};
+
+// The selection at the heart of every neighbour walk: of the points j = idx[s], s < m, those
+// within sqrt(r2max) of xi, in their order. Writes their indices to js and, with Geometry,
+// x_i - x_j to xij[a] and |x_i - x_j|^2 to r2; returns how many. Every output needs room for
+// m + 8 entries: the SIMD version stores whole vectors past the last kept entry, and leaves
+// zeros in js up to the next multiple of 8.
+//
+// select_within_scalar is the plain loop; select_within uses AVX-512 where the build targets
+// it: eight entries at a time, the coordinates loaded (rows of 4) or gathered, the kept lanes
+// compressed to the front of each vector and stored whole. The two keep the same entries, in
+// the same order, with the same x_ij and r2 (tested).
+template <int D, bool Geometry>
+inline int select_within_scalar(const double* xi, Points<D> x, const std::uint32_t* idx, int m, double r2max,
+                                std::uint32_t* js, double* const* xij, double* r2) {
+  int n = 0;
+  for (int s = 0; s < m; ++s) {
+    const std::uint32_t j = idx[s];
+    // In Eigen's form, which GCC rounds as the SIMD version does.
+    const Vec<D> d = Eigen::Map<const Vec<D>>(xi) - Eigen::Map<const Vec<D>>(x[j]);
+    if constexpr (Geometry)
+      for (int a = 0; a < D; ++a) xij[a][n] = d[a];
+    const double d2 = d.squaredNorm();
+    if constexpr (Geometry) r2[n] = d2;
+    js[n] = j;
+    n += d2 < r2max;  // kept, or overwritten by the next entry
+  }
+  return n;
+}
+
+template <int D, bool Geometry>
+inline int select_within(const double* xi, Points<D> x, const std::uint32_t* idx, int m, double r2max,
+                         std::uint32_t* js, double* const* xij, double* r2) {
+#ifdef SPH_SELECT_AVX512
+  const __m512d r2v = _mm512_set1_pd(r2max);
+  __m512d xiv[D];
+  for (int a = 0; a < D; ++a) xiv[a] = _mm512_set1_pd(xi[a]);
+  const bool rows4 = D == 3 && x.stride == 4;
+  const __m256i stride = _mm256_set1_epi32(x.stride);
+  int n = 0;
+  for (int s = 0; s < m; s += 8) {
+    const __mmask8 live = m - s >= 8 ? __mmask8(0xFF) : __mmask8((1u << (m - s)) - 1u);
+    const __m256i jj = _mm256_maskz_loadu_epi32(live, idx + s);  // 0 (a valid row) past m
+    __m512d d[D];
+    if (rows4) {
+      // Eight rows (x, y, z, 0) loaded whole and transposed: [r_t | r_t+4] for t < 4, then
+      // the pairs of rows interleaved and the coordinates picked out.
+      alignas(32) std::uint32_t jv[8];
+      _mm256_store_si256(reinterpret_cast<__m256i*>(jv), jj);
+      __m512d A[4];
+      for (int t = 0; t < 4; ++t)
+        A[t] = _mm512_insertf64x4(_mm512_castpd256_pd512(_mm256_load_pd(x.x + std::size_t{jv[t]} * 4)),
+                                  _mm256_load_pd(x.x + std::size_t{jv[t + 4]} * 4), 1);
+      const __m512d lo01 = _mm512_unpacklo_pd(A[0], A[1]), hi01 = _mm512_unpackhi_pd(A[0], A[1]);
+      const __m512d lo23 = _mm512_unpacklo_pd(A[2], A[3]), hi23 = _mm512_unpackhi_pd(A[2], A[3]);
+      const __m512i first = _mm512_setr_epi64(0, 1, 8, 9, 4, 5, 12, 13);
+      const __m512i second = _mm512_setr_epi64(2, 3, 10, 11, 6, 7, 14, 15);
+      d[0] = _mm512_sub_pd(xiv[0], _mm512_permutex2var_pd(lo01, first, lo23));
+      d[1] = _mm512_sub_pd(xiv[1], _mm512_permutex2var_pd(hi01, first, hi23));
+      d[D - 1] = _mm512_sub_pd(xiv[D - 1], _mm512_permutex2var_pd(lo01, second, lo23));
+    } else {
+      const __m256i jS = _mm256_mullo_epi32(jj, stride);  // 32-bit offsets: stride j < 2^31
+      for (int a = 0; a < D; ++a)
+        d[a] = _mm512_sub_pd(xiv[a], _mm512_mask_i32gather_pd(_mm512_setzero_pd(), live, jS, x.x + a, 8));
+    }
+    // As Eigen's squaredNorm() rounds it with GCC here: d0^2 + d1^2, then + d2^2 fused. The
+    // sums of the passes then match the plain loop's to the bit (tested). The explicit
+    // rounding keeps GCC from fusing the first product into the sum (it contracts the plain
+    // _mm512_mul_pd and _mm512_add_pd, which it implements as vector operators).
+    constexpr int kNearest = _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC;
+    __m512d d2 = _mm512_add_round_pd(_mm512_mul_round_pd(d[0], d[0], kNearest),
+                                     _mm512_mul_round_pd(d[1], d[1], kNearest), kNearest);
+    if constexpr (D == 3) d2 = _mm512_fmadd_pd(d[2], d[2], d2);
+    const __mmask8 keep = _mm512_mask_cmp_pd_mask(live, d2, r2v, _CMP_LT_OQ);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(js + n), _mm256_maskz_compress_epi32(keep, jj));
+    if constexpr (Geometry) {
+      for (int a = 0; a < D; ++a) _mm512_storeu_pd(xij[a] + n, _mm512_maskz_compress_pd(keep, d[a]));
+      _mm512_storeu_pd(r2 + n, _mm512_maskz_compress_pd(keep, d2));
+    }
+    n += __builtin_popcount(keep);
+  }
+  return n;
+#else
+  return select_within_scalar<D, Geometry>(xi, x, idx, m, r2max, js, xij, r2);
+#endif
+}
 
 template <int D>
 class CellGrid {
@@ -70,8 +210,16 @@ class CellGrid {
   // Calls f(j) for every point j in the cells within the interaction radius of xi's cell.
   template <class F>
   void for_each_candidate(const Vec<D>& xi, F&& f) const {
+    for_each_run(xi, [&](const std::uint32_t* run, std::size_t m) {
+      for (std::size_t s = 0; s < m; ++s) f(run[s]);
+    });
+  }
+  // The same candidates as runs: f(run, m) for the m points run[0..m) of each row of cells.
+  template <class F>
+  void for_each_run(const Vec<D>& xi, F&& f) const {
     for_each_row(xi, [&](std::size_t c0, std::size_t c1) {
-      for (std::uint32_t s = cell_start_[c0]; s < cell_start_[c1 + 1]; ++s) f(sorted_[s]);
+      const std::uint32_t s0 = cell_start_[c0];
+      f(sorted_.data() + s0, std::size_t{cell_start_[c1 + 1] - s0});
     });
   }
 
@@ -148,14 +296,14 @@ class NeighbourList {
   }
 
   template <int D, class Accept>
-  void build(const CellGrid<D>& grid, const std::vector<Vec<D>>& x, std::size_t first,
+  void build(const CellGrid<D>& grid, std::type_identity_t<Points<D>> x, std::size_t first,
              std::size_t last, double radius, Accept&& accept) {
     build(grid, x, first, last, radius, accept, [](std::size_t) { return true; });
   }
 
   // As above; particles i with query(i) false get an empty list without a search.
   template <int D, class Accept, class Query>
-  void build(const CellGrid<D>& grid, const std::vector<Vec<D>>& x, std::size_t first,
+  void build(const CellGrid<D>& grid, std::type_identity_t<Points<D>> x, std::size_t first,
              std::size_t last, double radius, Accept&& accept, Query&& query) {
     const double r2max = radius * radius;
     first_ = first;
@@ -164,24 +312,32 @@ class NeighbourList {
     for (;;) {
       list_.resize(n_query * stride_);
       bool overflow = false;
-#pragma omp parallel for schedule(dynamic, 256) reduction(|| : overflow)
+#pragma omp parallel reduction(|| : overflow)
+      {
+      std::vector<std::uint32_t> near;  // the candidates of one run within the radius
+#pragma omp for schedule(dynamic, 256)
       for (std::size_t q = 0; q < n_query; ++q) {
         const std::size_t i = first + q;
         std::uint32_t c = 0;
         std::uint32_t* out = &list_[q * stride_];
         if (!query(i)) { count_[q] = 0; continue; }
-        const Vec<D> xi = x[i];
+        Vec<D> xi;
+        for (int a = 0; a < D; ++a) xi[a] = x[i][a];
         const std::uint32_t cap = static_cast<std::uint32_t>(stride_);
-        grid.for_each_candidate(xi, [&](std::uint32_t j) {
-          if (j == i) return;
-          const double r2 = (xi - x[j]).squaredNorm();
-          if (r2 < r2max && accept(i, j)) {
+        grid.for_each_run(xi, [&](const std::uint32_t* run, std::size_t m) {
+          if (near.size() < m + 8) near.resize(m + 8);
+          const int k = select_within<D, false>(xi.data(), x, run, static_cast<int>(m), r2max, near.data(),
+                                                nullptr, nullptr);
+          for (int t = 0; t < k; ++t) {
+            const std::uint32_t j = near[t];
+            if (j == i || !accept(i, j)) continue;
             if (c < cap) out[c] = j;
             ++c;
           }
         });
         if (c > cap) overflow = true;
         count_[q] = std::min(c, cap);
+      }
       }
       if (!overflow) return;
       stride_ *= 2;  // a dense clump: grow the lists and search again

@@ -17,9 +17,11 @@ namespace sph {
 template <int D>
 Mat<D> renormalisation(const Mat<D>& M, double min_eigenvalue = 0.25) {
   const Mat<D> S = 0.5 * (M + M.transpose());
-  Eigen::SelfAdjointEigenSolver<Mat<D>> es;
-  es.computeDirect(S);
-  if (!(es.eigenvalues().minCoeff() > min_eigenvalue)) return Mat<D>::Identity();
+  // The smallest eigenvalue exceeds t exactly when S - t I is positive definite, i.e. when its
+  // Cholesky factorisation finds every pivot positive (a third of the cost of the eigenvalues).
+  // A NaN passes that pivot test, so it is caught apart.
+  const Eigen::LLT<Mat<D>> llt(S - min_eigenvalue * Mat<D>::Identity());
+  if (llt.info() != Eigen::Success || !S.allFinite()) return Mat<D>::Identity();
   // The closed-form inverse, not V diag(1/lambda) V^T: computeDirect's eigenvectors lose about
   // sqrt(eps) for (nearly) repeated eigenvalues, which is the lattice case in 3D.
   return S.inverse();
@@ -33,6 +35,22 @@ struct GradientPass {
   LinearEos eos;
   Rheology rheology;
   double w0;  // W(0), the self term of W~
+  const double* records = nullptr;  // pack(): the fields of every particle j
+
+  // The record of j: V, rho, v.
+  static constexpr int kVolume = 0, kRho = 1, kV = 2;
+  static constexpr int kRecordWidth = 8;
+  static void pack(const Particles<D>& P, Records<kRecordWidth>& r) {
+    r.resize(P.size());
+#pragma omp parallel for schedule(static)
+    for (std::size_t j = 0; j < P.size(); ++j) {
+      double* o = r.row(j);
+      o[kVolume] = P.volume[j];
+      o[kRho] = P.rho[j];
+      for (int q = 0; q < D; ++q) o[kV + q] = P.v[j][q];
+      for (int t = kV + D; t < kRecordWidth; ++t) o[t] = 0.0;
+    }
+  }
 
   struct Acc {
     Mat<D> M = Mat<D>::Zero();
@@ -52,9 +70,7 @@ struct GradientPass {
   // One SIMD lane per pair (as ForcePass::interact_block). M = -sum V_j x_ij (x) x_ij F is
   // symmetric: its upper triangle is summed and mirrored.
   [[gnu::always_inline]] void interact_block(Acc& a, std::size_t, const PairBlock<D>& c) const {
-    const double* volume = P.volume.data();
-    const double* rho = P.rho.data();
-    const double* v = P.v[0].data();
+    const double* const* F = c.field;
     const double rhoi = a.rho_i;
     double vi[D];
     for (int q = 0; q < D; ++q) vi[q] = a.v_i[q];
@@ -66,13 +82,12 @@ struct GradientPass {
 #pragma omp simd reduction(+ : m0, m1, m2, m3, m4, m5, r0, r1, r2, v00, v01, v02, v10, v11, v12, v20, v21, v22, \
                                w0_, w1_, w2_, ws)
     for (int s = 0; s < c.n; ++s) {
-      const std::size_t j = c.j[s];
-      const double Vj = volume[j], drho = rho[j] - rhoi;
+      const double Vj = F[kVolume][s], drho = F[kRho][s] - rhoi;
       double x[D], gw[D], dv[D];
       for (int q = 0; q < D; ++q) {
         x[q] = c.xij[q][s];
         gw[q] = Vj * c.f[s] * x[q];
-        dv[q] = v[j * D + q] - vi[q];
+        dv[q] = F[kV + q][s] - vi[q];
       }
       m0 -= x[0] * gw[0];
       m1 -= x[0] * gw[1];
@@ -253,12 +268,24 @@ template <int D>
 struct Lane {
   double c[D];
 };
-// S_i, S_j: sigma/rho^2 of i and j (column-major D x D, symmetric); v_ij = v_i - v_j; x_ij = x_i - x_j;
-// g = grad_i W_ij.
+// A symmetric D x D tensor by its upper triangle, in the order (0,0) (0,1) (1,1) (0,2) (1,2) (2,2).
 template <int D>
-[[gnu::always_inline]] inline Lane<D> pair_acceleration(double mj, double Vj, const double* Si, const double* Sj,
-                                                        double visc_i, Lane<D> vij, Lane<D> xij, double r2,
-                                                        Lane<D> g, double eta2) {
+struct Sym {
+  static constexpr int n = D * (D + 1) / 2;
+  static constexpr int index(int k, int l) { return k <= l ? l * (l + 1) / 2 + k : k * (k + 1) / 2 + l; }
+  double c[n];
+};
+template <int D>
+Sym<D> sym(const Mat<D>& m) {
+  Sym<D> t;
+  for (int l = 0; l < D; ++l)
+    for (int k = 0; k <= l; ++k) t.c[Sym<D>::index(k, l)] = m(k, l);
+  return t;
+}
+// S_i, S_j: sigma/rho^2 of i and j; v_ij = v_i - v_j; x_ij = x_i - x_j; g = grad_i W_ij.
+template <int D>
+[[gnu::always_inline]] inline Lane<D> pair_acceleration(double mj, double Vj, Sym<D> Si, Sym<D> Sj, double visc_i,
+                                                        Lane<D> vij, Lane<D> xij, double r2, Lane<D> g, double eta2) {
   double vx = 0.0;
   for (int a = 0; a < D; ++a) vx += vij.c[a] * xij.c[a];
   const double pi = vx < 0.0 ? visc_i * Vj * vx / (r2 + eta2) : 0.0;
@@ -266,8 +293,8 @@ template <int D>
   for (int k = 0; k < D; ++k) {
     double sg = 0.0;
     for (int l = 0; l < D; ++l) {
-      const int kl = k <= l ? l * D + k : k * D + l;  // sigma is symmetric: its upper triangle
-      sg += (Si[kl] + Sj[kl]) * g.c[l];
+      const int kl = Sym<D>::index(k, l);
+      sg += (Si.c[kl] + Sj.c[kl]) * g.c[l];
     }
     acc.c[k] = mj * sg + pi * g.c[k];
   }
@@ -288,8 +315,29 @@ struct ForcePass {
   Particles<D>& P;
   ForceParameters k;
   Vec<D> gravity;
-  const double* image_mu = nullptr;  // Friction only
+  const double* records = nullptr;   // pack(): the fields of every particle j
   Vec<D>* floor_push = nullptr;      // Friction only, per material particle
+
+  // The record of j: rho, m, V, v, grad rho, sigma/rho^2 (Sym), the image's mu (Friction).
+  static constexpr int kRho = 0, kMass = 1, kVolume = 2, kV = 3, kGradRho = 3 + D, kS = 3 + 2 * D,
+                       kMu = kS + Sym<D>::n;
+  static constexpr int kRecordWidth = 16;
+  static_assert(kMu < kRecordWidth);
+  static void pack(const Particles<D>& P, const double* image_mu, Records<kRecordWidth>& r) {
+    r.resize(P.size());
+#pragma omp parallel for schedule(static)
+    for (std::size_t j = 0; j < P.size(); ++j) {
+      double* o = r.row(j);
+      o[kRho] = P.rho[j];
+      o[kMass] = P.mass[j];
+      o[kVolume] = P.volume[j];
+      for (int q = 0; q < D; ++q) o[kV + q] = P.v[j][q], o[kGradRho + q] = P.grad_rho[j][q];
+      const Sym<D> S = sym<D>(P.sigma_rho2[j]);
+      for (int t = 0; t < Sym<D>::n; ++t) o[kS + t] = S.c[t];
+      o[kMu] = image_mu ? image_mu[j] : 0.0;
+      for (int t = kMu + 1; t < kRecordWidth; ++t) o[t] = 0.0;
+    }
+  }
 
   struct Acc {
     double drho = 0.0;
@@ -298,7 +346,7 @@ struct ForcePass {
     // Per-i values and the constant factors of Eqs. 9-10 and 28, computed once per i.
     double rho_i, visc_i;  // visc_i = alpha h c rho0 / rho_i
     Vec<D> v_i, grad_rho_i;
-    Mat<D> sigma_rho2_i;
+    Sym<D> sigma_rho2_i;
     Vec<D> floor_push = Vec<D>::Zero();
   };
   double diffusion = k.delta * k.h * k.sound_speed;  // Eq. 9: delta h c
@@ -310,40 +358,36 @@ struct ForcePass {
     a.visc_i = k.alpha * k.h * k.sound_speed * k.rho0 / a.rho_i;
     a.v_i = P.v[i];
     a.grad_rho_i = P.grad_rho[i];
-    a.sigma_rho2_i = P.sigma_rho2[i];
+    a.sigma_rho2_i = sym<D>(P.sigma_rho2[i]);
     return a;
   }
-  // One SIMD lane per pair: the fields of j are gathered from the particle arrays, and the
-  // sums run in per-lane partial sums (in the same order on any number of ranks).
+  // One SIMD lane per pair: the fields of j come from their records (c.field), and the sums
+  // run in per-lane partial sums (in the same order on any number of ranks).
   [[gnu::always_inline]] void interact_block(Acc& a, std::size_t, const PairBlock<D>& c) const {
-    const double* rho = P.rho.data();
-    const double* mass = P.mass.data();
-    const double* volume = P.volume.data();
-    const double* v = P.v[0].data();
-    const double* grad_rho = P.grad_rho[0].data();
-    const double* S = P.sigma_rho2[0].data();
+    const double* const* F = c.field;
     // Particle indices fit 32 bits (the neighbour lists hold them so).
     const std::uint32_t n_material = P.n_material, n_owned = P.n_owned(),
                         halo_walls = std::min<std::size_t>(P.halo_wall_begin, UINT32_MAX);
     const double rhoi = a.rho_i, visc_i = a.visc_i, diffusion_ = diffusion, eta2_ = eta2, inv_w_dx_ = inv_w_dx;
-    double vi[D], gri[D], Si[D * D];
+    double vi[D], gri[D];
     for (int q = 0; q < D; ++q) vi[q] = a.v_i[q], gri[q] = a.grad_rho_i[q];
-    for (int q = 0; q < D * D; ++q) Si[q] = a.sigma_rho2_i.data()[q];
+    const Sym<D> Si = a.sigma_rho2_i;
     // Scalar accumulators (array sections do not vectorise with GCC 12): x, y (3D only), z.
     double drho = 0.0, dv0 = 0.0, dv1 = 0.0, dv2 = 0.0, sh0 = 0.0, sh1 = 0.0, sh2 = 0.0;
     double fv0 = 0.0, fv1 = 0.0, fv2 = 0.0;
-    const double* mu_img = image_mu;
 #pragma omp simd reduction(+ : drho, dv0, dv1, dv2, sh0, sh1, sh2, fv0, fv1, fv2)
     for (int s = 0; s < c.n; ++s) {
       const std::uint32_t j = c.j[s];
       const bool wall = (j >= n_material) & ((j < n_owned) | (j >= halo_walls));  // no branch
-      const double mj = mass[j], Vj = volume[j], rhoj = rho[j];
+      const double mj = F[kMass][s], Vj = F[kVolume][s], rhoj = F[kRho][s];
       Lane<D> x, g, vij;
+      Sym<D> Sj;
       for (int q = 0; q < D; ++q) {
         x.c[q] = c.xij[q][s];
         g.c[q] = x.c[q] * c.f[s];
-        vij.c[q] = vi[q] - v[j * D + q];
+        vij.c[q] = vi[q] - F[kV + q][s];
       }
+      for (int t = 0; t < Sym<D>::n; ++t) Sj.c[t] = F[kS + t][s];
       // Eq. 7: walls are fixed, so the continuity term sees their true (zero) velocity.
       // Eqs. 9, 11: delta-SPH between material particles (and their images) only.
       const double coef = -2.0 * (rhoj - rhoi) / c.r2[s];
@@ -351,10 +395,10 @@ struct ForcePass {
       for (int q = 0; q < D; ++q) {
         vg += vij.c[q] * g.c[q];
         vig += vi[q] * g.c[q];
-        psig += (coef * x.c[q] - (gri[q] + grad_rho[j * D + q])) * g.c[q];
+        psig += (coef * x.c[q] - (gri[q] + F[kGradRho + q][s])) * g.c[q];
       }
       drho += wall ? rhoi * Vj * vig : rhoi * Vj * vg + diffusion_ * Vj * psig;
-      const Lane<D> acc = pair_acceleration<D>(mj, Vj, Si, S + j * D * D, visc_i, vij, x, c.r2[s], g, eta2_);
+      const Lane<D> acc = pair_acceleration<D>(mj, Vj, Si, Sj, visc_i, vij, x, c.r2[s], g, eta2_);
       // Eq. 28 sum (ERRATA form).
       const double ratio = c.w[s] * inv_w_dx_;
       const double r2 = ratio * ratio;
@@ -370,7 +414,7 @@ struct ForcePass {
       if constexpr (Friction) {  // the Eq. 10 part of acc, times the image's mu
         double vx = 0.0;
         for (int q = 0; q < D; ++q) vx += vij.c[q] * x.c[q];
-        const double pv = vx < 0.0 ? mu_img[j] * visc_i * Vj * vx / (c.r2[s] + eta2_) : 0.0;
+        const double pv = vx < 0.0 ? F[kMu][s] * visc_i * Vj * vx / (c.r2[s] + eta2_) : 0.0;
         fv0 += pv * g.c[0];
         if constexpr (D == 3) fv1 += pv * g.c[1];
         fv2 += pv * g.c[D - 1];
@@ -419,7 +463,7 @@ struct WallReactionPass {
   [[gnu::always_inline]] void interact(Acc& a, std::size_t w, std::size_t i, const Pair<D>& pw) const {
     if (P.is_image(i)) return;
     const double visc_i = k.alpha * k.h * k.sound_speed * k.rho0 / P.rho[i];
-    const Lane<D> acc = pair_acceleration<D>(P.mass[w], P.volume[w], P.sigma_rho2[i].data(), P.sigma_rho2[w].data(),
+    const Lane<D> acc = pair_acceleration<D>(P.mass[w], P.volume[w], sym<D>(P.sigma_rho2[i]), sym<D>(P.sigma_rho2[w]),
                                              visc_i, lane<D>(P.v[i] - P.v[w]), lane<D>(-pw.xij), pw.r2,
                                              lane<D>(-pw.grad_w), eta2);  // seen from i
     for (int q = 0; q < D; ++q) a.f[q] -= P.mass[i] * acc.c[q];

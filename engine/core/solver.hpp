@@ -251,6 +251,7 @@ class Solver {
       if (!rebuild_) {
         copy_image_fields(/*with_stress=*/false);
         partition().exchange(P, HaloStage::positions);
+        points_.assign(P.x);
         return;
       }
       partition().migrate(P, static_cast<std::size_t>(step_));
@@ -371,15 +372,16 @@ class Solver {
   void find_neighbours() {
     {
       const double radius = list_radius();
+      points_.assign(P.x);
       grid_.build(P.x, radius, &P.key);
       const std::size_t nm = P.n_material, no = P.n_owned(), hw = P.halo_wall_begin;
-      nl_.build(grid_, P.x, 0, nm, radius, [](std::size_t, std::size_t) { return true; });
+      nl_.build(grid_, points_.view(), 0, nm, radius, [](std::size_t, std::size_t) { return true; });
       // Walls list material and image neighbours only: [0, nm) and [n_owned, n) but for the
       // halo's walls; a wall with no material in reach is not searched.
       if (P.n_wall) {
         auto material = [nm, no, hw](std::size_t j) { return j < nm || (j >= no && j < hw); };
         grid_.mark(material);
-        wall_nl_.build(grid_, P.x, nm, no, radius,
+        wall_nl_.build(grid_, points_.view(), nm, no, radius,
                        [&](std::size_t, std::size_t j) { return material(j); },
                        [&](std::size_t w) { return grid_.stencil_marked(P.x[w]); });
       }
@@ -421,8 +423,9 @@ class Solver {
   void compute_gradients_stress() {
     times_.gradients += timed([&] {
       P.refresh_volume();
-      GradientPass<D, Rheology> pass{P, eos_, rheology_, kernel_.W(0.0)};
-      pair_loop<D>(P.x, nl_, kernel_, 0, P.n_material, pass);
+      GradientPass<D, Rheology>::pack(P, gradient_records_);
+      GradientPass<D, Rheology> pass{P, eos_, rheology_, kernel_.W(0.0), gradient_records_.data()};
+      pair_loop<D>(points_.view(), nl_, kernel_, 0, P.n_material, pass);
     });
   }
 
@@ -430,7 +433,7 @@ class Solver {
     if (!P.n_wall) return;
     times_.walls += timed([&] {
       WallPass<D> pass{P, eos_, gravity_};
-      pair_loop<D>(P.x, wall_nl_, kernel_, P.n_material, P.n_owned(), pass);
+      pair_loop<D>(points_.view(), wall_nl_, kernel_, P.n_material, P.n_owned(), pass);
     });
   }
 
@@ -438,20 +441,21 @@ class Solver {
     if (!P.n_wall) return;
     times_.walls += timed([&] {
       WallStressPass<D, Rheology> pass{P, eos_, rheology_, gravity_};
-      pair_loop<D>(P.x, wall_nl_, kernel_, P.n_material, P.n_owned(), pass);
+      pair_loop<D>(points_.view(), wall_nl_, kernel_, P.n_material, P.n_owned(), pass);
     });
   }
 
   void compute_rates() {
     times_.forces += timed([&] {
       P.refresh_sigma_rho2();
+      ForcePass<D>::pack(P, image_mu_.empty() ? nullptr : image_mu_.data(), force_records_);
       if (image_mu_.empty()) {
-        ForcePass<D> pass{P, force_parameters(), gravity_};
-        pair_loop<D>(P.x, nl_, kernel_, 0, P.n_material, pass);
+        ForcePass<D> pass{P, force_parameters(), gravity_, force_records_.data()};
+        pair_loop<D>(points_.view(), nl_, kernel_, 0, P.n_material, pass);
       } else {
         floor_push_.resize(P.n_material);
-        ForcePass<D, true> pass{P, force_parameters(), gravity_, image_mu_.data(), floor_push_.data()};
-        pair_loop<D>(P.x, nl_, kernel_, 0, P.n_material, pass);
+        ForcePass<D, true> pass{P, force_parameters(), gravity_, force_records_.data(), floor_push_.data()};
+        pair_loop<D>(points_.view(), nl_, kernel_, 0, P.n_material, pass);
       }
     });
   }
@@ -633,6 +637,10 @@ class Solver {
   std::vector<std::vector<int>> friction_of_;  // per subset of generators: those with friction
   std::vector<double> image_mu_;  // per particle: mu of a Coulomb floor's image, else 0
   std::vector<Vec<D>> floor_push_;  // per material particle: mu x the images' Eq. 10 force
+  // The fields of every particle that the two material passes read from j, packed per particle.
+  Records<GradientPass<D, Rheology>::kRecordWidth> gradient_records_;
+  Records<ForcePass<D>::kRecordWidth> force_records_;
+  PaddedPoints<D> points_;  // P.x as the SIMD selection reads it, refreshed with the image positions
   std::vector<Isometry<D>> composite_;
   std::vector<bool> valid_subset_;
   std::vector<DomainPlane<D>> planes_;

@@ -108,7 +108,9 @@ void run_gradient_pass(Particles<D>& P, const NeighbourList& nl, const WendlandC
                        const LinearEos& eos, const Rheology& rheology, std::size_t first = 0,
                        std::size_t last = static_cast<std::size_t>(-1)) {
   before_gradient_pass(P);
-  GradientPass<D, Rheology> pass{P, eos, rheology, kernel.W(0.0)};
+  Records<GradientPass<D, Rheology>::kRecordWidth> records;
+  GradientPass<D, Rheology>::pack(P, records);
+  GradientPass<D, Rheology> pass{P, eos, rheology, kernel.W(0.0), records.data()};
   pair_loop<D>(P.x, nl, kernel, first, std::min(last, P.n_material), pass);
 }
 
@@ -118,7 +120,9 @@ void run_force_pass(Particles<D>& P, const NeighbourList& nl, const WendlandC2<D
                     const ForceParameters& k, const Vec<D>& gravity, std::size_t first = 0,
                     std::size_t last = static_cast<std::size_t>(-1)) {
   before_force_pass(P);
-  ForcePass<D> pass{P, k, gravity};
+  Records<ForcePass<D>::kRecordWidth> records;
+  ForcePass<D>::pack(P, nullptr, records);
+  ForcePass<D> pass{P, k, gravity, records.data()};
   pair_loop<D>(P.x, nl, kernel, first, std::min(last, P.n_material), pass);
 }
 

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "core/neighbours.hpp"
+#include "core/pair_loop.hpp"
 
 namespace {
 
@@ -240,5 +241,93 @@ TEST(NeighboursCellGrid, DegenerateAndInvalidInput) {
   bad[4][1] = 1e6;
   EXPECT_THROW(g3.build(bad, 0.1), std::runtime_error);
 }
+
+// The SIMD selection (select_within) against the plain loop: the same entries in the same
+// order, the same x_ij and r2 to the bit, for both coordinate layouts (Vec<D> rows, and the
+// padded rows of 4 in 3D), list lengths that leave every tail of a vector of 8, and points at
+// the radius and beyond it.
+template <int D>
+void check_selection(int stride_rows) {
+  const int n = 400;
+  auto x = random_points<D>(n, 1.0, 11 + D);
+  x[7] = x[3];  // a point on top of another
+  x[8] = x[3];
+  x[8][0] += 0.31;  // just beyond the radius from x[3]
+  sph::PaddedPoints<D> padded;
+  padded.assign(x);
+  const sph::Points<D> pts = stride_rows == D ? sph::Points<D>(x) : padded.view();
+  ASSERT_EQ(pts.stride, stride_rows);
+  std::mt19937 rng(5);
+  std::uniform_int_distribution<std::uint32_t> pick(0, n - 1);
+  const double r2max = 0.3 * 0.3;
+  std::size_t kept_total = 0;
+  for (int m = 0; m <= 40; ++m) {
+    for (std::uint32_t i : {3u, 100u, 399u}) {
+      std::vector<std::uint32_t> idx(m);
+      for (auto& j : idx) j = pick(rng);
+      if (m > 2) idx[1] = 8, idx[2] = 7;
+      const std::size_t room = m + 8;
+      std::vector<std::uint32_t> js_a(room, 0), js_b(room, 0);
+      std::vector<double> geo_a((D + 1) * room), geo_b((D + 1) * room);
+      double* xa[D];
+      double* xb[D];
+      for (int a = 0; a < D; ++a) xa[a] = geo_a.data() + a * room, xb[a] = geo_b.data() + a * room;
+      const int na = sph::select_within<D, true>(pts[i], pts, idx.data(), m, r2max, js_a.data(), xa,
+                                                 geo_a.data() + D * room);
+      const int nb = sph::select_within_scalar<D, true>(pts[i], pts, idx.data(), m, r2max, js_b.data(), xb,
+                                                        geo_b.data() + D * room);
+      // The definition: the entries within the radius, in list order.
+      std::vector<std::uint32_t> expect;
+      for (const auto j : idx)
+        if ((x[i] - x[j]).squaredNorm() < r2max) expect.push_back(j);
+      ASSERT_EQ(na, static_cast<int>(expect.size())) << "m " << m << " i " << i;
+      ASSERT_EQ(nb, na);
+      kept_total += na;
+      for (int s = 0; s < na; ++s) {
+        EXPECT_EQ(js_a[s], expect[s]);
+        EXPECT_EQ(js_b[s], expect[s]);
+        for (int a = 0; a < D; ++a) {
+          EXPECT_EQ(xa[a][s], x[i][a] - x[expect[s]][a]);
+          EXPECT_EQ(xb[a][s], xa[a][s]);
+        }
+        EXPECT_EQ(geo_a[D * room + s], (x[i] - x[expect[s]]).squaredNorm());  // to the bit
+        EXPECT_EQ(geo_b[D * room + s], geo_a[D * room + s]);
+      }
+      // Without geometry: the same indices.
+      std::vector<std::uint32_t> js_c(room, 0);
+      EXPECT_EQ((sph::select_within<D, false>(pts[i], pts, idx.data(), m, r2max, js_c.data(), nullptr, nullptr)), na);
+      for (int s = 0; s < na; ++s) EXPECT_EQ(js_c[s], expect[s]);
+    }
+  }
+  EXPECT_GT(kept_total, 100u);  // the radius keeps a fair share
+}
+TEST(NeighboursSelect, SimdSelectionKeepsWhatThePlainLoopKeeps2D) { check_selection<2>(2); }
+TEST(NeighboursSelect, SimdSelectionKeepsWhatThePlainLoopKeeps3D) { check_selection<3>(3); }
+TEST(NeighboursSelect, SimdSelectionKeepsWhatThePlainLoopKeepsPaddedRows3D) { check_selection<3>(4); }
+
+// The pair loop's record transpose: field k of pair s is row js[s]'s entry k, for record
+// widths of 8 and 16 and every tail of a vector of 8.
+template <int W>
+void check_transpose() {
+  const int rows = 300;
+  sph::Records<W> rec;
+  rec.resize(rows);
+  ASSERT_EQ(reinterpret_cast<std::uintptr_t>(rec.data()) % 64, 0u);
+  for (int j = 0; j < rows; ++j)
+    for (int k = 0; k < W; ++k) rec.row(j)[k] = 1000.0 * j + k;
+  std::mt19937 rng(3);
+  std::uniform_int_distribution<std::uint32_t> pick(0, rows - 1);
+  for (int n = 0; n <= 33; ++n) {
+    const std::size_t room = n + 8;
+    std::vector<std::uint32_t> js(room, 0);  // zeros past n, as select_within leaves them
+    for (int s = 0; s < n; ++s) js[s] = pick(rng);
+    std::vector<double> out(W * room, -1.0);
+    sph::transpose_records<W>(rec.data(), js.data(), n, out.data(), room);
+    for (int k = 0; k < W; ++k)
+      for (int s = 0; s < n; ++s) ASSERT_EQ(out[k * room + s], 1000.0 * js[s] + k) << "n " << n << " field " << k;
+  }
+}
+TEST(PairLoopRecords, TransposeGivesEachFieldOfThePairs8) { check_transpose<8>(); }
+TEST(PairLoopRecords, TransposeGivesEachFieldOfThePairs16) { check_transpose<16>(); }
 
 }  // namespace

@@ -71,7 +71,9 @@ TEST(ViscosityArtificial, FloorPushIsTheViscosityOfFrictionImagesTimesMu) {
   // Particle 1 stands for an image of a floor with mu = 0.4; particle 0 for no image.
   const std::vector<double> mu{0.0, 0.4};
   std::vector<Vec<2>> push(2, Vec<2>::Constant(7.0));
-  ForcePass<2, true> pass{P, fp, Vec<2>::Zero(), mu.data(), push.data()};
+  sph::Records<ForcePass<2, true>::kRecordWidth> records;
+  ForcePass<2, true>::pack(P, mu.data(), records);
+  ForcePass<2, true> pass{P, fp, Vec<2>::Zero(), records.data(), push.data()};
   pair_loop<2>(P.x, nl, kernel, 0, P.n_material, pass);
   EXPECT_LT((P.dv[0] - plain[0]).norm(), 1e-14 * plain[0].norm());
   EXPECT_LT((P.dv[1] - plain[1]).norm(), 1e-14 * plain[1].norm());
