@@ -835,11 +835,13 @@ std::string check_dim(const Scene& s) {
   const Domain<D>& d = built.domain;
   const auto& P = d.particles;
   const double steps = std::ceil(s.run.end_time / d.params.dt);
-  // Bytes per particle of the solver's arrays, and a measured rate (README, Performance).
-  const double bytes = (D == 2 ? 420.0 : 900.0) * (P.n_material + P.n_wall) +
+  // Bytes per particle of the solver's arrays (with the pair loop's records: 26 doubles in
+  // 2D, 28 in 3D), and a measured rate (README, Performance).
+  const double bytes = (D == 2 ? 628.0 : 1124.0) * (P.n_material + P.n_wall) +
                        4.0 * (D == 2 ? 40 : 190) * (P.n_material + P.n_wall);
-  // Material particle-steps per second measured by `make bench` on 2 cores (README).
-  const double rate = D == 2 ? 1.0e6 : 0.24e6;
+  // Material particle-steps per second of flume runs on 2 cores (README, Performance: the
+  // bench's 3D column runs at 0.63 M/s, a flume strip's walls and images take more of a step).
+  const double rate = D == 2 ? 1.0e6 : 0.35e6;
   const double seconds = P.n_material * steps / rate;
   std::string out;
   out += fmt::format("scene            {}\n", s.name);
@@ -861,7 +863,7 @@ std::string check_dim(const Scene& s) {
   out += fmt::format("dt               {:.6g} s (Eq. 27, c = {} m/s)\n", d.params.dt, d.params.sound_speed);
   out += fmt::format("steps            {:.0f} to t = {} s\n", steps, s.run.end_time);
   out += fmt::format("memory           ~{:.1f} MB\n", bytes / 1e6);
-  out += fmt::format("run time         ~{} on 2 cores (at {:.1f} M particle-steps/s)\n",
+  out += fmt::format("run time         ~{} on 2 cores (at {:.2g} M particle-steps/s)\n",
                      format_duration(seconds), rate / 1e6);
   return out;
 }
