@@ -18,7 +18,7 @@ template <int D>
 Mat<D> renormalisation(const Mat<D>& M, double min_eigenvalue = 0.25) {
   const Mat<D> S = 0.5 * (M + M.transpose());
   // The smallest eigenvalue exceeds t exactly when S - t I is positive definite, i.e. when its
-  // Cholesky factorisation finds every pivot positive (a third of the cost of the eigenvalues).
+  // Cholesky factorisation finds every pivot positive (cheaper: the eigensolver was 3% of a 3D step).
   // A NaN passes that pivot test, so it is caught apart.
   const Eigen::LLT<Mat<D>> llt(S - min_eigenvalue * Mat<D>::Identity());
   if (llt.info() != Eigen::Success || !S.allFinite()) return Mat<D>::Identity();
