@@ -48,25 +48,33 @@ struct Points {
   const double* operator[](std::size_t i) const { return x + i * stride; }
 };
 
-// A copy of the coordinates, 4 doubles per point in 3D (x, y, z, 0): the SIMD selection loads
-// a point whole (one 32-byte load) instead of gathering its coordinates one by one.
+// The coordinates as the SIMD selection reads them: in 3D a copy with 4 doubles per point
+// (x, y, z, 0), so that it loads a point whole (one 32-byte load) instead of gathering its
+// coordinates one by one; in 2D the Vec<2> array itself, which has that layout already.
+// assign() again whenever the positions change (the 2D view reads x where it stands).
 template <int D>
 class PaddedPoints {
  public:
   static constexpr int stride = D == 3 ? 4 : D;
   void assign(const std::vector<Vec<D>>& x) {
-    rows_.resize(x.size());
+    if constexpr (D == 2) {
+      view_ = Points<D>(x);
+    } else {
+      rows_.resize(x.size());
 #pragma omp parallel for schedule(static)
-    for (std::size_t i = 0; i < x.size(); ++i) {
-      double* o = rows_.row(i);
-      for (int a = 0; a < D; ++a) o[a] = x[i][a];
-      for (int a = D; a < stride; ++a) o[a] = 0.0;
+      for (std::size_t i = 0; i < x.size(); ++i) {
+        double* o = rows_.row(i);
+        for (int a = 0; a < D; ++a) o[a] = x[i][a];
+        o[D] = 0.0;
+      }
+      view_ = Points<D>(rows_.data(), stride);
     }
   }
-  Points<D> view() const { return {rows_.data(), stride}; }
+  Points<D> view() const { return view_; }
 
  private:
-  Records<stride> rows_;
+  Records<4> rows_;  // 3D only
+  Points<D> view_{nullptr, stride};
 };
 
 // The selection at the heart of every neighbour walk: of the points j = idx[s], s < m, those

@@ -308,7 +308,7 @@ Lane<D> lane(const Vec<D>& v) {
 }
 
 // With Friction, the pass also sums for each i the viscous force of Eq. 10 from the images of
-// Coulomb floors and walls, weighted by their mu (image_mu[j]; 0 for all other particles), into
+// Coulomb floors and walls, weighted by their mu (j's record, kMu; 0 for all other particles), into
 // floor_push[i]: a normal force of the floor that its friction must follow (CoulombTraction).
 template <int D, bool Friction = false>
 struct ForcePass {
