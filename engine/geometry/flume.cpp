@@ -336,14 +336,25 @@ Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout) {
     piece.wall_begin = P.x.size() - walls_start;
     return piece;
   };
-  // The pressure lattice: 10 points up the face, and across it one per spacing (at least 2).
-  auto face_lattice = [&](StructurePiece<D>& piece, double x, double y0, double y1, double height) {
+  // The pressure lattice: 10 points up the face, and across the whole face [y0, y1] one per
+  // spacing (at least 2), each standing for its cell of the face. A piece cut by a mirror
+  // or a wall keeps the points whose cells reach into its part [a, b], each for the part of
+  // its cell inside: a half baffle is then measured at the points of the whole one, and the
+  // strip's load is the full width's to the quadrature (a point on the mirror counts half).
+  auto face_lattice = [&](StructurePiece<D>& piece, double x, double y0, double y1, double a, double b,
+                          double height) {
     const int nz = 10;
     const long nyp = D == 3 ? std::max(2L, std::lround(std::ceil((y1 - y0) / dx - 1e-9))) : 1;
-    for (int k = 0; k < nz; ++k)
-      for (long j = 0; j < nyp; ++j)
-        piece.lattice.push_back(point(x, y0 + (j + 0.5) * (y1 - y0) / nyp, (k + 0.5) * height / nz));
-    piece.point_area = (height / nz) * (D == 3 ? (y1 - y0) / nyp : 1.0);
+    const double cell = (y1 - y0) / nyp;
+    for (long j = 0; j < nyp; ++j) {
+      const double lo = y0 + j * cell, hi = lo + cell;
+      const double inside = D == 3 ? std::min(hi, b) - std::max(lo, a) : 1.0;
+      if (inside <= 1e-9 * cell) continue;
+      for (int k = 0; k < nz; ++k) {
+        piece.lattice.push_back(point(x, lo + 0.5 * cell, (k + 0.5) * height / nz));
+        piece.point_area.push_back(inside * height / nz);
+      }
+    }
   };
   // Footprints: the floor's virtual particles under a structure carry its load too (a fluid
   // particle in the corner pushes on them along the kernel's diagonal), so they join its
@@ -394,7 +405,7 @@ Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout) {
             if (mirror_lo && y < ey && y > 1e-12) add_wall(point(x, -y, z), mass);
             if (mirror_hi && y > sw - ey && sw - y > 1e-12) add_wall(point(x, 2 * sw - y, z), mass);
           }
-      face_lattice(piece, row.distance, a, b, row.height);
+      face_lattice(piece, row.distance, y0, y1, a, b, row.height);
       finish_piece(piece, point(row.distance, a, 0.0), point(row.distance + row.thickness, b, row.height));
       piece_y.push_back({a, b});
     }
@@ -427,7 +438,7 @@ Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout) {
         for (long j = j0; j < j1; ++j)
           add_wall(point(dam.distance + (i + 0.5) * sx, (j + 0.5) * dy, (k + 0.5) * sz),
                    rho0 * sx * cell_y * sz);
-    face_lattice(piece, dam.distance, 0.0, sw, dam.height);
+    face_lattice(piece, dam.distance, 0.0, sw, 0.0, sw, dam.height);
     finish_piece(piece, point(dam.distance, 0.0, 0.0), point(dam.distance + dam.thickness, sw, dam.height));
     layout.structures.push_back({fmt::format("dam{}", m + 1), layout.pieces.size() - 1,
                                  layout.extensive_scale});

@@ -54,7 +54,7 @@ template <int D>
 struct StructurePiece {
   std::size_t wall_begin = 0, wall_end = 0;  // offsets into the walls, [n_material + .., )
   std::vector<Vec<D>> lattice;               // pressure points on the upstream face
-  double point_area = 0.0;                   // face area each point stands for (m2; m in 2D)
+  std::vector<double> point_area;            // face area each point stands for (m2; m in 2D)
 };
 
 // A structure of the whole flume as the summary reports it, and the piece that stands for it:

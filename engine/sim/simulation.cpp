@@ -381,15 +381,15 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
       pressure[q].assign(all.begin() + at, all.begin() + at + piece.lattice.size());
       at += piece.lattice.size();
       double f = 0.0, pk = 0.0;
-      for (const double p : pressure[q]) {
-        f += p * piece.point_area;
-        pk = std::max(pk, p);
+      for (std::size_t k = 0; k < pressure[q].size(); ++k) {
+        f += pressure[q][k] * piece.point_area[k];
+        pk = std::max(pk, pressure[q][k]);
       }
       force[q] = f;
       p_peak[q] = pk;
     }
-    auto record = [&](StructureTrack& T, double f, double fb, double pk,
-                      const std::vector<double>* profile, const std::vector<Vec<D>>* points) {
+    auto record = [&](StructureTrack& T, double f, double fb, double pk, const std::vector<double>* profile,
+                      const StructurePiece<D>* piece) {
       if (f > T.peak_force) { T.peak_force = f; T.peak_time = t; }
       T.peak_force_boundary = std::max(T.peak_force_boundary, fb);
       T.peak_pressure = std::max(T.peak_pressure, pk);
@@ -402,8 +402,8 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
         const std::string path = "structures/" + T.name + "/pressure";
         series_out->append_row(path, *profile);
         if (S.time.size() == 1) {
-          const auto c = xyz<D>(*points);
-          series_out->set_attribute(path, "points_xyz_m", c);
+          series_out->set_attribute(path, "points_xyz_m", xyz<D>(piece->lattice));
+          series_out->set_attribute(path, "point_area_m2", piece->point_area);
         }
       }
     };
@@ -411,7 +411,7 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
     for (std::size_t k = 0; k < ns; ++k) {
       const auto& st = L.structures[k];
       record(structures[k], st.scale * force[st.piece], st.scale * force_b[st.piece], p_peak[st.piece],
-             &pressure[st.piece], &L.pieces[st.piece].lattice);
+             &pressure[st.piece], &L.pieces[st.piece]);
     }
     for (std::size_t r = 0; r < L.rows.size(); ++r) {
       double f = 0.0, fb = 0.0, pk = 0.0;

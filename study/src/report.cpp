@@ -80,11 +80,16 @@ std::optional<PressureProfile> pressure_profile(const std::string& file, const s
   std::sort(levels.begin(), levels.end());
   const double tol = 1e-9 * std::max(1.0, std::abs(levels.back()));
   levels.erase(std::unique(levels.begin(), levels.end(), [&](double a, double b) { return b - a <= tol; }), levels.end());
+  // Each level's mean across the face, weighted by the face area of each point where the
+  // file has it (a point on a mirror stands for half a cell).
+  const auto area = read_attribute(file, base + "/pressure", "point_area_m2");
+  const bool weighted = area && area->size() == p->cols;
   std::vector<double> sum(levels.size(), 0.0), n(levels.size(), 0.0);
   for (std::size_t c = 0; c < p->cols; ++c) {
     const auto k = static_cast<std::size_t>(std::lower_bound(levels.begin(), levels.end(), zs[c] - tol) - levels.begin());
-    sum[k] += p->at(out.sample, c);
-    n[k] += 1;
+    const double w = weighted ? (*area)[c] : 1.0;
+    sum[k] += w * p->at(out.sample, c);
+    n[k] += w;
   }
   for (std::size_t k = 0; k < levels.size(); ++k) {
     out.height.push_back(levels[k]);

@@ -310,6 +310,20 @@ TEST(ModelReduction, MirrorStripAgainstTheFullWidthForTheBaffles) {
       const std::string path = fmt::format("structures/{}/{}", row, kind);
       EXPECT_LT(rel((std::string(row) + " impulse, " + kind).c_str(), impulse(strip, path), impulse(full, path)), 0.10);
     }
+  // The peak on one baffle, averaged over the row's baffles.
+  auto mean_peak = [](const RunResult& r, const char* row, int n, const char* key) {
+    double sum = 0.0;
+    for (int b = 1; b <= n; ++b) {
+      const double v = r.number(fmt::format("structure.{}.b{}.{}", row, b, key));
+      std::printf("    %s.b%d %s %.5g\n", row, b, key, v);
+      sum += v;
+    }
+    return sum / n;
+  };
+  for (const char* key : {"peak_force_n", "peak_force_boundary_n"}) {
+    rel((std::string("row 1 baffle peak, ") + key).c_str(), mean_peak(strip, "row1", 3, key), mean_peak(full, "row1", 3, key));
+    rel((std::string("row 2 baffle peak, ") + key).c_str(), mean_peak(strip, "row2", 4, key), mean_peak(full, "row2", 4, key));
+  }
   rel("row 2 peak force, lattice", strip.number("structure.row2.peak_force_n"), full.number("structure.row2.peak_force_n"));
   rel("row 2 peak force, exchange", strip.number("structure.row2.peak_force_boundary_n"),
       full.number("structure.row2.peak_force_boundary_n"));

@@ -298,7 +298,7 @@ namespace {
 
 // A series.h5 as sph writes it (the engine's own writer): time, a structure's force and its
 // pressure lattice, 2 points across x 3 heights, with their (x, y, z).
-std::string write_lattice_series(const std::string& name) {
+std::string write_lattice_series(const std::string& name, const std::vector<double>& area = {}) {
   const std::string path = testing::TempDir() + name;
   sph::io::SeriesWriter w(path);
   const double times[] = {0.0, 0.01, 0.02, 0.03};
@@ -317,6 +317,7 @@ std::string write_lattice_series(const std::string& name) {
   for (int z = 0; z < 3; ++z)
     for (int y = 0; y < 2; ++y) xyz.insert(xyz.end(), {0.8, 0.01 + 0.02 * y, 0.02 * z + 0.01});
   w.set_attribute("structures/row1.b1/pressure", "points_xyz_m", xyz);
+  if (!area.empty()) w.set_attribute("structures/row1.b1/pressure", "point_area_m2", area);
   return path;
 }
 
@@ -338,6 +339,15 @@ TEST(StudyReport, PressureProfileAtThePeakForceSample) {
   EXPECT_FALSE(pressure_profile(file, "row1"));      // no lattice
   EXPECT_FALSE(pressure_profile(file, "row2.b1"));   // no such structure
   EXPECT_FALSE(pressure_profile(testing::TempDir() + "missing.h5", "row1.b1"));
+}
+
+// A half baffle's lattice: the point on the mirror (y index 1) stands for half a cell, and
+// the mean across the face weighs it so.
+TEST(StudyReport, PressureProfileWeighsThePointsByTheirArea) {
+  const std::string file = write_lattice_series("profile-area.h5", {2e-4, 1e-4, 2e-4, 1e-4, 2e-4, 1e-4});
+  const auto p = pressure_profile(file, "row1.b1");
+  ASSERT_TRUE(p);
+  for (int z = 0; z < 3; ++z) EXPECT_NEAR(p->pressure[z], 2000.0 + 100.0 * z + 1.0 / 3, 1e-9);
 }
 
 TEST(StudyReport, ProfiledStructureIsRowOneOrTheFirstDam) {

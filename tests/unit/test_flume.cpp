@@ -413,7 +413,40 @@ TEST(FlumeGeometry, StripStructuresReportEveryBaffleOfTheWholeFlume) {
   // Its pressure lattice: 10 up and 2 across, on the face x = 0.8.
   EXPECT_EQ(f.pieces[0].lattice.size(), 20u);
   for (const auto& p : f.pieces[0].lattice) EXPECT_DOUBLE_EQ(p[0], 0.8);
-  EXPECT_NEAR(f.pieces[0].point_area * 20, 0.01 * 0.12, 1e-15);
+  double area = 0.0;
+  for (const double a : f.pieces[0].point_area) area += a;
+  EXPECT_NEAR(area, 0.01 * 0.12, 1e-15);
+}
+
+// A baffle cut by a mirror is measured at the points of the whole baffle: in the strip, the
+// force of a pressure field symmetric about the mirrors, scaled to the whole flume, is the
+// full width's to rounding, whether the cut passes through a lattice point (3 across at
+// 9.52 mm) or between two (4 across at 5 mm).
+TEST(FlumeGeometry, StripLatticeIsTheWholeBafflesLatticeCut) {
+  for (const char* dx : {"resolution.dx=0.009523809523809525", "resolution.dx=0.005"}) {
+    FlumeLayout<3> strip, full;
+    build_flume<3>(scene(kFlume + kRows, {dx}), strip);
+    build_flume<3>(scene(kFlume + kRows, {dx, "run.model=full"}), full);
+    ASSERT_LT(strip.extensive_scale, 7.0);
+    ASSERT_GT(strip.extensive_scale, 2.0);
+    // Symmetric about every multiple of W/6 = 0.0333 m, larger in the middle of a baffle.
+    const double period = 0.2 / 3;
+    auto p = [&](const Vec<3>& x) {
+      const double y = std::remainder(x[1] - 0.5 * period, period);  // 0 on a row-1 centre
+      return (2.0 + std::cos(2.0 * std::numbers::pi * y / period)) * (1.0 + 10.0 * x[2]);
+    };
+    auto force = [&](const FlumeLayout<3>& f, std::size_t k) {
+      const auto& piece = f.pieces[f.structures[k].piece];
+      double sum = 0.0;
+      for (std::size_t q = 0; q < piece.lattice.size(); ++q) sum += p(piece.lattice[q]) * piece.point_area[q];
+      return f.structures[k].scale * sum;
+    };
+    ASSERT_EQ(strip.structures.size(), full.structures.size());
+    for (std::size_t k = 0; k < full.structures.size(); ++k) {
+      ASSERT_EQ(strip.structures[k].name, full.structures[k].name);
+      EXPECT_NEAR(force(strip, k), force(full, k), 1e-12 * force(full, k)) << dx << " " << full.structures[k].name;
+    }
+  }
 }
 
 TEST(FlumeProbes, PressureInterpolationIsExactForLinearFields) {
