@@ -356,10 +356,26 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
 
   // Structure loads: the pressure lattice on each piece's upstream face (integrated over the
   // face) and the momentum exchange with its virtual particles, both along x (downslope).
-  auto sample_structures = [&](double t) {
+  // They ring at the sound speed's time scale (a period of about 2h/c, 1 ms at 10 mm), which
+  // is numerical (c is 10 v_max), so a sample is the load averaged over the output interval
+  // before it: measured every run.load_interval and at the sample itself (0: the load at the
+  // sample alone). Samples of the load as it is at one step missed or caught the ringing at
+  // random: on the quick baffle scene's strip the 10 ms samples' row-1 peak was 5.97 N, the
+  // largest load of the 1 ms steps 9.46 N (README, "The flume": structure loads).
+  // loads: per piece, the sums over this interval's measurements of the lattice force, the
+  // exchange force and the lattice pressures; [0] counts them.
+  std::vector<double> loads;
+  auto load_layout = [&]() {
+    std::size_t n = 1;
+    if (flume)
+      for (const auto& piece : flume->pieces) n += 2 + piece.lattice.size();
+    return n;
+  };
+  auto measure_structures = [&]() {
     if (!flume) return;
     const auto& L = *flume;
-    std::vector<double> force(L.pieces.size()), force_b(L.pieces.size()), p_peak(L.pieces.size());
+    if (loads.empty()) loads.assign(load_layout(), 0.0);
+    std::vector<double> force_b(L.pieces.size());
     // All lattices in one interpolation: one cell grid of the material per sample.
     std::vector<Vec<D>> points;
     for (const auto& piece : L.pieces) points.insert(points.end(), piece.lattice.begin(), piece.lattice.end());
@@ -375,19 +391,37 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
     const std::vector<Vec<D>> fs = solver.solid_forces();
     for (std::size_t q = 0; q < fs.size(); ++q) force_b[q] += fs[q][0];  // solids and pieces: 1:1
     comm.sum(force_b);
-    std::vector<std::vector<double>> pressure(L.pieces.size());
-    for (std::size_t q = 0, at = 0; q < L.pieces.size(); ++q) {
+    loads[0] += 1.0;
+    for (std::size_t q = 0, at = 0, slot = 1; q < L.pieces.size(); ++q) {
       const auto& piece = L.pieces[q];
-      pressure[q].assign(all.begin() + at, all.begin() + at + piece.lattice.size());
-      at += piece.lattice.size();
-      double f = 0.0, pk = 0.0;
-      for (std::size_t k = 0; k < pressure[q].size(); ++k) {
-        f += pressure[q][k] * piece.point_area[k];
-        pk = std::max(pk, pressure[q][k]);
+      double f = 0.0;
+      for (std::size_t k = 0; k < piece.lattice.size(); ++k) {
+        f += all[at + k] * piece.point_area[k];
+        loads[slot + 2 + k] += all[at + k];
       }
-      force[q] = f;
-      p_peak[q] = pk;
+      loads[slot] += f;
+      loads[slot + 1] += force_b[q];
+      at += piece.lattice.size();
+      slot += 2 + piece.lattice.size();
     }
+  };
+  // The sample at t: this interval's mean loads into the series and the peaks.
+  auto sample_structures = [&](double t) {
+    if (!flume) return;
+    const auto& L = *flume;
+    measure_structures();
+    const double n = loads[0];
+    std::vector<double> force(L.pieces.size()), force_b(L.pieces.size()), p_peak(L.pieces.size());
+    std::vector<std::vector<double>> pressure(L.pieces.size());
+    for (std::size_t q = 0, slot = 1; q < L.pieces.size(); ++q) {
+      const std::size_t np = L.pieces[q].lattice.size();
+      force[q] = loads[slot] / n;
+      force_b[q] = loads[slot + 1] / n;
+      for (std::size_t k = 0; k < np; ++k) pressure[q].push_back(loads[slot + 2 + k] / n);
+      p_peak[q] = np ? *std::max_element(pressure[q].begin(), pressure[q].end()) : 0.0;
+      slot += 2 + np;
+    }
+    std::fill(loads.begin(), loads.end(), 0.0);
     auto record = [&](StructureTrack& T, double f, double fb, double pk, const std::vector<double>* profile,
                       const StructurePiece<D>* piece) {
       if (f > T.peak_force) { T.peak_force = f; T.peak_time = t; }
@@ -554,6 +588,7 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
     for (const StructureTrack& T : structures)
       m["structure." + T.name] = {T.peak_force, T.peak_force_boundary, T.peak_time, T.peak_pressure};
     for (const FlowPlaneTrack& F : planes) m["flow_plane." + F.name] = {F.volume0, F.last_volume, F.last_time, F.peak_rate};
+    m["loads"] = loads.empty() ? std::vector<double>(load_layout(), 0.0) : loads;
     return m;
   };
   auto restore_probes = [&]() {
@@ -575,6 +610,7 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
       const auto v = state("structure." + T.name, 4);
       T = {T.name, v[0], v[1], v[2], v[3]};
     }
+    loads = state("loads", load_layout());
     for (FlowPlaneTrack& F : planes) {
       const auto v = state("flow_plane." + F.name, 4);
       F.volume0 = v[0]; F.last_volume = v[1]; F.last_time = v[2]; F.peak_rate = v[3];
@@ -646,6 +682,10 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
   auto last_progress = Clock::now();
   const bool progress = o.progress && !o.quiet;
   const std::int64_t first_step = solver.steps();
+  // Structure loads for their peaks every this many steps (by the step count: a restart keeps
+  // the schedule); 0: at the output samples only.
+  const std::int64_t load_steps =
+      flume && s.run.load_interval > 0 ? std::max<std::int64_t>(1, std::llround(s.run.load_interval / solver.dt())) : 0;
   while (solver.steps() < n_steps) {
     // A stop asked for on any rank (SIGTERM) stops every rank between two steps.
     if (comm.any(o.stop_request && *o.stop_request != 0)) {
@@ -663,6 +703,9 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
       while (next_out <= t + 1e-9 * solver.dt()) next_out += s.run.output_interval;
       sample();
       if (s.run.stop_at_rest && time_to_rest) { end_reason = "at_rest"; break; }
+    } else if (load_steps && k % load_steps == 0) {
+      if (comm.any(solver.lists_stale())) solver.refresh_lists();
+      measure_structures();
     }
     if (t >= next_snap - 1e-9 * solver.dt() && !last) {
       while (next_snap <= t + 1e-9 * solver.dt()) next_snap += s.run.snapshot_interval;

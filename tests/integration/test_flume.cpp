@@ -1,6 +1,7 @@
 // The flume scenes: static loads on a check dam, and the shipped scenes run at a coarse dx.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
@@ -233,6 +234,41 @@ TEST(Cropping, ACroppedFlumeMeasuresWhatTheWholeFlumeDoes) {
               whole.number("boundary_particles"), cut.number("wall_time_s"), whole.number("wall_time_s"));
 }
 
+// A structure's load at a sample is its mean over the output interval before it, measured
+// every run.load_interval (here 1 ms) and at the sample: the mean of the loads that a run
+// sampled every 1 ms (load_interval = 0: the load at the sample alone) reads, to rounding (the
+// same steps; what is measured does not change the state). The peaks are the series' maxima.
+// The check-dam scene in plane strain at 20 mm, through the impact on the first dam.
+TEST(FlumeLoads, ASampleIsTheMeanLoadOverItsInterval) {
+  const std::vector<std::string> base{"resolution.dx=0.02", "run.end_time=0.6", "run.stop_at_rest=false"};
+  auto with = [&](std::vector<std::string> extra) {
+    extra.insert(extra.begin(), base.begin(), base.end());
+    return run_shipped("flume-check-dams", extra);
+  };
+  const RunResult mean = with({"run.output_interval=0.01", "run.load_interval=0.001"});
+  const RunResult fine = with({"run.output_interval=0.001", "run.load_interval=0"});
+  ASSERT_EQ(mean.exit_code, 0) << mean.message;
+  ASSERT_EQ(fine.exit_code, 0) << fine.message;
+  ASSERT_EQ(fine.series.time.size(), 10 * (mean.series.time.size() - 1) + 1);
+  for (const char* kind : {"force", "force_boundary"}) {
+    const auto& m = mean.series.named.at(fmt::format("structures/dam1/{}", kind));
+    const auto& f = fine.series.named.at(fmt::format("structures/dam1/{}", kind));
+    EXPECT_DOUBLE_EQ(m[0], f[0]);  // t = 0: the load then
+    double largest = 0.0, spike = 0.0;
+    for (std::size_t j = 1; j < m.size(); ++j) {
+      double sum = 0.0;
+      for (std::size_t k = 10 * (j - 1) + 1; k <= 10 * j; ++k) sum += f[k];
+      EXPECT_NEAR(m[j], sum / 10, 1e-12 * std::max(1.0, std::abs(sum))) << kind << " sample " << j;
+      largest = std::max(largest, m[j]);
+    }
+    for (const double v : f) spike = std::max(spike, v);
+    const std::string key = fmt::format("structure.dam1.{}", kind == std::string("force") ? "peak_force_n" : "peak_force_boundary_n");
+    EXPECT_DOUBLE_EQ(mean.number(key), largest) << key;
+    EXPECT_DOUBLE_EQ(fine.number(key), spike) << key;
+    std::printf("dam 1 %s: peak of the 10 ms means %.4g N, of the 1 ms loads %.4g N\n", kind, largest, spike);
+  }
+}
+
 namespace {
 // |a/b - 1|, printed with its name, for the reduction tables below.
 double rel(const char* what, double reduced, double full) {
@@ -282,11 +318,13 @@ TEST(ModelReduction, PlaneStrainAgainstThreeDForTheFlume) {
 // The same for the mirror strip (issue: "strip vs full width for flume-baffles.toml"): the
 // quick scene's staggered rows (flume-baffles.toml's layout on the scaled-down flume) in the
 // W/3 strip against the full width, to t = 0.6 s, at dx = W/21 = 9.52 mm so that the strip's
-// edges are symmetry planes of the full width's lattice (7 spacings). Measured: the front
-// -0.6%, the gauge depth -2.2%, E_K peak +0.1%, E_D 0.0%, the volume past row 1 +0.3%; row 1
-// +6.9% (lattice) and -0.6% (exchange) in the peak, +4.1% and +7.5% in the impulse. Row 2's
-// peaks are spikes one sample long of a few particles, at 2 particles per baffle width:
-// +17% and +4%, printed, not held to a bound; its impulse +1.1% and -0.8%.
+// edges are symmetry planes of the full width's lattice (7 spacings). Measured (loads as
+// 10 ms means, README "The flume"): the front -0.6%, the gauge depth -2.3%, E_K peak +0.1%,
+// E_D 0.0%, the volume past row 1 +0.3%; row 1's peak +4.5% (lattice) and +4.4% (exchange),
+// its impulse +6.8% and +9.1% (the strip keeps more material before row 1 after 0.47 s).
+// Row 2, at 2 particles per baffle width, and per baffle: printed, not held (+16% and +6.5%
+// in the peaks; at dx = 4.76 mm, W/6 strip, README: row 1 +5.5% / -2.4%, row 2 -15% / -6%,
+// with the full width's mirror-equivalent baffles 8-20% apart).
 TEST(ModelReduction, MirrorStripAgainstTheFullWidthForTheBaffles) {
   const auto [strip, full] = run_pair(
       "flume-baffles-quick", {"resolution.dx=0.009523809523809525", "run.end_time=0.6", "run.stop_at_rest=false"},
@@ -304,7 +342,7 @@ TEST(ModelReduction, MirrorStripAgainstTheFullWidthForTheBaffles) {
   EXPECT_LT(rel("row 1 peak force, exchange", strip.number("structure.row1.peak_force_boundary_n"),
                 full.number("structure.row1.peak_force_boundary_n")), 0.05);
   EXPECT_LT(rel("row 1 peak force, lattice", strip.number("structure.row1.peak_force_n"),
-                full.number("structure.row1.peak_force_n")), 0.10);
+                full.number("structure.row1.peak_force_n")), 0.05);
   for (const char* row : {"row1", "row2"})
     for (const char* kind : {"force", "force_boundary"}) {
       const std::string path = fmt::format("structures/{}/{}", row, kind);
@@ -320,10 +358,14 @@ TEST(ModelReduction, MirrorStripAgainstTheFullWidthForTheBaffles) {
     }
     return sum / n;
   };
-  for (const char* key : {"peak_force_n", "peak_force_boundary_n"}) {
-    rel((std::string("row 1 baffle peak, ") + key).c_str(), mean_peak(strip, "row1", 3, key), mean_peak(full, "row1", 3, key));
-    rel((std::string("row 2 baffle peak, ") + key).c_str(), mean_peak(strip, "row2", 4, key), mean_peak(full, "row2", 4, key));
-  }
+  for (const char* key : {"peak_force_n", "peak_force_boundary_n"})
+    for (const auto& [row, n] : {std::pair{"row1", 3}, std::pair{"row2", 4}}) {
+      std::printf("  strip:\n");
+      const double reduced = mean_peak(strip, row, n, key);
+      std::printf("  full:\n");
+      const double whole = mean_peak(full, row, n, key);
+      rel(fmt::format("{} baffle peak, {}", row, key).c_str(), reduced, whole);
+    }
   rel("row 2 peak force, lattice", strip.number("structure.row2.peak_force_n"), full.number("structure.row2.peak_force_n"));
   rel("row 2 peak force, exchange", strip.number("structure.row2.peak_force_boundary_n"),
       full.number("structure.row2.peak_force_boundary_n"));

@@ -415,7 +415,7 @@ std::vector<ErrorCase> unknown_key_cases() {
        "material.frictoin_angle = 30", "(did you mean friction_angle?)"},
       {"UnknownKeyListsTheKnownOnes", section("run", "duration = 2"), "run.duration = 2",
        "expected one of the [run] keys dimension, model, measure_runout, crop_margin, end_time, "
-       "output_interval, snapshot_interval, checkpoint_interval, stop_at_rest, rest_fraction, rest_hold"},
+       "output_interval, load_interval, snapshot_interval, checkpoint_interval, stop_at_rest, rest_fraction, rest_hold"},
       {"KeyInTheWrongTable", section("run", "dx = 0.01"), "run.dx = 0.01",
        "(dx belongs in [resolution])"},
       {"TopLevelBareKey", "dx = 0.01\n" + kMinimal, "dx = 0.01", "(dx belongs in [resolution])"},
@@ -507,6 +507,7 @@ std::vector<ErrorCase> range_cases() {
       {"run", "end_time", "-1.0", "a number > 0 (s)"},
       {"run", "output_interval", "0.0", "a number > 0 (s)"},
       {"run", "snapshot_interval", "-0.1", "a number >= 0 (s)"},
+      {"run", "load_interval", "-0.001", "a number >= 0 (s)"},
       {"run", "checkpoint_interval", "-1.0", "a number >= 0 (s)"},
       {"run", "rest_fraction", "0.0", "a number in (0, 1)"},
       {"run", "rest_fraction", "1.0", "a number in (0, 1)"},
@@ -1005,7 +1006,7 @@ TEST(SceneToToml, WritesEveryKeyInSchemaOrderWithAComment) {
     ASSERT_NE(hash, std::string::npos) << "no comment: " << line;
     EXPECT_GT(line.size(), hash + 3) << "empty comment: " << line;
   }
-  EXPECT_EQ(key_lines, 11 + 2 + 5 + 13 + 2 + 7 + 3);
+  EXPECT_EQ(key_lines, 12 + 2 + 5 + 13 + 2 + 7 + 3);
 }
 
 TEST(SceneToToml, UnitCommentsAreWritten) {
@@ -1052,7 +1053,7 @@ TEST(SceneToToml, EveryWrittenKeyCanBeSetWithAnOverride) {
       overrides.push_back(table + "." + line.substr(0, line.find(" # ")));
     }
   }
-  EXPECT_EQ(overrides.size(), 11u + 2 + 5 + 13 + 2 + 7 + 3 + 2);
+  EXPECT_EQ(overrides.size(), 12u + 2 + 5 + 13 + 2 + 7 + 3 + 2);
   EXPECT_EQ(parse(kMinimal, overrides), changed);
 }
 
