@@ -206,7 +206,7 @@ const Field<R> run_fields[] = {
     {.key = "output_interval", .member = &R::output_interval, .unit = "s",
      .note = "series.h5 sampling", .range = positive},
     {.key = "load_interval", .member = &R::load_interval, .unit = "s",
-     .note = "structure loads taken for their peaks between the samples; 0 = at the samples only",
+     .note = "structure loads measured this often; a sample is their mean since the last; 0 = the load at the sample",
      .range = non_negative},
     {.key = "snapshot_interval", .member = &R::snapshot_interval, .unit = "s",
      .note = "particles.h5 snapshots; 0 = only the last", .range = non_negative},

@@ -682,8 +682,8 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
   auto last_progress = Clock::now();
   const bool progress = o.progress && !o.quiet;
   const std::int64_t first_step = solver.steps();
-  // Structure loads for their peaks every this many steps (by the step count: a restart keeps
-  // the schedule); 0: at the output samples only.
+  // Structure loads measured every this many steps for the means of the samples (by the step
+  // count: a restart keeps the schedule); 0: at the output samples only.
   const std::int64_t load_steps =
       flume && s.run.load_interval > 0 ? std::max<std::int64_t>(1, std::llround(s.run.load_interval / solver.dt())) : 0;
   while (solver.steps() < n_steps) {
