@@ -356,31 +356,28 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
 
   // Structure loads: the pressure lattice on each piece's upstream face (integrated over the
   // face) and the momentum exchange with its virtual particles, both along x (downslope).
-  // They ring at the sound speed's time scale (a period of about 2h/c, 1 ms at 10 mm), which
-  // is numerical (c is 10 v_max), so a sample is the load averaged over the output interval
+  // They ring on time scales of milliseconds and less (2h/c, the sound's, is 1 ms at 10 mm;
+  // c is numerical, 10 v_max), so a sample is the load averaged over the output interval
   // before it: measured every run.load_interval and at the sample itself (0: the load at the
   // sample alone). Samples of the load as it is at one step missed or caught the ringing at
   // random: on the quick baffle scene's strip the 10 ms samples' row-1 peak was 5.97 N, the
   // largest load of the 1 ms steps 9.46 N (README, "The flume": structure loads).
-  // loads: per piece, the sums over this interval's measurements of the lattice force, the
-  // exchange force and the lattice pressures; [0] counts them.
-  std::vector<double> loads;
-  auto load_layout = [&]() {
-    std::size_t n = 1;
-    if (flume)
-      for (const auto& piece : flume->pieces) n += 2 + piece.lattice.size();
-    return n;
-  };
+  // All lattices' points, piece after piece: one interpolation (one cell grid of the material)
+  // per measurement.
+  std::vector<Vec<D>> lattice_points;
+  if (flume)
+    for (const auto& piece : flume->pieces)
+      lattice_points.insert(lattice_points.end(), piece.lattice.begin(), piece.lattice.end());
+  const std::size_t n_pieces = flume ? flume->pieces.size() : 0;
+  // The sums over this interval's measurements: [0] counts them, then the pressure at each
+  // lattice point, then each piece's exchange force (the lattice force is linear in the
+  // pressures: the sample integrates their means).
+  std::vector<double> loads(1 + lattice_points.size() + n_pieces, 0.0);
   auto measure_structures = [&]() {
     if (!flume) return;
-    const auto& L = *flume;
-    if (loads.empty()) loads.assign(load_layout(), 0.0);
-    std::vector<double> force_b(L.pieces.size());
-    // All lattices in one interpolation: one cell grid of the material per sample.
-    std::vector<Vec<D>> points;
-    for (const auto& piece : L.pieces) points.insert(points.end(), piece.lattice.begin(), piece.lattice.end());
+    std::vector<double> force_b(n_pieces);
     // Each rank's sums over its own material, summed over the ranks, then divided.
-    std::vector<double> sums = pressure_sums(P, solver.kernel(), points);
+    std::vector<double> sums = pressure_sums(P, solver.kernel(), lattice_points);
     comm.sum(sums);
     const std::vector<double> all = shepard_pressure(sums, 0.1);
     // The momentum exchange: each rank sums the walls it owns, by piece.
@@ -392,18 +389,8 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
     for (std::size_t q = 0; q < fs.size(); ++q) force_b[q] += fs[q][0];  // solids and pieces: 1:1
     comm.sum(force_b);
     loads[0] += 1.0;
-    for (std::size_t q = 0, at = 0, slot = 1; q < L.pieces.size(); ++q) {
-      const auto& piece = L.pieces[q];
-      double f = 0.0;
-      for (std::size_t k = 0; k < piece.lattice.size(); ++k) {
-        f += all[at + k] * piece.point_area[k];
-        loads[slot + 2 + k] += all[at + k];
-      }
-      loads[slot] += f;
-      loads[slot + 1] += force_b[q];
-      at += piece.lattice.size();
-      slot += 2 + piece.lattice.size();
-    }
+    for (std::size_t k = 0; k < all.size(); ++k) loads[1 + k] += all[k];
+    for (std::size_t q = 0; q < n_pieces; ++q) loads[1 + all.size() + q] += force_b[q];
   };
   // The sample at t: this interval's mean loads into the series and the peaks.
   auto sample_structures = [&](double t) {
@@ -411,15 +398,16 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
     const auto& L = *flume;
     measure_structures();
     const double n = loads[0];
-    std::vector<double> force(L.pieces.size()), force_b(L.pieces.size()), p_peak(L.pieces.size());
-    std::vector<std::vector<double>> pressure(L.pieces.size());
-    for (std::size_t q = 0, slot = 1; q < L.pieces.size(); ++q) {
-      const std::size_t np = L.pieces[q].lattice.size();
-      force[q] = loads[slot] / n;
-      force_b[q] = loads[slot + 1] / n;
-      for (std::size_t k = 0; k < np; ++k) pressure[q].push_back(loads[slot + 2 + k] / n);
-      p_peak[q] = np ? *std::max_element(pressure[q].begin(), pressure[q].end()) : 0.0;
-      slot += 2 + np;
+    std::vector<double> force(n_pieces), force_b(n_pieces), p_peak(n_pieces);
+    std::vector<std::vector<double>> pressure(n_pieces);
+    for (std::size_t q = 0, at = 1; q < n_pieces; ++q) {
+      const auto& piece = L.pieces[q];
+      for (std::size_t k = 0; k < piece.lattice.size(); ++k, ++at) {
+        pressure[q].push_back(loads[at] / n);
+        force[q] += pressure[q].back() * piece.point_area[k];
+        p_peak[q] = std::max(p_peak[q], pressure[q].back());
+      }
+      force_b[q] = loads[1 + lattice_points.size() + q] / n;
     }
     std::fill(loads.begin(), loads.end(), 0.0);
     auto record = [&](StructureTrack& T, double f, double fb, double pk, const std::vector<double>* profile,
@@ -588,7 +576,7 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
     for (const StructureTrack& T : structures)
       m["structure." + T.name] = {T.peak_force, T.peak_force_boundary, T.peak_time, T.peak_pressure};
     for (const FlowPlaneTrack& F : planes) m["flow_plane." + F.name] = {F.volume0, F.last_volume, F.last_time, F.peak_rate};
-    m["loads"] = loads.empty() ? std::vector<double>(load_layout(), 0.0) : loads;
+    m["loads"] = loads;
     return m;
   };
   auto restore_probes = [&]() {
@@ -610,7 +598,7 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
       const auto v = state("structure." + T.name, 4);
       T = {T.name, v[0], v[1], v[2], v[3]};
     }
-    loads = state("loads", load_layout());
+    loads = state("loads", loads.size());
     for (FlowPlaneTrack& F : planes) {
       const auto v = state("flow_plane." + F.name, 4);
       F.volume0 = v[0]; F.last_volume = v[1]; F.last_time = v[2]; F.peak_rate = v[3];
