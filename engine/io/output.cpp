@@ -860,7 +860,10 @@ const std::vector<double>& Checkpoint::get(const std::string& name) const {
 }
 
 namespace {
-constexpr std::int64_t checkpoint_format = 1;
+// 2: the state "loads" (the structure loads' partial sums over the output interval, since
+// 15 Dec 2026); a format-1 checkpoint lacks it, so it is refused here, before a restart touches
+// its run folder.
+constexpr std::int64_t checkpoint_format = 2;
 
 // A double dataset of the shape of `space`, written whole (serial file).
 void write_doubles(hid_t parent, const std::string& name, const Handle& space, std::span<const double> v,
@@ -948,8 +951,9 @@ Checkpoint read_checkpoint(const std::string& path) {
   Handle file = checked(H5Fopen(path.c_str(), H5F_ACC_RDONLY, fapl.get()), H5Fclose, where, "H5Fopen");
   const auto format = read_attribute<std::int64_t>(file.get(), "format", where);
   if (format.size() != 1 || format[0] != checkpoint_format)
-    throw std::runtime_error(fmt::format("checkpoint '{}': format {} (this build reads format {})", path,
-                                         format.empty() ? -1 : format[0], checkpoint_format));
+    throw std::runtime_error(fmt::format("checkpoint '{}': format {}, written by another version of sph "
+                                         "(this build reads format {}; run the scene again from t = 0)",
+                                         path, format.empty() ? -1 : format[0], checkpoint_format));
   Checkpoint c;
   c.scene = read_string_attribute(file.get(), "scene", where);
   c.scene_name = read_string_attribute(file.get(), "scene_name", where);

@@ -733,6 +733,35 @@ TEST_F(IoCheckpoint, RowsOfTheWrongSizeAndOtherFilesAreRejected) {
   }
 }
 
+// A checkpoint of another format (format 1 had no "loads" state) is refused on reading, with
+// both formats named, before a restart could touch the run folder.
+TEST_F(IoCheckpoint, AnotherFormatIsRefused) {
+  sph::io::Checkpoint c;
+  c.id = {0};
+  c.fields = {{"x_n", 1, {1.0}}};
+  c.state = {{"solver", {1}}};
+  const std::string file = path("checkpoint.h5");
+  sph::io::write_checkpoint_rows(file, c, 0, 1);
+  sph::io::write_checkpoint_state(file, c);
+  ASSERT_NO_THROW(sph::io::read_checkpoint(file));
+  {
+    H5 f(H5Fopen(file.c_str(), H5F_ACC_RDWR, H5P_DEFAULT), H5Fclose);
+    ASSERT_GE(f.id, 0);
+    H5 a(H5Aopen(f.id, "format", H5P_DEFAULT), H5Aclose);
+    ASSERT_GE(a.id, 0);
+    const std::int64_t old = 1;
+    ASSERT_GE(H5Awrite(a.id, H5T_NATIVE_INT64, &old), 0);
+  }
+  try {
+    sph::io::read_checkpoint(file);
+    ADD_FAILURE() << "a format-1 checkpoint was read";
+  } catch (const std::runtime_error& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("format 1"), std::string::npos) << m;
+    EXPECT_NE(m.find("reads format 2"), std::string::npos) << m;
+  }
+}
+
 TEST_F(IoCheckpoint, SnapshotWriterContinuesAfterAStep) {
   const Particles a(3, 0.0), b(4, 1.0);
   {
