@@ -30,7 +30,7 @@ int main(int argc, char** argv) {
   run->add_option("--threads", ro.threads, "threads per rank (default: sph's choice)")->check(CLI::PositiveNumber);
   run->add_flag("--dry-run", ro.dry_run, "print the cases with sph check's model, particles and time; run nothing");
   run->add_flag("--force", ro.force, "rerun cases that are already done");
-  run->add_flag("--retry-failed", ro.retry_failed, "rerun cases whose last run failed");
+  run->add_flag("--retry-failed", ro.retry_failed, "rerun cases whose last run failed (one stopped by SIGTERM, the timeout or Ctrl-C goes on from its checkpoint)");
   run->add_flag("--oversubscribe", ro.oversubscribe, "allow jobs x ranks above the core count");
   run->add_option("--launcher", ro.launcher, "local (a job pool here) or slurm (an sbatch job array)");
   run->add_option("--sph", tools.sph, "the sph executable");

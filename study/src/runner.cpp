@@ -110,7 +110,8 @@ bool run_pool(std::size_t n_tasks, int jobs, const PoolHooks& hooks) {
         (g_stop ? r.interrupted : r.timed_out) = true;
         r.killed_at = now;
         kill(-pid, SIGTERM);
-      } else if ((r.timed_out || r.interrupted) && now - r.killed_at > std::chrono::seconds(5)) {
+      } else if ((r.timed_out || r.interrupted) && now - r.killed_at > std::chrono::seconds(30)) {
+        // sph stops at the next step and writes its checkpoint: 30 s is time for a large one.
         kill(-pid, SIGKILL);
       }
     }

@@ -413,10 +413,27 @@ int cmd_run(const Design& d, const RunOptions& o, const Tools& tools) {
     s.pid = getpid();
     return s;
   };
-  const auto prepare = [&](const PlannedCase& c) {
+  // A case stopped on its way (SIGTERM, as Slurm sends at the time limit; the design's timeout;
+  // Ctrl-C) has sph's checkpoint.h5 in its folder, and goes on from it. Any other case starts
+  // at t = 0 and loses a stale checkpoint: one left by an unstable run would only blow up
+  // again. --force always starts afresh.
+  const auto resumes = [&](const PlannedCase& c) {
+    if (o.force) return false;
+    const Table last =
+        store.query("SELECT status, end_reason FROM runs WHERE case_id = ?1 ORDER BY id DESC LIMIT 1", {c.id});
+    if (last.rows.empty()) return false;
+    // 'running' here is a run whose process died (the claim marks it interrupted) or one still
+    // going (the claim refuses the case).
+    const std::string status = last.rows[0][0].s, why = last.rows[0][1].s;
+    return (status == "interrupted" || status == "running" || why == "terminated" || why == "timeout") &&
+           std::filesystem::exists(case_dir(o.db, d.name, c.id) / "checkpoint.h5");
+  };
+  const auto prepare = [&](const PlannedCase& c, bool resume) {
     const auto dir = case_dir(o.db, d.name, c.id);
     std::filesystem::create_directories(dir);
-    for (const char* stale : {"summary.toml", "resolved.toml", "slurm.done"}) std::filesystem::remove(dir / stale);
+    for (const char* stale : {"summary.toml", "resolved.toml", "slurm.done", "checkpoint.h5.tmp"})
+      std::filesystem::remove(dir / stale);
+    if (!resume) std::filesystem::remove(dir / "checkpoint.h5");
     write_file(dir / "scene.toml", c.canonical);
     return dir;
   };
@@ -439,19 +456,27 @@ int cmd_run(const Design& d, const RunOptions& o, const Tools& tools) {
     }
     const auto sdir = std::filesystem::absolute(o.db).parent_path() / d.name / "slurm";
     std::string list;
-    for (const auto* c : pending) list += prepare(*c).string() + "\n";
+    for (const auto* c : pending) list += prepare(*c, resumes(*c)).string() + "\n";
     write_file(sdir / "cases.txt", list);
     std::string script = fmt::format(
         "#!/bin/bash\n"
         "# study {}: one array task per pending case; written by `study run --launcher slurm`.\n"
         "#SBATCH --job-name=study-{}\n#SBATCH --array=0-{}\n#SBATCH --ntasks={}\n"
-        "#SBATCH --output={}/task-%a.out\n",
+        "#SBATCH --output={}/task-%a.out\n"
+        "# SIGTERM to sph 120 s before the time limit: it writes its checkpoint and stops (exit 4);\n"
+        "# `study collect` records the case as terminated, `study run --retry-failed` goes on from it.\n"
+        "#SBATCH --signal=TERM@120\n",
         d.name, d.name, pending.size() - 1, ranks, sdir.string());
     if (threads > 0) script += fmt::format("#SBATCH --cpus-per-task={}\n", threads);
     script += fmt::format(
         "DIR=$(sed -n \"$((SLURM_ARRAY_TASK_ID + 1))p\" {})\n"
+        "# A SIGTERM to this script (scancel --full; the time limit itself) waits for srun, so that\n"
+        "# slurm.done is written.\n"
+        "trap 'echo \"array.sh: SIGTERM\" >&2' TERM\n"
         "START=$(date +%s.%N)\n"
-        "srun --ntasks={} {} run \"$DIR/scene.toml\" --out \"$DIR\"{} > \"$DIR/stdout.txt\" 2> \"$DIR/stderr.txt\"\n"
+        "# A case stopped on its way goes on from its checkpoint (study run keeps it only then).\n"
+        "if [ -f \"$DIR/checkpoint.h5\" ]; then FROM=(--restart \"$DIR/checkpoint.h5\"); else FROM=(\"$DIR/scene.toml\"); fi\n"
+        "srun --ntasks={} {} run \"${{FROM[@]}}\" --out \"$DIR\"{} > \"$DIR/stdout.txt\" 2> \"$DIR/stderr.txt\"\n"
         "CODE=$?\n"
         "END=$(date +%s.%N)\n"
         "echo \"$CODE $(echo \"$END - $START\" | bc -l)\" > \"$DIR/slurm.done.tmp\" && mv \"$DIR/slurm.done.tmp\" \"$DIR/slurm.done\"\n",
@@ -486,14 +511,19 @@ int cmd_run(const Design& d, const RunOptions& o, const Tools& tools) {
   PoolHooks hooks;
   hooks.start = [&](std::size_t i, Launch& l) {
     const PlannedCase& c = cases[i];
+    const bool resume = resumes(c);  // before the claim adds this run
     const Store::Claim claim = store.claim(start_of(c, "local"), o.force, o.retry_failed, run_ids[i]);
     if (claim == Store::Claim::done || claim == Store::Claim::failed) ++n_done_before;
     if (claim == Store::Claim::busy) ++n_busy;
     if (claim != Store::Claim::claimed) return false;
-    const auto dir = prepare(c);
+    const auto dir = prepare(c, resume);
     l.argv = mpi_prefix(tools, ranks, o.oversubscribe);
-    for (const std::string& a : {tools.sph, std::string("run"), (dir / "scene.toml").string(), std::string("--out"), dir.string()})
-      l.argv.push_back(a);
+    l.argv.push_back(tools.sph);
+    l.argv.push_back("run");
+    if (resume) l.argv.push_back("--restart");
+    l.argv.push_back((dir / (resume ? "checkpoint.h5" : "scene.toml")).string());
+    l.argv.push_back("--out");
+    l.argv.push_back(dir.string());
     if (threads > 0) {
       l.argv.push_back("--threads");
       l.argv.push_back(std::to_string(threads));

@@ -68,6 +68,18 @@ class StudyCli : public ::testing::Test {
     return s.query(q);
   }
   std::int64_t count(const std::string& q) const { return sql(q).rows.at(0).at(0).i; }
+  // `study run DESIGN -j 1` in the background, stderr to err.txt.
+  pid_t start_study(const char* design) const {
+    const pid_t pid = fork();
+    if (pid == 0) {
+      const int fd = ::open((dir / "err.txt").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+      dup2(fd, 2);
+      if (chdir(dir.c_str()) != 0) _exit(126);
+      execl(STUDY_BINARY, STUDY_BINARY, "run", design, "--db", "results/results.db", "-j", "1", nullptr);
+      _exit(127);
+    }
+    return pid;
+  }
 };
 
 const char* three = "[sweep]\n\"material.friction_angle\" = [26.0, 30.0, 34.0]\n\"run.end_time\" = [0.2]\n";
@@ -134,14 +146,7 @@ TEST_F(StudyCli, ATimeoutIsAFailure) {
 
 TEST_F(StudyCli, CtrlCStopsCleanly) {
   design("stop", "[sweep]\n\"run.end_time\" = [0.1, 30.0, 0.2]\n\"run.stop_at_rest\" = [false]\n");
-  const pid_t pid = fork();
-  if (pid == 0) {
-    const int fd = ::open((dir / "err.txt").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    dup2(fd, 2);
-    if (chdir(dir.c_str()) != 0) _exit(126);
-    execl(STUDY_BINARY, STUDY_BINARY, "run", "stop.toml", "--db", "results/results.db", "-j", "1", nullptr);
-    _exit(127);
-  }
+  const pid_t pid = start_study("stop.toml");
   // wait until the long case runs, then interrupt
   for (int i = 0; i < 200; ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
@@ -158,6 +163,44 @@ TEST_F(StudyCli, CtrlCStopsCleanly) {
   EXPECT_EQ(count("SELECT COUNT(*) FROM runs WHERE status = 'interrupted'"), 1);
   EXPECT_EQ(count("SELECT COUNT(*) FROM runs WHERE status = 'running'"), 0);
   EXPECT_EQ(count("SELECT COUNT(*) FROM runs"), 2);  // the third never started
+}
+
+// Ctrl-C stops sph with SIGTERM, which writes its checkpoint; the next `study run` goes on from
+// it, and ends where a run from t = 0 ends (restarts are exact on one rank).
+TEST_F(StudyCli, AStoppedCaseGoesOnFromItsCheckpoint) {
+  design("resume", "[sweep]\n\"run.end_time\" = [8.0]\n\"run.stop_at_rest\" = [false]\n");
+  const pid_t pid = start_study("resume.toml");
+  for (int i = 0; i < 300; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    if (fs::exists(db()) && count("SELECT COUNT(*) FROM runs WHERE status = 'running'") == 1) break;
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  kill(pid, SIGINT);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_EQ(WEXITSTATUS(status), 130) << slurp(dir / "err.txt");
+  ASSERT_EQ(count("SELECT COUNT(*) FROM runs WHERE status = 'interrupted'"), 1);
+  const fs::path out = sql("SELECT out_dir FROM runs").rows.at(0).at(0).s;
+  ASSERT_TRUE(fs::exists(out / "checkpoint.h5"));
+
+  const Result r = study("run resume.toml --db results/results.db");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(count("SELECT COUNT(*) FROM runs WHERE status = 'done'"), 1);
+  const std::string log = slurp(out / "log.txt");
+  EXPECT_NE(log.find("restarted from the checkpoint of step"), std::string::npos) << log;
+  const auto metric = [&](const std::string& key) {
+    return sql("SELECT m.value FROM metrics m JOIN runs r ON r.id = m.run_id WHERE r.status = 'done' AND m.key = '" +
+               key + "' ORDER BY r.id DESC LIMIT 1").rows.at(0).at(0).number().value();
+  };
+  EXPECT_EQ(metric("restarts"), 1.0);
+  EXPECT_NEAR(metric("sim_time_s"), 8.0, 1e-9);
+  const double front = metric("front_position_m"), dissipated = metric("energy.dissipated_final_j");
+
+  // --force starts afresh (the checkpoint is dropped) and ends at the same state.
+  ASSERT_EQ(study("run resume.toml --db results/results.db --force").code, 0);
+  EXPECT_EQ(metric("restarts"), 0.0);
+  EXPECT_NEAR(metric("front_position_m"), front, 1e-12 * std::abs(front));
+  EXPECT_NEAR(metric("energy.dissipated_final_j"), dissipated, 1e-10 * std::abs(dissipated));
 }
 
 TEST_F(StudyCli, TwoProcessesOnOneDatabase) {
