@@ -1,7 +1,7 @@
 # Two commands do everything on a fresh Debian 12 machine:
 #   make demo   runs the demo design study and its report (builds first, installs dependencies if needed)
 #   make test   builds everything and runs the whole test suite (ctest)
-.PHONY: deps build test demo bench clean
+.PHONY: deps build test demo bench bench-scenes clean
 
 PACKAGES := cmake g++ make pkg-config libopenmpi-dev openmpi-bin libeigen3-dev \
             libhdf5-openmpi-dev libsqlite3-dev libcli11-dev libfmt-dev libgtest-dev \
@@ -51,6 +51,13 @@ bench: deps
 	OMP_NUM_THREADS=1 $(MPIRUN) -np 1 ./build-bench/tests/bench/bench_mpi
 	OMP_NUM_THREADS=1 $(MPIRUN) -np 2 ./build-bench/tests/bench/bench_mpi
 	OMP_NUM_THREADS=2 $(MPIRUN) -np 1 --bind-to none ./build-bench/tests/bench/bench_mpi
+
+# Wall time of each shipped flume scene at dx = 10 mm, reduced and full, over its first 0.2 s
+# (about 20 minutes on 2 cores; T=... sets the window). README.md: "The shipped scenes".
+bench-scenes: deps
+	cmake -S . -B build-bench -DCMAKE_BUILD_TYPE=Release -DSPH_NATIVE=ON > /dev/null
+	cmake --build build-bench -j$(JOBS) --target sph
+	tests/bench/scenes.sh
 
 clean:
 	rm -rf $(BUILD) build-bench
