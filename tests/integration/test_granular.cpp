@@ -217,9 +217,12 @@ TEST(Incline, SlidesOnCoulombFloor) {
 // The images' own forces (Eq. 8 between the material and the floor's images, summed at
 // t = 0.25 s) pull along the floor with mu times their push off it: 0.384 for 0.40. The
 // artificial viscosity between the material and the images (Eq. 10, the heap settling onto
-// the floor) carries 9% of the heap's weight at 0.25 s; with its friction as well the heap
-// accelerates at 0.84 m/s2 over 0.1-0.4 s against 0.66 by Coulomb's law (1.09 without it):
-// +28%, most of it the images' 0.384. Held: no more friction than mu N, and within 35% of it.
+// the floor) carries 9% of the heap's weight at 0.25 s; with its friction as well the floor's
+// friction over 0.1-0.4 s is 0.380 of its normal force, 5% below mu (most of it the images'
+// 0.384). The heap's acceleration is the small difference of gravity's 4.30 m/s2 along the
+// slope and that friction's 3.46, so it reads 0.84 m/s2 against Coulomb's 0.66 (+28%; 1.09
+// without the viscous part). Held: the floor's friction coefficient, (g sin(theta) - a_x) /
+// (g cos(theta) + a_n), no more than mu and no more than 7% below it.
 TEST(FlumeFloor, ACoulombFloorBrakesTheFlowAsCoulombsLawAllows) {
   const std::string text = R"(
 [run]
@@ -273,11 +276,13 @@ volume = 0.002
   };
   const Vec<2> a = accelerations({});
   const double law = g * std::sin(theta) - mu * (g * std::cos(theta) + a[1]);
+  const double mu_floor = (g * std::sin(theta) - a[0]) / (g * std::cos(theta) + a[1]);
   const Vec<2> a_noslip = accelerations({"flume.floor=no-slip"});
-  std::printf("Coulomb flume floor: a_x %.3f m/s2 (a_n %.3f), Coulomb's law %.3f; no-slip floor a_x %.3f\n",
-              a[0], a[1], law, a_noslip[0]);
-  EXPECT_GT(a[0], 0.97 * law);           // no more friction than mu N
-  EXPECT_LT(a[0], 1.35 * law);           // and not much less
+  std::printf("Coulomb flume floor: a_x %.3f m/s2 (a_n %.3f), Coulomb's law %.3f; friction %.3f of the normal "
+              "force for mu = %.3f; no-slip floor a_x %.3f\n",
+              a[0], a[1], law, mu_floor, mu, a_noslip[0]);
+  EXPECT_LT(mu_floor, 1.01 * mu);        // no more friction than mu N
+  EXPECT_GT(mu_floor, 0.93 * mu);        // and not much less
   EXPECT_LT(a_noslip[0], 0.7 * law);     // the no-slip floor holds more
   EXPECT_GT(a[0] - a_noslip[0], 0.3);    // m/s2: the floor's friction is what differs
 }
