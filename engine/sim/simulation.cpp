@@ -894,8 +894,9 @@ std::string check_dim(const Scene& s) {
   out += fmt::format("dt               {:.6g} s (Eq. 27, c = {} m/s)\n", d.params.dt, d.params.sound_speed);
   out += fmt::format("steps            {:.0f} to t = {} s\n", steps, s.run.end_time);
   out += fmt::format("memory           ~{:.1f} MB\n", bytes / 1e6);
-  out += fmt::format("run time         ~{} on 2 cores (at {:.2g} M particle-steps/s)\n",
-                     format_duration(seconds), rate / 1e6);
+  out += fmt::format("run time         ~{} on 2 cores (at {:.2g} M particle-steps/s){}\n",
+                     format_duration(seconds), rate / 1e6,
+                     s.run.stop_at_rest ? ", less if the flow comes to rest first" : "");
   return out;
 }
 }  // namespace

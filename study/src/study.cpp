@@ -358,7 +358,7 @@ int cmd_run(const Design& d, const RunOptions& o, const Tools& tools) {
     for (const auto& k : d.axis_keys()) t.columns.push_back(k);
     for (const char* c : {"model", "particles", "estimated time"}) t.columns.push_back(c);
     double material = 0, boundary = 0, particle_steps = 0, seconds = 0;
-    std::size_t unknown = 0;
+    std::size_t unknown = 0, at_rest = 0;
     for (const auto& c : cases) {
       std::vector<Cell> row;
       const auto text = [](std::string s) { Cell x; x.kind = Cell::text; x.s = std::move(s); return x; };
@@ -375,6 +375,7 @@ int cmd_run(const Design& d, const RunOptions& o, const Tools& tools) {
       row.push_back(text(info.particles));
       row.push_back(text(info.time));
       t.rows.push_back(std::move(row));
+      if (info.time.find("comes to rest") != std::string::npos) ++at_rest;  // sph check's wording
       if (std::isfinite(info.material) && std::isfinite(info.boundary) && std::isfinite(info.steps) && std::isfinite(info.seconds)) {
         material += info.material;
         boundary += info.boundary;
@@ -391,9 +392,13 @@ int cmd_run(const Design& d, const RunOptions& o, const Tools& tools) {
               << format_table(t);
     // The cost: sph check's estimates summed (its rates were measured on 2 cores of this machine).
     std::cout << fmt::format("total: {:.0f} material + {:.0f} boundary particles, {:.3g} material particle-steps; "
-                             "about {} on 2 cores, {:.3g} core-hours at sph check's rates{}\n",
+                             "about {} on 2 cores, {:.3g} core-hours at sph check's rates{}{}\n",
                              material, boundary, particle_steps, format_hms(seconds), 2 * seconds / 3600,
-                             unknown ? fmt::format(" ({} cases sph check could not estimate)", unknown) : "");
+                             unknown ? fmt::format(" ({} cases sph check could not estimate)", unknown) : "",
+                             at_rest ? fmt::format("; an upper bound: {} of the {} cases stop when the flow comes to "
+                                                   "rest, which may be well before their end_time",
+                                                   at_rest, cases.size())
+                                     : "");
     return 0;
   }
 

@@ -296,6 +296,14 @@ TEST_F(StudyCli, DryRunShowsTheEnginesChoice) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("3 cases"), std::string::npos);
   EXPECT_NE(r.out.find("2d (2D)  50 material, 232 boundary"), std::string::npos) << r.out;
+  // The estimate runs to end_time; the collapse stops at rest, so it is an upper bound.
+  EXPECT_NE(r.out.find("less if the flow comes to rest first"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("an upper bound: 3 of the 3 cases stop when the flow comes to rest"), std::string::npos)
+      << r.out;
+  design("dry2", std::string(three) + "\"run.stop_at_rest\" = [false]\n");
+  const Result to_end = study("run dry2.toml --db results/results.db --dry-run");
+  ASSERT_EQ(to_end.code, 0) << to_end.err;
+  EXPECT_EQ(to_end.out.find("comes to rest"), std::string::npos) << to_end.out;
   EXPECT_FALSE(fs::exists(db()));
 }
 
