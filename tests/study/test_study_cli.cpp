@@ -80,6 +80,14 @@ class StudyCli : public ::testing::Test {
     }
     return pid;
   }
+  // Ctrl-C to that process after `ms` milliseconds; its exit status.
+  static int interrupt(pid_t pid, int ms) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(ms));
+    kill(pid, SIGINT);
+    int status = 0;
+    waitpid(pid, &status, 0);
+    return WEXITSTATUS(status);
+  }
 };
 
 const char* three = "[sweep]\n\"material.friction_angle\" = [26.0, 30.0, 34.0]\n\"run.end_time\" = [0.2]\n";
@@ -154,11 +162,7 @@ TEST_F(StudyCli, CtrlCStopsCleanly) {
         count("SELECT COUNT(*) FROM runs WHERE status = 'running'") == 1)
       break;
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  kill(pid, SIGINT);
-  int status = 0;
-  waitpid(pid, &status, 0);
-  EXPECT_EQ(WEXITSTATUS(status), 130) << slurp(dir / "err.txt");
+  EXPECT_EQ(interrupt(pid, 500), 130) << slurp(dir / "err.txt");
   EXPECT_EQ(count("SELECT COUNT(*) FROM runs WHERE status = 'done'"), 1);
   EXPECT_EQ(count("SELECT COUNT(*) FROM runs WHERE status = 'interrupted'"), 1);
   EXPECT_EQ(count("SELECT COUNT(*) FROM runs WHERE status = 'running'"), 0);
@@ -174,11 +178,7 @@ TEST_F(StudyCli, AStoppedCaseGoesOnFromItsCheckpoint) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
     if (fs::exists(db()) && count("SELECT COUNT(*) FROM runs WHERE status = 'running'") == 1) break;
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
-  kill(pid, SIGINT);
-  int status = 0;
-  waitpid(pid, &status, 0);
-  ASSERT_EQ(WEXITSTATUS(status), 130) << slurp(dir / "err.txt");
+  ASSERT_EQ(interrupt(pid, 1500), 130) << slurp(dir / "err.txt");
   ASSERT_EQ(count("SELECT COUNT(*) FROM runs WHERE status = 'interrupted'"), 1);
   const fs::path out = sql("SELECT out_dir FROM runs").rows.at(0).at(0).s;
   ASSERT_TRUE(fs::exists(out / "checkpoint.h5"));
