@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Wall time of each shipped flume scene at its own resolution (dx = 10 mm, the demo's), in the
 # model `auto` picks (plane strain or the mirror strip) and in the full 3D width, over the first
-# T seconds of simulated time (the release and the run down the slope: every particle and wall
-# is still in the domain, so this is the costliest part of a run per step). Prints a markdown
-# table; README.md ("Speed against error", "The shipped scenes") holds the measured one.
+# T seconds of simulated time (the release and the run down the slope, every particle still in
+# the domain; later steps cost up to a quarter more: the strip of flume-baffles.toml took 46.7 ms
+# per step from 0.87 s to rest against 36.7 ms here). Prints a markdown table; README.md
+# ("Speed against error": the shipped scenes at the demo resolution) holds the measured one.
 #   make bench-scenes                 T=0.2 s, 2 threads, sph of build-bench
 #   T=0.1 THREADS=1 tests/bench/scenes.sh
 set -euo pipefail
