@@ -1,0 +1,76 @@
+#!/usr/bin/env bash
+# Bit-identity of the engine's outputs: a restructuring of the code must not change a single bit
+# of what a run writes. Runs fixed scenes and prints one digest per output file:
+#   summary.toml without its timing keys (wall_time_s), and every dataset of series.h5 and
+#   particles.h5, dumped at full precision (%.17g) without HDF5's own metadata.
+#
+#   bit_identity.sh [quick|full] digest SPH OUT    writes OUT/<case>.txt for each case
+#   bit_identity.sh [quick|full] check  SPH OUT    also compares them with reference/<mode>/
+#   bit_identity.sh [quick|full] update SPH OUT    rewrites reference/<mode>/ (only on purpose:
+#                                                  a change of the physics or of an output)
+# quick: the cases at coarse resolution (about a minute of CPU in all; registered in ctest).
+# full:  the 2D flume to 0.5 s, the baffle strip to 0.2 s at 10 mm, a 3-rank MPI run and a restart
+#        (about 10 minutes of CPU).
+set -u
+here=$(cd "$(dirname "$0")" && pwd)
+root=$(cd "$here/../.." && pwd)
+mode=${1:?mode quick|full}; action=${2:?digest|check|update}; sph=${3:?path to sph}; out=${4:?output folder}
+sph=$(cd "$(dirname "$sph")" && pwd)/$(basename "$sph")
+mkdir -p "$out"; out=$(cd "$out" && pwd)
+export OMP_NUM_THREADS=1
+mpirun_cmd=(mpirun --oversubscribe)
+[ "$(id -u)" = 0 ] && mpirun_cmd+=(--allow-run-as-root)
+scenes=$root/designs/scenes
+
+if [ "$mode" = quick ]; then
+  f_dx=(--set resolution.dx=0.02); f_end=0.3
+  strip=(--set resolution.dx=0.02 --set run.end_time=0.06)
+  mpi=(--set resolution.dx=0.025 --set run.end_time=0.04)
+else
+  f_dx=(); f_end=0.5
+  strip=(--set run.end_time=0.2)
+  mpi=(--set resolution.dx=0.02 --set run.end_time=0.1)
+fi
+
+digest() {  # digest DIR: one line per file, sha256 of its canonical dump
+  local d=$1
+  grep -v '^wall_time_s' "$d/summary.toml" | sha256sum | sed "s|-|summary.toml|"
+  for f in series.h5 particles.h5; do
+    [ -e "$d/$f" ] || continue
+    h5dump -m '%.17g' "$d/$f" | grep -v '^HDF5 "' | sha256sum | sed "s|-|$f|"
+  done
+}
+
+run_case() {  # run_case NAME ARGS...: runs sph, writes out/NAME.txt
+  local name=$1; shift
+  rm -rf "$out/$name.run"
+  "$@" >"$out/$name.log" 2>&1 || { echo "FAIL: $name exited with $? (see $out/$name.log)"; return 1; }
+  digest "$out/$name.run" >"$out/$name.txt"
+}
+
+status=0
+run_case flume2d "$sph" run "$scenes/flume.toml" --out "$out/flume2d.run" --quiet --threads 1 "${f_dx[@]}" --set run.end_time=$f_end || status=1
+run_case strip "$sph" run "$scenes/flume-baffles.toml" --out "$out/strip.run" --quiet --threads 2 "${strip[@]}" || status=1
+run_case mpi3 "${mpirun_cmd[@]}" -np 3 "$sph" run "$scenes/flume-baffles.toml" --out "$out/mpi3.run" --quiet --threads 1 "${mpi[@]}" || status=1
+# The restart: the 2D flume stopped by its checkpoint at half time, then continued.
+half=$(awk -v a=$f_end 'BEGIN { print a / 2 }')
+rm -rf "$out/restart.run"
+if "$sph" run "$scenes/flume.toml" --out "$out/restart.run" --quiet --threads 1 "${f_dx[@]}" \
+     --set run.end_time=$half --set run.checkpoint_interval=$half >"$out/restart.log" 2>&1; then
+  run_case restart "$sph" run --restart "$out/restart.run/checkpoint.h5" --quiet --threads 1 \
+    --set run.end_time=$f_end || status=1
+else
+  echo "FAIL: restart's first half exited with $?"; status=1
+fi
+
+ref=$here/reference/$mode
+case $action in
+  digest) ;;
+  update) mkdir -p "$ref"; for c in flume2d strip mpi3 restart; do cp "$out/$c.txt" "$ref/$c.txt"; done ;;
+  check)
+    for c in flume2d strip mpi3 restart; do
+      if ! diff -u "$ref/$c.txt" "$out/$c.txt"; then echo "FAIL: $c differs from the reference"; status=1; fi
+    done
+    [ $status = 0 ] && echo "bit-identical: flume2d strip mpi3 restart ($mode)" ;;
+esac
+exit $status
