@@ -8,9 +8,10 @@
 #   bit_identity.sh [quick|full] check  SPH OUT    also compares them with reference/<mode>/
 #   bit_identity.sh [quick|full] update SPH OUT    rewrites reference/<mode>/ (only on purpose:
 #                                                  a change of the physics or of an output)
-# quick: the cases at coarse resolution (about a minute of CPU in all; registered in ctest).
-# full:  the 2D flume to 0.5 s, the baffle strip to 0.2 s at 10 mm, a 3-rank MPI run and a restart
-#        (about 10 minutes of CPU).
+# quick: the 2D flume at 20 mm, the small baffle scene's strip and 3 ranks, a restart (about a
+#        minute of CPU in all; registered in ctest).
+# full:  the 2D flume to 0.5 s and the baffle strip to 0.2 s at 10 mm, the small baffle scene on
+#        3 ranks, a restart (about 10 minutes of CPU).
 set -u
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(cd "$here/../.." && pwd)
@@ -24,12 +25,12 @@ scenes=$root/designs/scenes
 
 if [ "$mode" = quick ]; then
   f_dx=(--set resolution.dx=0.02); f_end=0.3
-  strip=(--set resolution.dx=0.02 --set run.end_time=0.06)
-  mpi=(--set resolution.dx=0.025 --set run.end_time=0.04)
+  strip_scene=flume-baffles-quick.toml; strip=(--set run.end_time=0.1)
+  mpi=(--set run.end_time=0.05)
 else
   f_dx=(); f_end=0.5
-  strip=(--set run.end_time=0.2)
-  mpi=(--set resolution.dx=0.02 --set run.end_time=0.1)
+  strip_scene=flume-baffles.toml; strip=(--set run.end_time=0.2)
+  mpi=(--set run.end_time=0.2)
 fi
 
 digest() {  # digest DIR: one line per file, sha256 of its canonical dump
@@ -41,26 +42,26 @@ digest() {  # digest DIR: one line per file, sha256 of its canonical dump
   done
 }
 
-run_case() {  # run_case NAME ARGS...: runs sph, writes out/NAME.txt
+run_case() {  # run_case NAME ARGS...: runs sph in out/NAME.run, writes out/NAME.txt
   local name=$1; shift
-  rm -rf "$out/$name.run"
   "$@" >"$out/$name.log" 2>&1 || { echo "FAIL: $name exited with $? (see $out/$name.log)"; return 1; }
   digest "$out/$name.run" >"$out/$name.txt"
 }
 
 status=0
+rm -rf "$out"/{flume2d,strip,mpi3}.run
 run_case flume2d "$sph" run "$scenes/flume.toml" --out "$out/flume2d.run" --quiet --threads 1 "${f_dx[@]}" --set run.end_time=$f_end || status=1
-run_case strip "$sph" run "$scenes/flume-baffles.toml" --out "$out/strip.run" --quiet --threads 2 "${strip[@]}" || status=1
-run_case mpi3 "${mpirun_cmd[@]}" -np 3 "$sph" run "$scenes/flume-baffles.toml" --out "$out/mpi3.run" --quiet --threads 1 "${mpi[@]}" || status=1
-# The restart: the 2D flume stopped by its checkpoint at half time, then continued.
+run_case strip "$sph" run "$scenes/$strip_scene" --out "$out/strip.run" --quiet --threads 2 "${strip[@]}" || status=1
+run_case mpi3 "${mpirun_cmd[@]}" -np 3 "$sph" run "$scenes/flume-baffles-quick.toml" --out "$out/mpi3.run" --quiet --threads 1 "${mpi[@]}" || status=1
+# The restart: the 2D flume with a checkpoint at half time, continued from it in a copy.
 half=$(awk -v a=$f_end 'BEGIN { print a / 2 }')
-rm -rf "$out/restart.run"
-if "$sph" run "$scenes/flume.toml" --out "$out/restart.run" --quiet --threads 1 "${f_dx[@]}" \
-     --set run.end_time=$half --set run.checkpoint_interval=$half >"$out/restart.log" 2>&1; then
-  run_case restart "$sph" run --restart "$out/restart.run/checkpoint.h5" --quiet --threads 1 \
-    --set run.end_time=$f_end || status=1
+rm -rf "$out/restart.src" "$out/restart.run"
+if "$sph" run "$scenes/flume.toml" --out "$out/restart.src" --quiet --threads 1 "${f_dx[@]}" \
+     --set run.end_time=$f_end --set run.checkpoint_interval=$half >"$out/restart.log" 2>&1; then
+  cp -r "$out/restart.src" "$out/restart.run"
+  run_case restart "$sph" run --restart "$out/restart.run/checkpoint.h5" --quiet --threads 1 || status=1
 else
-  echo "FAIL: restart's first half exited with $?"; status=1
+  echo "FAIL: the run to restart from exited with $?"; status=1
 fi
 
 ref=$here/reference/$mode
