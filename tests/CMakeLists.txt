@@ -30,6 +30,14 @@ add_executable(bench bench/bench.cpp)
 target_link_libraries(bench PRIVATE engine_sim project_warnings)
 set_target_properties(bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/bench)
 
+# Bit-identity: fixed scenes (2D flume, baffle strip, 3 MPI ranks, a restart) must write the same
+# bits as the stored reference digests (tests/regression/bit_identity.sh; skipped on another CPU).
+add_test(NAME Regression.OutputsAreBitIdenticalToTheReference
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/regression/bit_identity.sh quick check $<TARGET_FILE:sph>
+                 ${CMAKE_CURRENT_BINARY_DIR}/bit-identity)
+set_tests_properties(Regression.OutputsAreBitIdenticalToTheReference PROPERTIES LABELS "integration;mpi"
+                     SKIP_RETURN_CODE 77 TIMEOUT 900 PROCESSORS 2)
+
 # MPI launch harness. Open MPI refuses to run as root without --allow-run-as-root, and more
 # ranks than cores need --oversubscribe; tests (and later the MPI suite) get both from here.
 execute_process(COMMAND id -u OUTPUT_VARIABLE SPH_UID OUTPUT_STRIP_TRAILING_WHITESPACE)

@@ -8,6 +8,9 @@
 #   bit_identity.sh [quick|full] check  SPH OUT    also compares them with reference/<mode>/
 #   bit_identity.sh [quick|full] update SPH OUT    rewrites reference/<mode>/ (only on purpose:
 #                                                  a change of the physics or of an output)
+# The bits depend on the code the compiler makes for this CPU (-march=native): reference/<mode>/
+# FINGERPRINT records the compiler and its target. On another, `check` exits 77 (skipped) after
+# digesting, since a mismatch would say nothing about the code.
 # quick: the 2D flume at 20 mm, the small baffle scene's strip and 3 ranks, a restart (about a
 #        minute of CPU in all; registered in ctest).
 # full:  the 2D flume to 0.5 s and the baffle strip to 0.2 s at 10 mm, the small baffle scene on
@@ -65,10 +68,15 @@ else
 fi
 
 ref=$here/reference/$mode
+fingerprint() { g++ --version | head -1; g++ -march=native -Q --help=target 2>/dev/null | grep -E '^ +-m(arch|tune)='; }
 case $action in
   digest) ;;
-  update) mkdir -p "$ref"; for c in flume2d strip mpi3 restart; do cp "$out/$c.txt" "$ref/$c.txt"; done ;;
+  update) mkdir -p "$ref"; for c in flume2d strip mpi3 restart; do cp "$out/$c.txt" "$ref/$c.txt"; done
+          fingerprint >"$ref/FINGERPRINT" ;;
   check)
+    if [ "$(fingerprint)" != "$(cat "$ref/FINGERPRINT")" ]; then
+      echo "SKIP: the reference was made by another compiler or CPU target:"; cat "$ref/FINGERPRINT"; exit 77
+    fi
     for c in flume2d strip mpi3 restart; do
       if ! diff -u "$ref/$c.txt" "$out/$c.txt"; then echo "FAIL: $c differs from the reference"; status=1; fi
     done
