@@ -28,11 +28,11 @@ scenes=$root/designs/scenes
 
 if [ "$mode" = quick ]; then
   f_dx=(--set resolution.dx=0.02); f_end=0.3
-  strip_scene=flume-baffles-quick.toml; strip=(--set run.end_time=0.1)
+  strip_scene=flume-baffles-quick.toml; strip=(--set run.end_time=0.1); strip_threads=1
   mpi=(--set run.end_time=0.05)
 else
   f_dx=(); f_end=0.5
-  strip_scene=flume-baffles.toml; strip=(--set run.end_time=0.2)
+  strip_scene=flume-baffles.toml; strip=(--set run.end_time=0.2); strip_threads=2
   mpi=(--set run.end_time=0.2)
 fi
 
@@ -54,7 +54,7 @@ run_case() {  # run_case NAME ARGS...: runs sph in out/NAME.run, writes out/NAME
 status=0
 rm -rf "$out"/{flume2d,strip,mpi3}.run
 run_case flume2d "$sph" run "$scenes/flume.toml" --out "$out/flume2d.run" --quiet --threads 1 "${f_dx[@]}" --set run.end_time=$f_end || status=1
-run_case strip "$sph" run "$scenes/$strip_scene" --out "$out/strip.run" --quiet --threads 2 "${strip[@]}" || status=1
+run_case strip "$sph" run "$scenes/$strip_scene" --out "$out/strip.run" --quiet --threads $strip_threads "${strip[@]}" || status=1
 run_case mpi3 "${mpirun_cmd[@]}" -np 3 "$sph" run "$scenes/flume-baffles-quick.toml" --out "$out/mpi3.run" --quiet --threads 1 "${mpi[@]}" || status=1
 # The restart: the 2D flume with a checkpoint at half time, continued from it in a copy.
 half=$(awk -v a=$f_end 'BEGIN { print a / 2 }')
