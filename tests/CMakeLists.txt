@@ -45,7 +45,7 @@ function(sph_mpi_command out ranks)
   set(${out} ${cmd} PARENT_SCOPE)
 endfunction()
 
-# The engine is launched as `mpirun -np R sph ...` (DESIGN.md); these check that the launch
+# The engine is launched as `mpirun -np R sph ...` (as study does); these check that the launch
 # works here (rank 0 prints).
 foreach(ranks 1 3)
   sph_mpi_command(launch ${ranks})
@@ -72,7 +72,7 @@ add_test(NAME StudySlurm.ArrayJobAndCollect
 set_tests_properties(StudySlurm.ArrayJobAndCollect PROPERTIES LABELS "integration;study;slurm" SKIP_RETURN_CODE 77
                      TIMEOUT 180 RUN_SERIAL TRUE)
 
-# --- MPI suite (issue 5): the same scenes on 1, 2, 3 and 4 ranks must agree.
+# --- MPI suite: the same scenes on 1, 2, 3 and 4 ranks must agree.
 add_executable(compare_runs mpi/compare_runs.cpp)
 target_include_directories(compare_runs PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
 target_link_libraries(compare_runs PRIVATE tomlplusplus::tomlplusplus ${HDF5_C_LIBRARIES} ${HDF5_LIBRARIES} MPI::MPI_CXX project_warnings)
@@ -115,7 +115,7 @@ target_link_libraries(bench_mpi PRIVATE engine_sim engine_parallel project_warni
 set_target_properties(bench_mpi PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/bench)
 
 # Rebalancing happens (the thrown block unbalances the boxes) and brings the imbalance under 10%.
-# (At 3 ranks the initial cut of this lattice scene is 10.6%: README, "Running on many ranks".)
+# (At 3 ranks the initial cut of this lattice scene is 10.6%: docs/limitations.md, "Parallel start-up".)
 foreach(ranks 3 4)
   add_test(NAME Mpi.RebalancesBelowTenPercent_np${ranks}
            COMMAND ${CMAKE_COMMAND} -DLOG=${SPH_MPI_RUNS}/collapse-np${ranks}/log.txt
@@ -159,8 +159,7 @@ add_test(NAME Mpi.Collapse3DHybridMatchesSerial_np2_threads2
 set_tests_properties(Mpi.Collapse3DHybridMatchesSerial_np2_threads2 PROPERTIES LABELS mpi
                      FIXTURES_REQUIRED "collapse_np0;collapse_np2_t2")
 
-# [flume] scenes on many ranks (issue 5): the issue asks for the same run-out and peak forces
-# within 2% on 1 and 3 ranks. The dynamics agree to the bit (the neighbour sums run in key
+# [flume] scenes on many ranks: the same run-out and peak forces on 1 and 3 ranks. The dynamics agree to the bit (the neighbour sums run in key
 # order) and the probes differ only by the order of their sums over ranks, so the comparison
 # asserts much more: positions within 1e-8 m, every summary key (front, run-out, gauges, peak
 # force of every structure and row from the lattice and from the boundary, peak pressures,
@@ -169,7 +168,7 @@ set_tests_properties(Mpi.Collapse3DHybridMatchesSerial_np2_threads2 PROPERTIES L
 #   to 0.3-0.5 m (a 0.4 m container) so that rows 1 and 2 take their peak within 0.5 s
 #   (2 min at one thread); the baffles 0.02 m thick and wide, 2 particles: without the contact
 #   of structures (numerics.structure_contact) a particle of the pile behind row 1 reaches dx/2
-#   into a baffle at 0.34 s and the watchdog stops the run (README, "Thin structures");
+#   into a baffle at 0.34 s and the watchdog stops the run (docs/theory/numerical-choices.md);
 # - flume-check-dams in plane strain, 100 kg, a 1.5 m slope with the dams at 0.8 and 1.2 m, to
 #   1.5 s: the front runs out past the toe and particles leave through the open end.
 set(SPH_FLUME_SETS_flume-baffles
@@ -216,9 +215,9 @@ foreach(scene flume-baffles flume-check-dams)
   set_tests_properties(Mpi.${scene}RebalancesBelowTenPercent_np3 PROPERTIES LABELS mpi
                        FIXTURES_REQUIRED ${scene}_np3)
 endforeach()
-# --- Checkpoint and restart (issue 5). The 3D collapse on 1 rank writes checkpoint.h5 at half
+# --- Checkpoint and restart. The 3D collapse on 1 rank writes checkpoint.h5 at half
 # time (step 100 of 200); a copy of its folder continues from there on 2 ranks and must give
-# the uninterrupted run's results. Asserted tighter than the issue's 1e-6: positions within
+# the uninterrupted run's results. Asserted to: positions within
 # 1e-12 m, summary and series within 1e-10 relative (measured: positions to the bit, summary
 # 3.5e-15, the sums of probes over ranks).
 sph_mpi_command(launch 1)

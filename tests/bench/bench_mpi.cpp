@@ -3,7 +3,7 @@
 // median over `repeats` runs of the time per step, the material particle-steps/s, the share
 // of the step spent inside communication calls (including the wait for the slowest rank),
 // the halo fraction (halo particles / owned particles, summed over ranks), which the
-// performance model in README.md uses, and the CPU time per step (on a shared machine the
+// performance model in docs/user/hpc.md uses, and the CPU time per step (on a shared machine the
 // wall time also counts the other users; the CPU time counts this run's work, MPI's busy
 // waiting included).
 #include <omp.h>

@@ -3,8 +3,8 @@
 # model `auto` picks (plane strain or the mirror strip) and in the full 3D width, over the first
 # T seconds of simulated time (the release and the run down the slope, every particle still in
 # the domain; later steps cost up to a quarter more: the strip of flume-baffles.toml took 46.7 ms
-# per step from 0.87 s to rest against 36.7 ms here). Prints a markdown table; README.md
-# ("Speed against error": the shipped scenes at the demo resolution) holds the measured one.
+# per step from 0.87 s to rest against 36.7 ms here). Prints a markdown table; docs/performance.md
+# ("Flume scenes at dx = 10 mm") holds the measured one.
 #   make bench-scenes                 T=0.2 s, 2 threads, sph of build-bench
 #   T=0.1 THREADS=1 tests/bench/scenes.sh
 set -euo pipefail

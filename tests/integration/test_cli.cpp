@@ -1,4 +1,4 @@
-// The sph executable against DESIGN.md, "Contracts": it runs the real binary (SPH_BINARY) in a
+// The sph executable against its contract (exit codes, bad input, the run folder): it runs the real binary (SPH_BINARY) in a
 // temporary folder and reads back what it prints and writes. Tiny scenes and one thread keep the
 // whole file to a few seconds.
 #include <gtest/gtest.h>
@@ -364,7 +364,7 @@ TEST(CliCheck, EveryShippedSceneChecks) {
   EXPECT_EQ(found, expected_particles.size()) << "a validation scene is missing from designs/scenes";
 }
 
-// DESIGN.md: "Every key has a unit comment in the shipped scenes", and each file says where
+// Every key has a unit comment in the shipped scenes, and each file says where
 // it comes from in a header comment.
 TEST(CliCheck, ShippedScenesCommentEveryKey) {
   static const std::regex key_line(R"(^\s*[A-Za-z0-9_.-]+\s*=)");

@@ -105,7 +105,7 @@ TEST(FlumeScene, FlowWithoutStructuresMatchesThePaperBands) {
   EXPECT_LT(r.number("gauge.g1.front_velocity_mps"), 4.5);
   EXPECT_GT(r.number("gauge.g1.max_depth_m"), 0.04);
   EXPECT_LT(r.number("gauge.g1.max_depth_m"), 0.12);
-  // About half of E_P(0) dissipated in the paper (the issue's band: 0.3-0.7). Measured 0.47,
+  // About half of E_P(0) dissipated in the paper (held: 0.3-0.7). Measured 0.47,
   // at rest at 4.6 s (paper: 5.5 s). Before the floors carried the layer's weight in shear
   // (WallStressPass), the thin tail crept down the 26 deg slope: 0.75, at rest at 10.2 s.
   const double ratio = r.number("energy.dissipated_final_j") / r.number("energy.potential_initial_j");
@@ -187,7 +187,7 @@ RunPair run_pair(const std::string& name, const std::vector<std::string>& set,
   return r;
 }
 
-// Cropping (README, "Cropping"): flume.toml in plane strain at dx = 20 mm to t = 2 s, with its
+// Cropping (docs/validation/model-reduction.md): flume.toml in plane strain at dx = 20 mm to t = 2 s, with its
 // run-out measured (the whole 7 m) and without (run.measure_runout = false: cut 0.5 m past the
 // last flow plane, at 2.0 m). Upstream of the crop the two measure the same flow; past it the
 // cropped run removes what arrives, counts its mass and energy, and reports no front.
@@ -214,7 +214,7 @@ TEST(Cropping, ACroppedFlumeMeasuresWhatTheWholeFlumeDoes) {
   // re-sorts the material) and the flow's chaos grows that. Measured with the crop 0.14, 0.28,
   // 0.42, 0.5 and 0.56 m past p2: p2 +3.1, +1.3, +0.4, +2.2, +0.9% (not monotonic: one particle
   // of this slice is 0.44% of p2's volume), p1 within 0.3%, the gauge depth within 0.2% (a
-  // hundredth of a spacing). The tail's drain towards the crop is resolved at 10 mm (README).
+  // hundredth of a spacing). The tail's drain towards the crop is resolved at 10 mm (docs/validation/model-reduction.md).
   for (const char* key : {"gauge.g1.max_depth_m", "gauge.g1.front_velocity_mps", "gauge.g1.arrival_time_s"})
     EXPECT_NEAR(cut.number(key), whole.number(key), 0.01 * whole.number(key)) << key;
   for (const char* key : {"flow_plane.p1.volume_m3", "flow_plane.p2.volume_m3", "flow_plane.p1.peak_m3ps",
@@ -286,7 +286,7 @@ double impulse(const RunResult& r, const std::string& path) {
 }
 }  // namespace
 
-// Model reduction, measured (README, "Speed against error"): flume.toml in plane strain against
+// Model reduction, measured (docs/validation/model-reduction.md): flume.toml in plane strain against
 // the 3D flume at the same dx = 20 mm, to t = 1 s. The 3D run is 4 particles wide (0.08 m, the
 // release scaled with it): with free-slip walls and no structures the flow is uniform across
 // the width, and between mirror walls a lattice 4 wide is the same discrete problem as one 10
@@ -315,15 +315,15 @@ TEST(ModelReduction, PlaneStrainAgainstThreeDForTheFlume) {
               full.number("wall_time_s"), plane.number("particles"), full.number("particles"));
 }
 
-// The same for the mirror strip (issue: "strip vs full width for flume-baffles.toml"): the
+// The same for the mirror strip against the full width for the baffles: the
 // quick scene's staggered rows (flume-baffles.toml's layout on the scaled-down flume) in the
 // W/3 strip against the full width, to t = 0.6 s, at dx = W/21 = 9.52 mm so that the strip's
 // edges are symmetry planes of the full width's lattice (7 spacings). Measured (loads as
-// 10 ms means, README "The flume"): the front -0.6%, the gauge depth -2.3%, E_K peak +0.1%,
+// 10 ms means, docs/user/outputs.md): the front -0.6%, the gauge depth -2.3%, E_K peak +0.1%,
 // E_D 0.0%, the volume past row 1 +0.3%; row 1's peak +4.5% (lattice) and +4.4% (exchange),
 // its impulse +6.8% and +9.1% (the strip keeps more material before row 1 after 0.47 s).
 // Row 2, at 2 particles per baffle width, and per baffle: printed, not held (+16% and +6.5%
-// in the peaks; at dx = 4.76 mm, W/6 strip, README: row 1 +5.5% / -2.4%, row 2 -15% / -6%,
+// in the peaks; at dx = 4.76 mm, W/6 strip (docs/validation/model-reduction.md): row 1 +5.5% / -2.4%, row 2 -15% / -6%,
 // with the full width's mirror-equivalent baffles 8-20% apart).
 TEST(ModelReduction, MirrorStripAgainstTheFullWidthForTheBaffles) {
   const auto [strip, full] = run_pair(

@@ -88,7 +88,7 @@ TEST(Hydrostatic, Column3D) { check_column<3>(0.1, 0.2, 0.02, 2.0, WallKind::fre
 // no-slip walls meet (a baffle has the same edges). When the walls' no-slip velocity was one
 // step older than the material state the first pass differentiates, the chatter of Eq. 20
 // grew there: 6-13 cm/s from 0.5 s on and a base pressure up to 1.98 rho g H in this scene
-// (README, "Numerical choices"). Now the chatter (period two steps) stays below 1.2 cm/s
+// (docs/theory/numerical-choices.md). Now the chatter (period two steps) stays below 1.2 cm/s
 // (free-slip walls: 0.55 cm/s) and the base pressure at 2 s within 1% of rho g H.
 TEST(Hydrostatic, Column3DNoSlipSideWalls) {
   const double width = 0.1, height = 0.2, dx = 0.02, t_end = 2.0;

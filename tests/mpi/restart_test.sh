@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Checkpoint and restart (issue 5; registered in tests/CMakeLists.txt).
+# Checkpoint and restart (registered in tests/CMakeLists.txt).
 #
 #   restart_test.sh restart SRC DST STEP SPH [LAUNCH...]
 #     SRC is a finished run that wrote checkpoint.h5 at step STEP. Copies it to DST and

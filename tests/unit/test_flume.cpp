@@ -157,7 +157,7 @@ centres = [0.05, 0.12]
   EXPECT_EQ(plan_model(scene(kFlume + rows, {"resolution.dx=0.005"})).kind, ModelKind::full);
 }
 
-// Cropping (README, "Cropping"): only a scene that does not measure its run-out is cut,
+// Cropping (docs/theory/numerical-choices.md, "Model reduction"): only a scene that does not measure its run-out is cut,
 // run.crop_margin (0.5 m, at least 8h) past the last structure, gauge or flow plane, and only
 // by model = "auto".
 TEST(FlumeModel, CropsPastTheLastMeasurementWhenTheRunOutIsNotMeasured) {

@@ -1,4 +1,4 @@
-// Leap-frog (integrator.hpp, Eqs. 22-26 with the ERRATA correction of Eq. 26), driven in the
+// Leap-frog (integrator.hpp, Eqs. 22-26 with the correction of Eq. 26, docs/theory/scheme.md), driven in the
 // order Solver::step uses:
 //   predict_half_step:  x_half = half(x_n, v_n),  v_half = half(v_n, a_prev)
 //   compute_rates:      a = f(x_half)              (rates at the mid-increment)

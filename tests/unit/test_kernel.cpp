@@ -1,4 +1,4 @@
-// Wendland C2 kernel (Eq. 4 as corrected in ERRATA.md): normalisation, compact support,
+// Wendland C2 kernel (Eq. 4, corrected: docs/theory/scheme.md): normalisation, compact support,
 // gradient sign and value, alpha_d, and the neighbour count at h = 1.75 dx.
 #include <gtest/gtest.h>
 
@@ -153,7 +153,7 @@ int lattice_neighbours(double h_over_dx) {
 }
 
 TEST(KernelWendlandC2, LatticeNeighbourCountAtH175) {
-  // ERRATA: about 38 neighbours in 2D and about 180 in 3D with h = 1.75 dx.
+  // About 38 neighbours in 2D and about 180 in 3D with h = 1.75 dx.
   const int n2 = lattice_neighbours<2>(1.75);
   const int n3 = lattice_neighbours<3>(1.75);
   EXPECT_EQ(n2, 36);   // pi 3.5^2 - 1 = 37.5: the circle r < 3.5 holds 36 points

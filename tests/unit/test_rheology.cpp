@@ -1,4 +1,4 @@
-// Rheology (Eq. 20 with the ERRATA notes) and the equation of state (Eq. 15).
+// Rheology (Eq. 20 as in docs/theory/scheme.md) and the equation of state (Eq. 15).
 #include <gtest/gtest.h>
 
 #include <cmath>

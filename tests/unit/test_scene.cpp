@@ -1,5 +1,5 @@
 // Unit tests of the scene layer: parsing, defaults, validation messages, --set overrides,
-// to_toml round trips and load_scene (DESIGN.md, "Scene files").
+// to_toml round trips and load_scene (docs/user/scenes.md).
 #include "scene/scene.hpp"
 
 #include <gtest/gtest.h>

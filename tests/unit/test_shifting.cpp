@@ -1,4 +1,4 @@
-// Particle shifting sum of Eq. 28 (ERRATA form), accumulated by ForcePass into P.shift:
+// Particle shifting sum of Eq. 28 (the corrected form of docs/theory/scheme.md), accumulated by ForcePass into P.shift:
 //   S_i = sum_j [1 + 0.2 (W_ij / W(dx))^4] grad_i W_ij m_j / (rho_i + rho_j),
 //   delta r_i = -(dt v_max / h) (2h)^2 S_i   (Solver::shift_particles, coefficient 1).
 #include <gtest/gtest.h>
@@ -115,7 +115,7 @@ TEST(ShiftingSum, DisplacedParticleReturnsToSite3D) {
   check_displaced<3>(Vec<3>(-0.2 * kDx, 0.0, 0.25 * kDx));
 }
 
-// The ERRATA weight is m_j / (rho_i + rho_j), about half of Sun et al.'s V_j.
+// The weight of Eq. 28 is m_j / (rho_i + rho_j), about half of Sun et al.'s V_j.
 TEST(ShiftingSum, WeightIsMassOverDensitySum) {
   const double h = 1.75 * kDx;
   const WendlandC2<2> kernel(h);

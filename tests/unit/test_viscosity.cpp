@@ -1,4 +1,4 @@
-// Artificial viscosity, Eq. 10 in the ERRATA form (ForcePass in passes.hpp):
+// Artificial viscosity, Eq. 10 in its corrected form (docs/theory/scheme.md) (ForcePass in passes.hpp):
 //   alpha h c rho0 sum_j m_j/(rho_i rho_j) pi_ij grad_i W_ij,
 //   pi_ij = min(0, v_ij . x_ij) / (|x_ij|^2 + 0.01 h^2).
 // Zero stress and zero gravity isolate it in dv.

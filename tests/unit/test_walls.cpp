@@ -1,6 +1,6 @@
 // No-slip walls (fixed virtual particles, Adami et al. 2012) in the solver's step order: the
 // first pass must differentiate the material's velocity against walls extrapolated from that
-// same state, not from the previous step's (README, "Numerical choices").
+// same state, not from the previous step's (docs/theory/numerical-choices.md).
 #include <gtest/gtest.h>
 
 #include <algorithm>
