@@ -268,3 +268,14 @@ add_test(NAME Mpi.SigtermRestartMatchesUninterrupted
          COMMAND $<TARGET_FILE:compare_runs> ${SPH_MPI_RUNS}/collapse-np0 ${SPH_MPI_RUNS}/sigterm-np2 1e-12 1e-10)
 set_tests_properties(Mpi.SigtermRestartMatchesUninterrupted PROPERTIES LABELS mpi
                      FIXTURES_REQUIRED "collapse_np0;sigterm_np2")
+
+# --- Documentation. README.md stays short and every relative link of the Markdown files
+# resolves; the quick commands of the tutorial (the ```sh blocks that start with `# quick`,
+# docs/user/tutorial-baffles.md) run against the built sph and study in an empty folder.
+add_test(NAME Docs.ReadmeIsShortAndEveryLinkResolves
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_links.sh ${PROJECT_SOURCE_DIR})
+set_tests_properties(Docs.ReadmeIsShortAndEveryLinkResolves PROPERTIES LABELS docs TIMEOUT 60)
+add_test(NAME Docs.TutorialQuickCommandsRun
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/docs/tutorial_test.sh ${PROJECT_SOURCE_DIR} $<TARGET_FILE:sph>
+                 $<TARGET_FILE:study> ${CMAKE_CURRENT_BINARY_DIR}/docs-tutorial)
+set_tests_properties(Docs.TutorialQuickCommandsRun PROPERTIES LABELS "docs;integration" TIMEOUT 600 PROCESSORS 2)

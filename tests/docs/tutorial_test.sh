@@ -6,9 +6,10 @@
 # Usage: tutorial_test.sh REPO_ROOT SPH_BINARY STUDY_BINARY WORK_DIR
 set -u
 root=${1:?usage: tutorial_test.sh REPO_ROOT SPH STUDY WORK_DIR}
-sph=${2:?}
-study=${3:?}
-work=${4:?}
+sph=$(realpath "${2:?}")
+study=$(realpath "${3:?}")
+work=$(realpath -m "${4:?}")
+root=$(realpath "$root")
 tutorial="$root/docs/user/tutorial-baffles.md"
 rm -rf "$work" && mkdir -p "$work" || exit 2
 script="$work/quick.sh"
