@@ -105,9 +105,9 @@ TEST(FlumeScene, FlowWithoutStructuresMatchesThePaperBands) {
   EXPECT_LT(r.number("gauge.g1.front_velocity_mps"), 4.5);
   EXPECT_GT(r.number("gauge.g1.max_depth_m"), 0.04);
   EXPECT_LT(r.number("gauge.g1.max_depth_m"), 0.12);
-  // About half of E_P(0) dissipated in the paper (held: 0.3-0.7). Measured 0.47,
-  // at rest at 4.6 s (paper: 5.5 s). Before the floors carried the layer's weight in shear
-  // (WallStressPass), the thin tail crept down the 26 deg slope: 0.75, at rest at 10.2 s.
+  // About half of E_P(0) dissipated in the paper (held: 0.3-0.7). Measured 0.47, at rest at
+  // 4.7 s (paper: 5.5 s; docs/validation/flume.md). Without the floor's shear continued across
+  // it (WallStressPass) the thin tail creeps down the 26 deg slope: 0.75, at rest at 10.2 s.
   const double ratio = r.number("energy.dissipated_final_j") / r.number("energy.potential_initial_j");
   EXPECT_GT(ratio, 0.3);
   EXPECT_LT(ratio, 0.7);

@@ -85,11 +85,12 @@ TEST(Hydrostatic, Column2D) { check_column<2>(0.2, 0.2, 0.01, 2.0); }
 TEST(Hydrostatic, Column3D) { check_column<3>(0.1, 0.2, 0.02, 2.0, WallKind::free_slip); }
 
 // No-slip side walls in 3D: four vertical edges and four floor corners where two or three
-// no-slip walls meet (a baffle has the same edges). When the walls' no-slip velocity was one
-// step older than the material state the first pass differentiates, the chatter of Eq. 20
-// grew there: 6-13 cm/s from 0.5 s on and a base pressure up to 1.98 rho g H in this scene
-// (docs/theory/numerical-choices.md). Now the chatter (period two steps) stays below 1.2 cm/s
-// (free-slip walls: 0.55 cm/s) and the base pressure at 2 s within 1% of rho g H.
+// no-slip walls meet (a baffle has the same edges). With the walls' no-slip velocity one step
+// older than the material state the first pass differentiates, the chatter of Eq. 20 grows
+// there: 6-13 cm/s from 0.5 s on and a base pressure up to 1.98 rho g H in this scene
+// (docs/theory/numerical-choices.md). As the walls are extrapolated, the chatter (period two
+// steps) stays below 1.2 cm/s (free-slip walls: 0.55 cm/s) and the base pressure at 2 s within
+// 1% of rho g H.
 TEST(Hydrostatic, Column3DNoSlipSideWalls) {
   const double width = 0.1, height = 0.2, dx = 0.02, t_end = 2.0;
   Scene s = sph::testing::granular_column(3, width, height, dx, t_end);
@@ -165,9 +166,9 @@ TEST(Incline, HoldsBelowFrictionAngle) {
 }
 
 // The flume's case: its 26 deg slope is below the sand's 27.5 deg, so a thin layer left on it
-// must stay. At dx = 10 mm, 4 and 8 particles deep, it slid at 0.29 and 0.075 m/s after 2 s
-// while the wall's shear stress was the plain Shepard average of the material's, short of
-// the basal value by rho g sin(theta) d (WallStressPass in passes.hpp). With the tangential
+// must stay. At dx = 10 mm, 4 and 8 particles deep, it slides at 0.29 and 0.075 m/s after 2 s
+// when the wall's shear stress is the plain Shepard average of the material's, short of the
+// basal value by rho g sin(theta) d (WallStressPass in passes.hpp). With the tangential
 // balance extrapolated: 1.8 and 6.7 mm/s, the chatter of Eq. 20 at rest, not a slide.
 TEST(Incline, ThinLayerHoldsOnTheFlumeSlope) {
   for (const double depth : {0.04, 0.08}) {
