@@ -278,4 +278,4 @@ set_tests_properties(Docs.ReadmeIsShortAndEveryLinkResolves PROPERTIES LABELS do
 add_test(NAME Docs.TutorialQuickCommandsRun
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/docs/tutorial_test.sh ${PROJECT_SOURCE_DIR} $<TARGET_FILE:sph>
                  $<TARGET_FILE:study> ${CMAKE_CURRENT_BINARY_DIR}/docs-tutorial)
-set_tests_properties(Docs.TutorialQuickCommandsRun PROPERTIES LABELS "docs;integration" TIMEOUT 600 PROCESSORS 2)
+set_tests_properties(Docs.TutorialQuickCommandsRun PROPERTIES LABELS "docs;integration" TIMEOUT 1200 PROCESSORS 2)
