@@ -53,7 +53,7 @@ bench: deps
 	OMP_NUM_THREADS=2 $(MPIRUN) -np 1 --bind-to none ./build-bench/tests/bench/bench_mpi
 
 # Wall time of each shipped flume scene at dx = 10 mm, reduced and full, over its first 0.2 s
-# (16 minutes on 2 cores; T=... sets the window). README.md, "Speed against error".
+# (16 minutes on 2 cores; T=... sets the window). Figures: docs/performance.md.
 bench-scenes: deps
 	cmake -S . -B build-bench -DCMAKE_BUILD_TYPE=Release -DSPH_NATIVE=ON > /dev/null
 	cmake --build build-bench -j$(JOBS) --target sph
