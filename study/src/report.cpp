@@ -192,98 +192,139 @@ bool is_result(const std::string& k) {
   return false;
 }
 
-}  // namespace
 
-int cmd_report(const std::filesystem::path& db, const std::string& design_arg, const std::filesystem::path& out_dir) {
-  if (!std::filesystem::exists(db)) fail("study report", "--db", db.string(), "an existing database (run the study first)");
-  Store store(db.string());
-  std::string name = design_arg;
-  if (std::filesystem::path p(design_arg); !store.query("SELECT 1 FROM studies WHERE name = ?1", {design_arg}).rows.size()) {
-    name = load_design(find_design(design_arg, ".")).name;
+// A study as its report reads it: the design, every case with its latest run and metrics, and
+// the choices several sections share.
+struct StudyData {
+  std::string name, scene_path;
+  Design design;
+  std::vector<std::string> axes;
+  std::vector<CaseData> cases;
+  std::vector<const CaseData*> main_cases, companions;  // into `cases`
+  std::set<std::string> planes;                         // flow planes with a peak rate in some case
+  // The trend metric: run-out past the toe, or the front's final distance from the gate when no
+  // case has material in the run-out region (a tank scene, or a flow that stops on the slope).
+  bool runout_reached = false;
+  std::string ykey, ylabel;
+};
+
+// The plot files of a report and the images they give, in the order the report lists them.
+struct Plots {
+  std::filesystem::path dir;
+  std::vector<std::string> images;  // "alt](plots/file.png)": a Markdown image without its "!["
+};
+
+// "a = 1, b = 2" (or "a=1 b=2" when compact) over the axes other than `except`.
+std::string label(const CaseData& c, const std::vector<std::string>& axes, const std::string& except, bool compact) {
+  std::string g;
+  for (const auto& a : axes)
+    if (a != except)
+      g += fmt::format("{}{}{}{}", g.empty() ? "" : compact ? " " : ", ", a, compact ? "=" : " = ",
+                       c.params.count(a) ? c.params.at(a) : "");
+  return g;
+}
+
+// The finished main cases with a number on `axis`, grouped by their other parameters (the
+// label above), each group in ascending `axis`.
+std::map<std::string, std::vector<const CaseData*>> groups_along(const StudyData& s, const std::string& axis, bool compact) {
+  std::map<std::string, std::vector<const CaseData*>> groups;
+  for (const auto* c : s.main_cases)
+    if (c->status == "done" && c->values.count(axis)) groups[label(*c, s.axes, axis, compact)].push_back(c);
+  for (auto& [g, list] : groups)
+    std::sort(list.begin(), list.end(), [&](auto* a, auto* b) { return a->values.at(axis) < b->values.at(axis); });
+  return groups;
+}
+
+CaseData load_case(Store& store, const std::vector<Cell>& row, const std::vector<std::string>& axes) {
+  CaseData c;
+  c.id = row[0].s;
+  c.role = row[1].s;
+  c.scene = toml::parse(row[2].s);
+  c.width = row[3].number();
+  c.status = row[6].kind == Cell::null ? "pending" : row[6].s;
+  c.exit_code = static_cast<int>(row[7].i);
+  c.end_reason = row[8].s;
+  c.wall = row[9].number().value_or(NAN);
+  c.series = row[10].s;
+  for (const auto& key : axes) {
+    const Table v = store.query(fmt::format("SELECT \"{}\" FROM cases WHERE id = ?1", column_name(key)), {c.id});
+    if (!v.rows.empty() && v.rows[0][0].kind != Cell::null) {
+      c.params[key] = v.rows[0][0].kind == Cell::real ? num(v.rows[0][0].d) : v.rows[0][0].str();
+      if (const auto x = v.rows[0][0].number()) c.values[key] = *x;
+    }
   }
+  if (row[5].kind != Cell::null) {
+    for (const auto& mr : store.query("SELECT key, value, text FROM metrics WHERE run_id = ?1 ORDER BY key", {row[5].str()}).rows) {
+      if (mr[1].kind != Cell::null) c.m[mr[0].s] = *mr[1].number();
+      else c.text[mr[0].s] = mr[2].s;
+    }
+  }
+  for (const auto& er : store.query("SELECT alpha, density_kgpm3, velocity_mps, depth_m, width_m, beta_deg, force_n, "
+                                    "peak_force_n, ratio FROM eq34 WHERE case_id = ?1 ORDER BY alpha", {c.id}).rows) {
+    std::vector<double> v;
+    for (const auto& cell : er) v.push_back(cell.number().value_or(NAN));
+    c.eq34.push_back(v);
+  }
+  return c;
+}
+
+// The study `name` from the database: its design as recorded, and every case with its latest run.
+void load_study(Store& store, const std::filesystem::path& db, const std::string& name, const std::string& design_arg,
+                StudyData& s) {
   const Table st = store.query("SELECT description, design_path, design_text, scene_path FROM studies WHERE name = ?1", {name});
   if (st.rows.empty()) fail("study report", "design", design_arg, fmt::format("a study recorded in {}", db.string()));
-  const Design d = parse_design(st.rows[0][2].s, st.rows[0][1].s, std::filesystem::path(st.rows[0][1].s).parent_path());
+  s.name = name;
+  s.scene_path = st.rows[0][3].s;
+  s.design = parse_design(st.rows[0][2].s, st.rows[0][1].s, std::filesystem::path(st.rows[0][1].s).parent_path());
+  s.axes = s.design.axis_keys();
   store.refresh_view(name);
-
-  // Every case with its latest run and its metrics.
-  std::vector<CaseData> cases;
   const Table base = store.query(
       "SELECT sc.case_id, sc.role, c.scene_text, c.structure_width_m, c.params_json, r.id, r.status, r.exit_code, "
       "r.end_reason, r.wall_time_s, s.path FROM study_cases sc JOIN cases c ON c.id = sc.case_id "
       "LEFT JOIN runs r ON r.id = (SELECT MAX(id) FROM runs WHERE case_id = sc.case_id) "
       "LEFT JOIN series s ON s.run_id = r.id WHERE sc.study = ?1 ORDER BY sc.ord",
       {name});
-  for (const auto& row : base.rows) {
-    CaseData c;
-    c.id = row[0].s;
-    c.role = row[1].s;
-    c.scene = toml::parse(row[2].s);
-    c.width = row[3].number();
-    c.status = row[6].kind == Cell::null ? "pending" : row[6].s;
-    c.exit_code = static_cast<int>(row[7].i);
-    c.end_reason = row[8].s;
-    c.wall = row[9].number().value_or(NAN);
-    c.series = row[10].s;
-    for (const auto& key : d.axis_keys()) {
-      const Table v = store.query(fmt::format("SELECT \"{}\" FROM cases WHERE id = ?1", column_name(key)), {c.id});
-      if (!v.rows.empty() && v.rows[0][0].kind != Cell::null) {
-        c.params[key] = v.rows[0][0].kind == Cell::real ? num(v.rows[0][0].d) : v.rows[0][0].str();
-        if (const auto x = v.rows[0][0].number()) c.values[key] = *x;
-      }
-    }
-    if (row[5].kind != Cell::null) {
-      for (const auto& mr : store.query("SELECT key, value, text FROM metrics WHERE run_id = ?1 ORDER BY key", {row[5].str()}).rows) {
-        if (mr[1].kind != Cell::null) c.m[mr[0].s] = *mr[1].number();
-        else c.text[mr[0].s] = mr[2].s;
-      }
-    }
-    for (const auto& er : store.query("SELECT alpha, density_kgpm3, velocity_mps, depth_m, width_m, beta_deg, force_n, "
-                                      "peak_force_n, ratio FROM eq34 WHERE case_id = ?1 ORDER BY alpha", {c.id}).rows) {
-      std::vector<double> v;
-      for (const auto& cell : er) v.push_back(cell.number().value_or(NAN));
-      c.eq34.push_back(v);
-    }
-    cases.push_back(std::move(c));
-  }
+  for (const auto& row : base.rows) s.cases.push_back(load_case(store, row, s.axes));
+  for (const auto& c : s.cases) (c.role == "case" ? s.main_cases : s.companions).push_back(&c);
+  for (const auto& c : s.cases)
+    for (const auto& [k, v] : c.m)
+      if (k.starts_with("flow_plane.") && k.ends_with(".peak_m3ps")) s.planes.insert(k.substr(11, k.size() - 11 - 10));
+  s.runout_reached = std::any_of(s.main_cases.begin(), s.main_cases.end(), [](auto* c) { return c->metric("runout_m") > 0; });
+  s.ykey = s.runout_reached ? "runout_m" : "front_position_m";
+  s.ylabel = s.runout_reached ? "run-out" : "front position";
+}
 
-  const std::vector<std::string> axes = d.axis_keys();
-  std::vector<const CaseData*> main_cases, companions;
-  for (const auto& c : cases) (c.role == "case" ? main_cases : companions).push_back(&c);
-  const auto count = [&](const char* s) {
-    return std::count_if(cases.begin(), cases.end(), [&](const CaseData& c) { return c.status == s; });
+// The title, the description, the counts and the design's axes, sets and rules.
+std::string section_header(const StudyData& s, const std::filesystem::path& db) {
+  const Design& d = s.design;
+  const auto count = [&](const char* status) {
+    return std::count_if(s.cases.begin(), s.cases.end(), [&](const CaseData& c) { return c.status == status; });
   };
-
-  std::string md = fmt::format("# Study {}\n\n", name);
+  std::string md = fmt::format("# Study {}\n\n", s.name);
   if (!d.description.empty()) md += d.description + "\n\n";
   md += fmt::format("Design `{}`, {} `{}`. {} cases and {} Eq. 34 companions: {} done, {} failed, {} pending. "
                     "Written by `study report` from `{}` alone.\n\n",
-                    d.source, d.scene_paths.size() > 1 ? "scenes" : "scene", st.rows[0][3].s, main_cases.size(), companions.size(), count("done"), count("failed"),
-                    cases.size() - count("done") - count("failed"), db.filename().string());
+                    d.source, d.scene_paths.size() > 1 ? "scenes" : "scene", s.scene_path, s.main_cases.size(),
+                    s.companions.size(), count("done"), count("failed"), s.cases.size() - count("done") - count("failed"),
+                    db.filename().string());
   for (const auto& a : d.sweep) md += fmt::format("- sweep `{}` = {}\n", a.key, format_value(a.values));
   for (const auto& a : d.zip) md += fmt::format("- zip `{}` = {}\n", a.key, format_value(a.values));
   for (auto&& [k, v] : d.set) md += fmt::format("- set `{}` = {}\n", k.str(), format_value(v));
   for (auto&& [k, v] : d.rules) md += fmt::format("- rule `{}` = {}\n", k.str(), format_value(v));
-  md += "\n";
+  return md + "\n";
+}
 
-  // ---- the case table
-  std::set<std::string> rows_seen, planes;
+// One row per case: its parameters, status, cost and results; then the failures.
+std::string section_cases(const StudyData& s) {
+  std::set<std::string> rows_seen;
   bool any_runout = false, any_eq34 = false;
-  for (const auto& c : cases) {
+  for (const auto& c : s.cases) {
     for (const auto& [r, f] : row_forces(c)) rows_seen.insert(r);
-    for (const auto& [k, v] : c.m) {
-      if (k.starts_with("flow_plane.") && k.ends_with(".peak_m3ps")) planes.insert(k.substr(11, k.size() - 11 - 10));
-      any_runout = any_runout || k == "runout_m";
-    }
+    any_runout = any_runout || c.m.count("runout_m");
     any_eq34 = any_eq34 || !c.eq34.empty();
   }
-  // The trend metric: run-out past the toe, or the front's final distance from the gate when no
-  // case has material in the run-out region (a tank scene, or a flow that stops on the slope).
-  const bool runout_reached = std::any_of(main_cases.begin(), main_cases.end(), [](auto* c) { return c->metric("runout_m") > 0; });
-  const std::string ykey = runout_reached ? "runout_m" : "front_position_m";
-  const std::string ylabel = runout_reached ? "run-out" : "front position";
   std::vector<std::string> head{"case", "role"};
-  for (const auto& a : axes) head.push_back("`" + a + "`");
+  for (const auto& a : s.axes) head.push_back("`" + a + "`");
   for (const char* h : {"status", "model", "particles", "steps", "particle-steps", "wall (s)"}) head.push_back(h);
   if (any_runout) head.push_back("run-out (m)");
   head.push_back("front (m)");
@@ -293,11 +334,11 @@ int cmd_report(const std::filesystem::path& db, const std::string& design_arg, c
     head.push_back("peak / Eq. 34");
   }
   for (const char* h : {"E_P0 (J)", "E_K peak (J)", "E_D end (J)", "time to rest (s)"}) head.push_back(h);
-  for (const auto& p : planes) head.push_back(fmt::format("peak Q {} (m3/s)", p));
+  for (const auto& p : s.planes) head.push_back(fmt::format("peak Q {} (m3/s)", p));
   std::vector<std::vector<std::string>> rows;
-  for (const auto& c : cases) {
+  for (const auto& c : s.cases) {
     std::vector<std::string> r{"`" + c.id + "`", c.role};
-    for (const auto& a : axes) r.push_back(c.params.count(a) ? c.params.at(a) : "");
+    for (const auto& a : s.axes) r.push_back(c.params.count(a) ? c.params.at(a) : "");
     r.push_back(c.status == "failed" ? fmt::format("failed ({}, exit {})", c.end_reason, c.exit_code) : c.status);
     r.push_back(c.text.count("model.kind") ? fmt::format("{} ({:.3g} of width)", c.text.at("model.kind"), c.metric("model.width_fraction")) : "–");
     r.push_back(num(c.metric("particles")));
@@ -314,163 +355,156 @@ int cmd_report(const std::filesystem::path& db, const std::string& design_arg, c
     }
     for (const char* k : {"energy.potential_initial_j", "energy.kinetic_peak_j", "energy.dissipated_final_j", "time_to_rest_s"})
       r.push_back(num(c.metric(k)));
-    for (const auto& p : planes) r.push_back(num(c.metric("flow_plane." + p + ".peak_m3ps")));
+    for (const auto& p : s.planes) r.push_back(num(c.metric("flow_plane." + p + ".peak_m3ps")));
     rows.push_back(std::move(r));
   }
-  md += "## Cases\n\nSpeed against error: each row gives the model the run used, its particle-steps and its wall "
-        "time next to its results. Peak F of a row is the row's total (all its baffles, whole flume width); Eq. 34 "
-        "and its ratio are for one structure (w = one baffle's width, or the flume's for a dam).\n\n" + table_md(head, rows) + "\n";
-  for (const auto& c : cases)
+  std::string md = "## Cases\n\nSpeed against error: each row gives the model the run used, its particle-steps and its wall "
+                   "time next to its results. Peak F of a row is the row's total (all its baffles, whole flume width); Eq. 34 "
+                   "and its ratio are for one structure (w = one baffle's width, or the flume's for a dam).\n\n" +
+                   table_md(head, rows) + "\n";
+  for (const auto& c : s.cases)
     if (c.status == "failed") md += fmt::format("- `{}` failed: {} (exit {})\n", c.id, c.end_reason, c.exit_code);
+  return md;
+}
 
-  // ---- Van Dine / explicit check-dam spacing: where the dams ended up
-  if (d.rules.get("check_dam_spacing")) {
-    md += "\n## Check-dam positions\n\n";
-    std::vector<std::vector<std::string>> pr;
-    for (const auto* c : main_cases) {
-      std::string pos;
-      if (const toml::array* dams = c->scene.get("check_dams") ? c->scene.get("check_dams")->as_array() : nullptr)
-        for (const auto& dam : *dams) pos += (pos.empty() ? "" : ", ") + num(as_number(dam.as_table()->get("distance")).value_or(NAN));
-      std::string params;
-      for (const auto& a : axes) params += (params.empty() ? "" : ", ") + fmt::format("{} = {}", a, c->params.count(a) ? c->params.at(a) : "");
-      pr.push_back({"`" + c->id + "`", params, pos});
-    }
-    md += table_md({"case", "parameters", "dam distances (m)"}, pr);
-    md += "\nVan Dine (Eq. 35): L = H / ((1 − n) tan θ). The paper prints 0.66 m for H = 0.12 m, n = 3/4, θ = 26°; "
-          "the formula gives 0.984 m (0.656 m comes out with H = 0.08 m, the dam's thickness; see ERRATA.md).\n";
+// Where a check-dam spacing rule put the dams of each case (Eq. 35).
+std::string section_check_dams(const StudyData& s) {
+  if (!s.design.rules.get("check_dam_spacing")) return "";
+  std::vector<std::vector<std::string>> pr;
+  for (const auto* c : s.main_cases) {
+    std::string pos;
+    if (const toml::array* dams = c->scene.get("check_dams") ? c->scene.get("check_dams")->as_array() : nullptr)
+      for (const auto& dam : *dams) pos += (pos.empty() ? "" : ", ") + num(as_number(dam.as_table()->get("distance")).value_or(NAN));
+    pr.push_back({"`" + c->id + "`", label(*c, s.axes, "", false), pos});
   }
+  return "\n## Check-dam positions\n\n" + table_md({"case", "parameters", "dam distances (m)"}, pr) +
+         "\nVan Dine (Eq. 35): L = H / ((1 − n) tan θ). The paper prints 0.66 m for H = 0.12 m, n = 3/4, θ = 26°; "
+         "the formula gives 0.984 m (0.656 m comes out with H = 0.08 m, the dam's thickness; see ERRATA.md).\n";
+}
 
-  // ---- critical baffle height
+// The smallest baffle height beyond which the trend metric stops falling, per group of the
+// other parameters.
+std::string section_critical_height(const StudyData& s) {
   std::string height_axis;
-  for (const auto& a : axes)
+  for (const auto& a : s.axes)
     if (a.starts_with("baffles") && a.ends_with(".height")) height_axis = a;
-  if (!height_axis.empty()) {
-    md += fmt::format("\n## Critical baffle height\n\nFrom `{}`{}.\n\n", ykey,
-                      runout_reached ? "" : " (no case put material past the toe, so the front's final distance from the gate stands for run-out)");
-    std::map<std::string, std::vector<const CaseData*>> groups;
-    for (const auto* c : main_cases) {
-      if (c->status != "done" || !c->values.count(height_axis)) continue;
-      std::string g;
-      for (const auto& a : axes)
-        if (a != height_axis) g += fmt::format("{}{} = {}", g.empty() ? "" : ", ", a, c->params.count(a) ? c->params.at(a) : "");
-      groups[g].push_back(c);
+  if (height_axis.empty()) return "";
+  std::string md = fmt::format("\n## Critical baffle height\n\nFrom `{}`{}.\n\n", s.ykey,
+                               s.runout_reached ? "" : " (no case put material past the toe, so the front's final distance from the gate stands for run-out)");
+  const auto groups = groups_along(s, height_axis, false);
+  if (groups.empty()) md += "No finished cases yet.\n";
+  for (const auto& [g, list] : groups) {
+    std::vector<double> xs, ys;
+    for (const auto* c : list) {
+      xs.push_back(c->values.at(height_axis));
+      ys.push_back(c->metric(s.ykey));
     }
-    if (groups.empty()) md += "No finished cases yet.\n";
-    for (auto& [g, list] : groups) {
-      std::sort(list.begin(), list.end(), [&](auto* a, auto* b) { return a->values.at(height_axis) < b->values.at(height_axis); });
-      std::vector<double> xs, ys;
-      for (const auto* c : list) {
-        xs.push_back(c->values.at(height_axis));
-        ys.push_back(c->metric(ykey));
-      }
-      const double h = list.front()->eq34.empty() ? NAN : list.front()->eq34.front()[3];
-      const auto k = critical_index(xs, ys, d.critical_tolerance);
-      md += fmt::format("- {}: ", g.empty() ? "all cases" : g);
-      if (k) md += fmt::format("critical H = {} m{}: {} falls by less than {:.0f}% beyond it.\n", num(xs[*k]),
-                               std::isfinite(h) ? fmt::format(" (H/h = {}, h = {} m from the companion's gauge)", num(xs[*k] / h), num(h)) : "",
-                               ylabel, 100 * d.critical_tolerance);
-      else md += fmt::format("not reached: {} still falls by more than {:.0f}% at the tallest baffles.\n", ylabel, 100 * d.critical_tolerance);
-    }
+    const double h = list.front()->eq34.empty() ? NAN : list.front()->eq34.front()[3];
+    const double tol = s.design.critical_tolerance;
+    const auto k = critical_index(xs, ys, tol);
+    md += fmt::format("- {}: ", g.empty() ? "all cases" : g);
+    if (k) md += fmt::format("critical H = {} m{}: {} falls by less than {:.0f}% beyond it.\n", num(xs[*k]),
+                             std::isfinite(h) ? fmt::format(" (H/h = {}, h = {} m from the companion's gauge)", num(xs[*k] / h), num(h)) : "",
+                             s.ylabel, 100 * tol);
+    else md += fmt::format("not reached: {} still falls by more than {:.0f}% at the tallest baffles.\n", s.ylabel, 100 * tol);
   }
+  return md;
+}
 
-  // ---- baffles against check dams
-  {
-    std::vector<std::vector<std::string>> cr;
-    for (const auto& c : cases) {
-      if (c.status != "done") continue;
-      const bool baffles = c.scene.get("baffles") && c.scene.get("baffles")->as_array() && !c.scene.get("baffles")->as_array()->empty();
-      const bool dams = c.scene.get("check_dams") && c.scene.get("check_dams")->as_array() && !c.scene.get("check_dams")->as_array()->empty();
-      if (!baffles && !dams && c.role != "companion") continue;
-      std::string last_plane;
-      double far = -INFINITY;
-      if (const toml::array* fp = c.scene.get("flow_planes") ? c.scene.get("flow_planes")->as_array() : nullptr)
-        for (const auto& p : *fp)
-          if (const auto dist = as_number(p.as_table()->get("distance")); dist && *dist > far) {
-            far = *dist;
-            last_plane = p.as_table()->get("name")->value_or(std::string());
-          }
-      const double f = max_force(c);
-      cr.push_back({"`" + c.id + "`", baffles ? "baffles" : dams ? "check dams" : "none (companion)",
-                    num(c.metric("runout_m")), num(f), c.width ? num(f / *c.width) : "–",
-                    last_plane.empty() ? "–" : num(c.metric("flow_plane." + last_plane + ".volume_m3")),
-                    num(c.metric("time_to_rest_s"))});
-    }
-    md += "\n## Baffles and check dams\n\n";
-    if (cr.empty()) md += "No case of this study has structures: nothing to compare.\n";
-    else md += table_md({"case", "structures", "run-out (m)", "peak force on one structure (N)", "its force per width (N/m)",
-                         "volume past the last flow plane (m3)", "time for E_K to reach zero (s)"}, cr);
+// Baffles against check dams: run-out, the load on one structure, and what passed them.
+std::string section_structures(const StudyData& s) {
+  const auto non_empty = [](const CaseData& c, const char* key) {
+    return c.scene.get(key) && c.scene.get(key)->as_array() && !c.scene.get(key)->as_array()->empty();
+  };
+  std::vector<std::vector<std::string>> cr;
+  for (const auto& c : s.cases) {
+    if (c.status != "done") continue;
+    const bool baffles = non_empty(c, "baffles"), dams = non_empty(c, "check_dams");
+    if (!baffles && !dams && c.role != "companion") continue;
+    std::string last_plane;
+    double far = -INFINITY;
+    if (const toml::array* fp = c.scene.get("flow_planes") ? c.scene.get("flow_planes")->as_array() : nullptr)
+      for (const auto& p : *fp)
+        if (const auto dist = as_number(p.as_table()->get("distance")); dist && *dist > far) {
+          far = *dist;
+          last_plane = p.as_table()->get("name")->value_or(std::string());
+        }
+    const double f = max_force(c);
+    cr.push_back({"`" + c.id + "`", baffles ? "baffles" : dams ? "check dams" : "none (companion)",
+                  num(c.metric("runout_m")), num(f), c.width ? num(f / *c.width) : "–",
+                  last_plane.empty() ? "–" : num(c.metric("flow_plane." + last_plane + ".volume_m3")),
+                  num(c.metric("time_to_rest_s"))});
   }
+  std::string md = "\n## Baffles and check dams\n\n";
+  if (cr.empty()) return md + "No case of this study has structures: nothing to compare.\n";
+  return md + table_md({"case", "structures", "run-out (m)", "peak force on one structure (N)", "its force per width (N/m)",
+                        "volume past the last flow plane (m3)", "time for E_K to reach zero (s)"}, cr);
+}
 
-  // ---- plots
-  const std::filesystem::path plots = out_dir / "plots";
-  std::filesystem::create_directories(plots);
-  std::vector<std::string> images;
+// The trend metric, the peak force with its Eq. 34 band, and the volume past each flow plane,
+// against the first axis that every case sets (resolution last).
+void plot_trends(const StudyData& s, Plots& plots) {
   std::string trend_axis;
-  for (const auto& a : axes)
-    if (a != "resolution.dx" && std::all_of(main_cases.begin(), main_cases.end(), [&](auto* c) { return c->values.count(a) > 0; })) {
+  for (const auto& a : s.axes)
+    if (a != "resolution.dx" && std::all_of(s.main_cases.begin(), s.main_cases.end(), [&](auto* c) { return c->values.count(a) > 0; })) {
       trend_axis = a;
       break;
     }
-  if (trend_axis.empty() && !axes.empty()) trend_axis = axes.front();
-  if (!trend_axis.empty()) {
-    std::map<std::string, std::vector<std::pair<double, const CaseData*>>> groups;
-    for (const auto* c : main_cases) {
-      if (c->status != "done" || !c->values.count(trend_axis)) continue;
-      std::string g;
-      for (const auto& a : axes)
-        if (a != trend_axis) g += fmt::format("{}{}={}", g.empty() ? "" : " ", a, c->params.count(a) ? c->params.at(a) : "");
-      groups[g].push_back({c->values.at(trend_axis), c});
-    }
-    if (!groups.empty()) {
-      std::string dat, plot, force_plot, volume_plot;
-      int index = 0;
-      bool forces = false;
-      for (auto& [g, list] : groups) {
-        std::sort(list.begin(), list.end(), [](auto& a, auto& b) { return a.first < b.first; });
-        dat += fmt::format("# {}\n", g.empty() ? "all" : g);
-        for (const auto& [x, c] : list) {
-          const double f = max_force(*c);
-          forces = forces || std::isfinite(f);
-          dat += fmt::format("{} {} {} {} {}", x, c->metric(ykey), std::isfinite(f) ? num(f) : "nan",
-                             c->eq34.size() >= 2 ? num(c->eq34.front()[6]) : "nan", c->eq34.size() >= 2 ? num(c->eq34.back()[6]) : "nan");
-          for (const auto& p : planes) {  // columns 6, 7, ...: the volume past each flow plane
-            const double v = c->metric("flow_plane." + p + ".volume_m3");
-            dat += " " + (std::isfinite(v) ? num(v) : std::string("nan"));
-          }
-          dat += "\n";
-        }
-        dat += "\n\n";
-        const std::string title = g.empty() ? "cases" : g;
-        plot += fmt::format("{}'{}-trend.dat' index {} using 1:2 with linespoints title '{}'", index ? ", " : "", name, index, title);
-        force_plot += fmt::format("{}'{}-trend.dat' index {} using 1:4:5 with filledcurves fs transparent solid 0.2 title 'Eq. 34 ({})', "
-                                  "'{}-trend.dat' index {} using 1:3 with linespoints title 'peak force ({})'",
-                                  index ? ", " : "", name, index, title, name, index, title);
-        int column = 6;
-        for (const auto& p : planes)
-          volume_plot += fmt::format("{}'{}-trend.dat' index {} using 1:{} with linespoints title 'past {} ({})'",
-                                     volume_plot.empty() ? "" : ", ", name, index, column++, p, title);
-        ++index;
+  if (trend_axis.empty() && !s.axes.empty()) trend_axis = s.axes.front();
+  if (trend_axis.empty()) return;
+  const auto groups = groups_along(s, trend_axis, true);
+  if (groups.empty()) return;
+  const std::string& name = s.name;
+  std::string dat, plot, force_plot, volume_plot;
+  int index = 0;
+  bool forces = false;
+  for (const auto& [g, list] : groups) {
+    dat += fmt::format("# {}\n", g.empty() ? "all" : g);
+    for (const auto* c : list) {
+      const double f = max_force(*c);
+      forces = forces || std::isfinite(f);
+      dat += fmt::format("{} {} {} {} {}", c->values.at(trend_axis), c->metric(s.ykey), std::isfinite(f) ? num(f) : "nan",
+                         c->eq34.size() >= 2 ? num(c->eq34.front()[6]) : "nan", c->eq34.size() >= 2 ? num(c->eq34.back()[6]) : "nan");
+      for (const auto& p : s.planes) {  // columns 6, 7, ...: the volume past each flow plane
+        const double v = c->metric("flow_plane." + p + ".volume_m3");
+        dat += " " + (std::isfinite(v) ? num(v) : std::string("nan"));
       }
-      write_text(plots / (name + "-trend.dat"), dat);
-      std::string gp = png_terminal;
-      gp += fmt::format("set output '{}-trend.png'\nset xlabel '{}'\nset ylabel '{}'\nset grid\nset key outside bottom center\n"
-                        "set title '{}: {} against {}'\nplot {}\n", name, trend_axis, ykey, name, ykey, trend_axis, plot);
-      if (forces)
-        gp += fmt::format("set output '{}-force.png'\nset ylabel 'peak force on one baffle or dam (N)'\nset title '{}: peak force on one structure and the Eq. 34 band'\nplot {}\n",
-                          name, name, force_plot);
-      if (!volume_plot.empty())
-        gp += fmt::format("set output '{}-volume.png'\nset ylabel 'volume past the plane at the end (m3)'\n"
-                          "set title '{}: volume past each flow plane'\nplot {}\n", name, name, volume_plot);
-      write_text(plots / (name + "-trend.gp"), gp);
-      if (run_gnuplot(plots, name + "-trend.gp")) {
-        images.push_back(fmt::format("{} against {}](plots/{}-trend.png)", ykey, trend_axis, name));
-        if (forces) images.push_back(fmt::format("peak force against {} with the Eq. 34 band](plots/{}-force.png)", trend_axis, name));
-        if (!volume_plot.empty())
-          images.push_back(fmt::format("volume past each flow plane against {}](plots/{}-volume.png)", trend_axis, name));
-      }
+      dat += "\n";
     }
+    dat += "\n\n";
+    const std::string title = g.empty() ? "cases" : g;
+    plot += fmt::format("{}'{}-trend.dat' index {} using 1:2 with linespoints title '{}'", index ? ", " : "", name, index, title);
+    force_plot += fmt::format("{}'{}-trend.dat' index {} using 1:4:5 with filledcurves fs transparent solid 0.2 title 'Eq. 34 ({})', "
+                              "'{}-trend.dat' index {} using 1:3 with linespoints title 'peak force ({})'",
+                              index ? ", " : "", name, index, title, name, index, title);
+    int column = 6;
+    for (const auto& p : s.planes)
+      volume_plot += fmt::format("{}'{}-trend.dat' index {} using 1:{} with linespoints title 'past {} ({})'",
+                                 volume_plot.empty() ? "" : ", ", name, index, column++, p, title);
+    ++index;
   }
-  for (const auto& c : cases) {
+  write_text(plots.dir / (name + "-trend.dat"), dat);
+  std::string gp = png_terminal;
+  gp += fmt::format("set output '{}-trend.png'\nset xlabel '{}'\nset ylabel '{}'\nset grid\nset key outside bottom center\n"
+                    "set title '{}: {} against {}'\nplot {}\n", name, trend_axis, s.ykey, name, s.ykey, trend_axis, plot);
+  if (forces)
+    gp += fmt::format("set output '{}-force.png'\nset ylabel 'peak force on one baffle or dam (N)'\nset title '{}: peak force on one structure and the Eq. 34 band'\nplot {}\n",
+                      name, name, force_plot);
+  if (!volume_plot.empty())
+    gp += fmt::format("set output '{}-volume.png'\nset ylabel 'volume past the plane at the end (m3)'\n"
+                      "set title '{}: volume past each flow plane'\nplot {}\n", name, name, volume_plot);
+  write_text(plots.dir / (name + "-trend.gp"), gp);
+  if (!run_gnuplot(plots.dir, name + "-trend.gp")) return;
+  plots.images.push_back(fmt::format("{} against {}](plots/{}-trend.png)", s.ykey, trend_axis, name));
+  if (forces) plots.images.push_back(fmt::format("peak force against {} with the Eq. 34 band](plots/{}-force.png)", trend_axis, name));
+  if (!volume_plot.empty())
+    plots.images.push_back(fmt::format("volume past each flow plane against {}](plots/{}-volume.png)", trend_axis, name));
+}
+
+// Per case with a series: its energies, and the flow rate at each plane.
+void plot_case_series(const StudyData& s, Plots& plots) {
+  const std::string& name = s.name;
+  for (const auto& c : s.cases) {
     if (c.series.empty() || !std::filesystem::exists(c.series)) continue;
     const auto t = read_series(c.series, "time");
     const auto ek = read_series(c.series, "kinetic_energy"), ep = read_series(c.series, "potential_energy"),
@@ -480,7 +514,7 @@ int cmd_report(const std::filesystem::path& db, const std::string& design_arg, c
     for (std::size_t i = 0; i < t->size() && i < ek->size() && i < ep->size() && i < ed->size(); ++i)
       dat += fmt::format("{} {} {} {}\n", (*t)[i], (*ek)[i], (*ep)[i], (*ed)[i]);
     const std::string stem = fmt::format("{}-energy-{}", name, c.id);
-    write_text(plots / (stem + ".dat"), dat);
+    write_text(plots.dir / (stem + ".dat"), dat);
     std::string gp = png_terminal;
     gp += fmt::format("set output '{0}.png'\nset xlabel 'time (s)'\nset ylabel 'energy (J)'\nset grid\n"
                       "set title 'case {1}: energies'\nplot '{0}.dat' using 1:2 with lines title 'E_K', "
@@ -495,142 +529,169 @@ int cmd_report(const std::filesystem::path& db, const std::string& design_arg, c
         fdat += "\n\n";
         fplot += fmt::format("{}'{}-flow-{}.dat' index {} using 1:2 with lines title '{}'", p ? ", " : "", name, c.id, p, planes_here[p]);
       }
-      write_text(plots / fmt::format("{}-flow-{}.dat", name, c.id), fdat);
+      write_text(plots.dir / fmt::format("{}-flow-{}.dat", name, c.id), fdat);
       gp += fmt::format("set output '{}-flow-{}.png'\nset ylabel 'flow rate (m3/s)'\nset title 'case {}: flow rate at each plane'\nplot {}\n",
                         name, c.id, c.id, fplot);
     }
-    write_text(plots / (stem + ".gp"), gp);
-    if (run_gnuplot(plots, stem + ".gp")) {
-      images.push_back(fmt::format("energies of case {}](plots/{}.png)", c.id, stem));
-      if (!planes_here.empty()) images.push_back(fmt::format("flow rates of case {}](plots/{}-flow-{}.png)", c.id, name, c.id));
+    write_text(plots.dir / (stem + ".gp"), gp);
+    if (run_gnuplot(plots.dir, stem + ".gp")) {
+      plots.images.push_back(fmt::format("energies of case {}](plots/{}.png)", c.id, stem));
+      if (!planes_here.empty()) plots.images.push_back(fmt::format("flow rates of case {}](plots/{}-flow-{}.png)", c.id, name, c.id));
     }
   }
+}
 
-  // ---- convergence in dx
-  if (std::find(axes.begin(), axes.end(), "resolution.dx") != axes.end()) {
-    md += "\n## Convergence in Δx\n\n";
-    std::map<std::string, std::vector<const CaseData*>> groups;
-    for (const auto* c : main_cases) {
-      if (c->status != "done" || !c->values.count("resolution.dx")) continue;
-      std::string g;
-      for (const auto& a : axes)
-        if (a != "resolution.dx") g += fmt::format("{}{} = {}", g.empty() ? "" : ", ", a, c->params.count(a) ? c->params.at(a) : "");
-      groups[g].push_back(c);
+// Richardson extrapolation and the GCI of every result over the three finest Δx of each group,
+// and the error of the first extrapolated metric against wall time.
+std::string section_convergence(const StudyData& s, Plots& plots) {
+  const std::string dx = "resolution.dx";
+  if (std::find(s.axes.begin(), s.axes.end(), dx) == s.axes.end()) return "";
+  const std::string& name = s.name;
+  std::string md = "\n## Convergence in Δx\n\n";
+  std::string err_dat, err_plot;
+  int index = 0;
+  for (const auto& [g, list] : groups_along(s, dx, false)) {
+    md += fmt::format("### {}\n\n", g.empty() ? "all cases" : g);
+    if (list.size() < 3) {
+      md += fmt::format("{} finished resolutions: Richardson extrapolation needs 3.\n\n", list.size());
+      continue;
     }
-    std::string err_dat, err_plot;
-    int index = 0;
-    for (auto& [g, list] : groups) {
-      std::sort(list.begin(), list.end(), [](auto* a, auto* b) { return a->values.at("resolution.dx") < b->values.at("resolution.dx"); });
-      md += fmt::format("### {}\n\n", g.empty() ? "all cases" : g);
-      if (list.size() < 3) {
-        md += fmt::format("{} finished resolutions: Richardson extrapolation needs 3.\n\n", list.size());
-        continue;
-      }
-      std::vector<std::string> h{"metric"};
-      for (const auto* c : list) h.push_back(fmt::format("Δx = {}", num(c->values.at("resolution.dx"))));
-      for (const char* s : {"order p", "extrapolated", "GCI (finest)"}) h.push_back(s);
-      std::vector<std::vector<std::string>> cr;
-      std::string first_metric;
-      double first_ext = NAN;
-      for (const auto& [k, v] : list.front()->m) {
-        if (!is_result(k) || !std::all_of(list.begin(), list.end(), [&](auto* c) { return c->m.count(k) > 0; })) continue;
-        std::vector<std::string> r{"`" + k + "`"};
-        for (const auto* c : list) r.push_back(num(c->metric(k)));
-        const auto rr = richardson(list[0]->values.at("resolution.dx"), list[0]->metric(k), list[1]->values.at("resolution.dx"),
-                                   list[1]->metric(k), list[2]->values.at("resolution.dx"), list[2]->metric(k));
-        if (rr) {
-          r.push_back(num(rr->order) + (rr->oscillatory ? " (oscillating)" : ""));
-          r.push_back(num(rr->extrapolated));
-          r.push_back(fmt::format("{:.2g}%", 100 * rr->gci_fine));
-          if (first_metric.empty() && std::isfinite(rr->extrapolated) && rr->extrapolated != 0) {
-            first_metric = k;
-            first_ext = rr->extrapolated;
-          }
-        } else {
-          for (int i = 0; i < 3; ++i) r.push_back("–");
+    std::vector<std::string> h{"metric"};
+    for (const auto* c : list) h.push_back(fmt::format("Δx = {}", num(c->values.at(dx))));
+    for (const char* col : {"order p", "extrapolated", "GCI (finest)"}) h.push_back(col);
+    std::vector<std::vector<std::string>> cr;
+    std::string first_metric;
+    double first_ext = NAN;
+    for (const auto& [k, v] : list.front()->m) {
+      if (!is_result(k) || !std::all_of(list.begin(), list.end(), [&](auto* c) { return c->m.count(k) > 0; })) continue;
+      std::vector<std::string> r{"`" + k + "`"};
+      for (const auto* c : list) r.push_back(num(c->metric(k)));
+      const auto rr = richardson(list[0]->values.at(dx), list[0]->metric(k), list[1]->values.at(dx), list[1]->metric(k),
+                                 list[2]->values.at(dx), list[2]->metric(k));
+      if (rr) {
+        r.push_back(num(rr->order) + (rr->oscillatory ? " (oscillating)" : ""));
+        r.push_back(num(rr->extrapolated));
+        r.push_back(fmt::format("{:.2g}%", 100 * rr->gci_fine));
+        if (first_metric.empty() && std::isfinite(rr->extrapolated) && rr->extrapolated != 0) {
+          first_metric = k;
+          first_ext = rr->extrapolated;
         }
-        cr.push_back(std::move(r));
+      } else {
+        for (int i = 0; i < 3; ++i) r.push_back("–");
       }
-      md += table_md(h, cr) + "\n";
-      if (std::any_of(cr.begin(), cr.end(), [](const auto& r) { return r[r.size() - 3].find("oscillating") != std::string::npos; }))
-        md += "Oscillating: the differences change sign between the resolutions; the order, the Richardson value and "
-              "the GCI are then not reliable (Celik et al. 2008). A structure the flow did not reach at one Δx has 0 there.\n\n";
-      if (!first_metric.empty()) {
-        err_dat += fmt::format("# {} ({})\n", g.empty() ? "all" : g, first_metric);
-        for (const auto* c : list) err_dat += fmt::format("{} {}\n", c->wall, std::abs(c->metric(first_metric) - first_ext) / std::abs(first_ext));
-        err_dat += "\n\n";
-        err_plot += fmt::format("{}'{}-error.dat' index {} using 1:2 with linespoints title '{} {}'", index ? ", " : "", name, index,
-                                first_metric, g);
-        ++index;
-      }
+      cr.push_back(std::move(r));
     }
-    if (index > 0) {
-      write_text(plots / (name + "-error.dat"), err_dat);
-      write_text(plots / (name + "-error.gp"),
-                 std::string(png_terminal) +
-                     fmt::format("set output '{}-error.png'\nset logscale xy\nset xlabel 'wall time (s)'\nset ylabel "
-                                 "'relative error against the Richardson value'\nset grid\nset key outside bottom center\n"
-                                 "set title '{}: error against wall time'\nplot {}\n", name, name, err_plot));
-      if (run_gnuplot(plots, name + "-error.gp")) images.push_back(fmt::format("error against wall time](plots/{}-error.png)", name));
-    }
-  }
-
-  // ---- the pressure profile on row 1 (its first baffle, or the first dam) at peak force
-  {
-    std::string dat, plot;
-    std::vector<std::vector<std::string>> pr;
-    std::vector<std::string> unloaded;
-    int index = 0;
-    for (const auto& c : cases) {
-      if (c.status != "done" || c.series.empty() || !std::filesystem::exists(c.series)) continue;
-      const std::string structure = profiled_structure(c.series);
-      if (structure.empty()) continue;
-      const auto prof = pressure_profile(c.series, structure);
-      if (!prof) continue;
-      if (!(prof->force > 0)) {  // nothing reached it: no profile to show
-        unloaded.push_back(fmt::format("`{}` ({})", c.id, structure));
-        continue;
-      }
-      std::string params;
-      for (const auto& a : axes)
-        if (c.params.count(a)) params += fmt::format("{}{}={}", params.empty() ? "" : " ", a, c.params.at(a));
-      dat += fmt::format("# case {} {} {} t={}\n# pressure_kpa height_m\n", c.id, params, structure, prof->time);
-      std::size_t top = 0;
-      for (std::size_t k = 0; k < prof->height.size(); ++k) {
-        dat += fmt::format("{:.6g} {:.6g}\n", prof->pressure[k] / 1000.0, prof->height[k]);
-        if (prof->pressure[k] > prof->pressure[top]) top = k;
-      }
-      dat += "\n\n";
-      plot += fmt::format("{}'{}-pressure.dat' index {} using 1:2 with linespoints title '{} {} (t = {} s)'", index ? ", " : "",
-                          name, index, c.id, params, num(prof->time));
-      pr.push_back({"`" + c.id + "`", params.empty() ? c.role : params, "`" + structure + "`", num(prof->time), num(prof->force),
-                    num(prof->pressure[top] / 1000.0), num(prof->height[top]), num(prof->height.back())});
+    md += table_md(h, cr) + "\n";
+    if (std::any_of(cr.begin(), cr.end(), [](const auto& r) { return r[r.size() - 3].find("oscillating") != std::string::npos; }))
+      md += "Oscillating: the differences change sign between the resolutions; the order, the Richardson value and "
+            "the GCI are then not reliable (Celik et al. 2008). A structure the flow did not reach at one Δx has 0 there.\n\n";
+    if (!first_metric.empty()) {
+      err_dat += fmt::format("# {} ({})\n", g.empty() ? "all" : g, first_metric);
+      for (const auto* c : list) err_dat += fmt::format("{} {}\n", c->wall, std::abs(c->metric(first_metric) - first_ext) / std::abs(first_ext));
+      err_dat += "\n\n";
+      err_plot += fmt::format("{}'{}-error.dat' index {} using 1:2 with linespoints title '{} {}'", index ? ", " : "", name, index,
+                              first_metric, g);
       ++index;
     }
-    if (index > 0 || !unloaded.empty()) {
-      md += "\n## Pressure on row 1 at peak force\n\nThe pressure lattice on the upstream face of row 1's first baffle "
-            "(or of the first check dam), averaged across the face at each height, at the sample of that structure's "
-            "largest force (series.h5).\n\n";
-      if (index > 0)
-        md += table_md({"case", "parameters", "structure", "time of peak force (s)", "force (N)", "largest pressure (kPa)",
-                        "at height (m)", "top lattice point (m)"}, pr);
-      for (const auto& u : unloaded) md += fmt::format("- {}: no load at any sample (the flow did not reach it).\n", u);
-    }
-    if (index > 0) {
-      write_text(plots / (name + "-pressure.dat"), dat);
-      write_text(plots / (name + "-pressure.gp"),
-                 std::string(png_terminal) +
-                     fmt::format("set output '{}-pressure.png'\nset xlabel 'pressure (kPa)'\nset ylabel 'height above the bed (m)'\n"
-                                 "set grid\nset key outside bottom center\nset title '{}: pressure on row 1 at peak force'\nplot {}\n",
-                                 name, name, plot));
-      if (run_gnuplot(plots, name + "-pressure.gp"))
-        images.push_back(fmt::format("pressure profile on row 1 at peak force](plots/{}-pressure.png)", name));
-    }
   }
+  if (index > 0) {
+    write_text(plots.dir / (name + "-error.dat"), err_dat);
+    write_text(plots.dir / (name + "-error.gp"),
+               std::string(png_terminal) +
+                   fmt::format("set output '{}-error.png'\nset logscale xy\nset xlabel 'wall time (s)'\nset ylabel "
+                               "'relative error against the Richardson value'\nset grid\nset key outside bottom center\n"
+                               "set title '{}: error against wall time'\nplot {}\n", name, name, err_plot));
+    if (run_gnuplot(plots.dir, name + "-error.gp")) plots.images.push_back(fmt::format("error against wall time](plots/{}-error.png)", name));
+  }
+  return md;
+}
 
-  md += "\n## Plots\n\n";
-  if (images.empty()) md += "No finished case to plot.\n";
-  for (const auto& i : images) md += "![" + i + "\n";
+// The pressure profile on row 1 (its first baffle, or the first dam) at the sample of its peak force.
+std::string section_pressure(const StudyData& s, Plots& plots) {
+  const std::string& name = s.name;
+  std::string dat, plot;
+  std::vector<std::vector<std::string>> pr;
+  std::vector<std::string> unloaded;
+  int index = 0;
+  for (const auto& c : s.cases) {
+    if (c.status != "done" || c.series.empty() || !std::filesystem::exists(c.series)) continue;
+    const std::string structure = profiled_structure(c.series);
+    if (structure.empty()) continue;
+    const auto prof = pressure_profile(c.series, structure);
+    if (!prof) continue;
+    if (!(prof->force > 0)) {  // nothing reached it: no profile to show
+      unloaded.push_back(fmt::format("`{}` ({})", c.id, structure));
+      continue;
+    }
+    std::string params;
+    for (const auto& a : s.axes)
+      if (c.params.count(a)) params += fmt::format("{}{}={}", params.empty() ? "" : " ", a, c.params.at(a));
+    dat += fmt::format("# case {} {} {} t={}\n# pressure_kpa height_m\n", c.id, params, structure, prof->time);
+    std::size_t top = 0;
+    for (std::size_t k = 0; k < prof->height.size(); ++k) {
+      dat += fmt::format("{:.6g} {:.6g}\n", prof->pressure[k] / 1000.0, prof->height[k]);
+      if (prof->pressure[k] > prof->pressure[top]) top = k;
+    }
+    dat += "\n\n";
+    plot += fmt::format("{}'{}-pressure.dat' index {} using 1:2 with linespoints title '{} {} (t = {} s)'", index ? ", " : "",
+                        name, index, c.id, params, num(prof->time));
+    pr.push_back({"`" + c.id + "`", params.empty() ? c.role : params, "`" + structure + "`", num(prof->time), num(prof->force),
+                  num(prof->pressure[top] / 1000.0), num(prof->height[top]), num(prof->height.back())});
+    ++index;
+  }
+  std::string md;
+  if (index > 0 || !unloaded.empty()) {
+    md += "\n## Pressure on row 1 at peak force\n\nThe pressure lattice on the upstream face of row 1's first baffle "
+          "(or of the first check dam), averaged across the face at each height, at the sample of that structure's "
+          "largest force (series.h5).\n\n";
+    if (index > 0)
+      md += table_md({"case", "parameters", "structure", "time of peak force (s)", "force (N)", "largest pressure (kPa)",
+                      "at height (m)", "top lattice point (m)"}, pr);
+    for (const auto& u : unloaded) md += fmt::format("- {}: no load at any sample (the flow did not reach it).\n", u);
+  }
+  if (index > 0) {
+    write_text(plots.dir / (name + "-pressure.dat"), dat);
+    write_text(plots.dir / (name + "-pressure.gp"),
+               std::string(png_terminal) +
+                   fmt::format("set output '{}-pressure.png'\nset xlabel 'pressure (kPa)'\nset ylabel 'height above the bed (m)'\n"
+                               "set grid\nset key outside bottom center\nset title '{}: pressure on row 1 at peak force'\nplot {}\n",
+                               name, name, plot));
+    if (run_gnuplot(plots.dir, name + "-pressure.gp"))
+      plots.images.push_back(fmt::format("pressure profile on row 1 at peak force](plots/{}-pressure.png)", name));
+  }
+  return md;
+}
+
+std::string section_plots(const Plots& plots) {
+  std::string md = "\n## Plots\n\n";
+  if (plots.images.empty()) md += "No finished case to plot.\n";
+  for (const auto& i : plots.images) md += "![" + i + "\n";
+  return md;
+}
+
+}  // namespace
+
+int cmd_report(const std::filesystem::path& db, const std::string& design_arg, const std::filesystem::path& out_dir) {
+  if (!std::filesystem::exists(db)) fail("study report", "--db", db.string(), "an existing database (run the study first)");
+  Store store(db.string());
+  std::string name = design_arg;
+  if (store.query("SELECT 1 FROM studies WHERE name = ?1", {design_arg}).rows.empty())
+    name = load_design(find_design(design_arg, ".")).name;
+  StudyData s;
+  load_study(store, db, name, design_arg, s);
+
+  std::string md = section_header(s, db);
+  md += section_cases(s);
+  md += section_check_dams(s);
+  md += section_critical_height(s);
+  md += section_structures(s);
+  Plots plots{out_dir / "plots", {}};
+  std::filesystem::create_directories(plots.dir);
+  plot_trends(s, plots);
+  plot_case_series(s, plots);
+  md += section_convergence(s, plots);
+  md += section_pressure(s, plots);
+  md += section_plots(plots);
 
   write_text(out_dir / (name + ".md"), md);
   write_text(out_dir / (name + ".csv"), format_csv(store.query(fmt::format("SELECT * FROM \"v_{}\"", column_name(name)))));

@@ -214,9 +214,9 @@ std::vector<PlannedCase> plan(const Design& design, const Resolver& resolve) {
     } catch (const toml::parse_error& e) {
       throw DesignError(fmt::format("{}: expected valid TOML ({})", d.scene_path.string(), e.description()));
     }
-    // Expand on the resolved base (every key, defaults included). A base the engine cannot read
-    // yet (a [flume] scene before the flume exists) still has its design checked against the
-    // keys it writes, so that design errors come first; then the engine's error is raised.
+    // Expand on the resolved base (every key, defaults included). A base the engine refuses
+    // still has its design checked against the keys it writes, so that design errors come
+    // first; then the engine's error is raised.
     std::optional<DesignError> base_error;
     try {
       base = resolve(canonical_toml(base), d.scene_path.string());
@@ -340,207 +340,242 @@ void update_eq34(Store& store, const std::string& study, const std::vector<doubl
   }
 }
 
-int cmd_run(const Design& d, const RunOptions& o, const Tools& tools) {
-  const int jobs = o.jobs > 0 ? o.jobs : d.jobs;
-  const int ranks = o.ranks > 0 ? o.ranks : d.ranks;
-  const int threads = o.threads > 0 ? o.threads : d.threads;
+namespace {
+
+// The run's shape: the design's [run] table with the command line's overrides, checked.
+struct Shape {
+  int jobs = 1, ranks = 1, threads = 0;
+};
+
+Shape shape_of(const Design& d, const RunOptions& o) {
+  const Shape s{o.jobs > 0 ? o.jobs : d.jobs, o.ranks > 0 ? o.ranks : d.ranks, o.threads > 0 ? o.threads : d.threads};
   if (o.launcher != "local" && o.launcher != "slurm")
     fail("study run", "--launcher", o.launcher, "local or slurm");
-  if (o.launcher == "local" && !o.dry_run && jobs * ranks > static_cast<int>(cores()) && !o.oversubscribe)
-    fail("study run", "--jobs x --ranks", fmt::format("{} x {} = {}", jobs, ranks, jobs * ranks),
+  if (o.launcher == "local" && !o.dry_run && s.jobs * s.ranks > static_cast<int>(cores()) && !o.oversubscribe)
+    fail("study run", "--jobs x --ranks", fmt::format("{} x {} = {}", s.jobs, s.ranks, s.jobs * s.ranks),
          fmt::format("at most the {} cores of this machine (or --oversubscribe)", cores()));
+  return s;
+}
 
-  const std::vector<PlannedCase> cases = plan(d, resolve_with_engine);
-
-  if (o.dry_run) {
-    Table t;
-    t.columns = {"case", "role"};
-    for (const auto& k : d.axis_keys()) t.columns.push_back(k);
-    for (const char* c : {"model", "particles", "estimated time"}) t.columns.push_back(c);
-    double material = 0, boundary = 0, particle_steps = 0, seconds = 0;
-    std::size_t unknown = 0, at_rest = 0;
-    for (const auto& c : cases) {
-      std::vector<Cell> row;
-      const auto text = [](std::string s) { Cell x; x.kind = Cell::text; x.s = std::move(s); return x; };
-      row.push_back(text(c.id));
-      row.push_back(text(c.role));
-      for (const auto& k : d.axis_keys()) {
-        std::string v;
-        for (const auto& p : c.params)
-          if (p.key == k) v = format_value(p.value());
-        row.push_back(text(v));
-      }
-      const CheckInfo info = sph_check(tools, c.canonical, c.id);
-      row.push_back(text(info.model));
-      row.push_back(text(info.particles));
-      row.push_back(text(info.time));
-      t.rows.push_back(std::move(row));
-      if (info.time.find("comes to rest") != std::string::npos) ++at_rest;  // sph check's wording
-      if (std::isfinite(info.material) && std::isfinite(info.boundary) && std::isfinite(info.steps) && std::isfinite(info.seconds)) {
-        material += info.material;
-        boundary += info.boundary;
-        particle_steps += info.material * info.steps;
-        seconds += info.seconds;
-      } else {
-        ++unknown;
-      }
+// --dry-run: every case with sph check's model, particles and time, and their sum.
+int print_dry_run(const Design& d, const std::vector<PlannedCase>& cases, const Shape& shape, const Tools& tools) {
+  Table t;
+  t.columns = {"case", "role"};
+  for (const auto& k : d.axis_keys()) t.columns.push_back(k);
+  for (const char* c : {"model", "particles", "estimated time"}) t.columns.push_back(c);
+  double material = 0, boundary = 0, particle_steps = 0, seconds = 0;
+  std::size_t unknown = 0, at_rest = 0;
+  for (const auto& c : cases) {
+    std::vector<Cell> row;
+    const auto text = [](std::string s) { Cell x; x.kind = Cell::text; x.s = std::move(s); return x; };
+    row.push_back(text(c.id));
+    row.push_back(text(c.role));
+    for (const auto& k : d.axis_keys()) {
+      std::string v;
+      for (const auto& p : c.params)
+        if (p.key == k) v = format_value(p.value());
+      row.push_back(text(v));
     }
-    std::cout << fmt::format("study {}: {} cases ({} with Eq. 34 companions), {} ranks each\n", d.name,
-                             cases.size(),
-                             std::count_if(cases.begin(), cases.end(), [](auto& c) { return c.role == "companion"; }),
-                             ranks)
-              << format_table(t);
-    // The cost: sph check's estimates summed (its rates were measured on 2 cores of this machine).
-    std::cout << fmt::format("total: {:.0f} material + {:.0f} boundary particles, {:.3g} material particle-steps; "
-                             "about {} on 2 cores, {:.3g} core-hours at sph check's rates{}{}\n",
-                             material, boundary, particle_steps, format_hms(seconds), 2 * seconds / 3600,
-                             unknown ? fmt::format(" ({} cases sph check could not estimate)", unknown) : "",
-                             at_rest ? fmt::format("; an upper bound: {} of the {} cases stop when the flow comes to "
-                                                   "rest, which may be well before their end_time",
-                                                   at_rest, cases.size())
-                                     : "");
-    return 0;
+    const CheckInfo info = sph_check(tools, c.canonical, c.id);
+    row.push_back(text(info.model));
+    row.push_back(text(info.particles));
+    row.push_back(text(info.time));
+    t.rows.push_back(std::move(row));
+    if (info.time.find("comes to rest") != std::string::npos) ++at_rest;  // sph check's wording
+    if (std::isfinite(info.material) && std::isfinite(info.boundary) && std::isfinite(info.steps) && std::isfinite(info.seconds)) {
+      material += info.material;
+      boundary += info.boundary;
+      particle_steps += info.material * info.steps;
+      seconds += info.seconds;
+    } else {
+      ++unknown;
+    }
   }
+  std::cout << fmt::format("study {}: {} cases ({} with Eq. 34 companions), {} ranks each\n", d.name,
+                           cases.size(),
+                           std::count_if(cases.begin(), cases.end(), [](auto& c) { return c.role == "companion"; }),
+                           shape.ranks)
+            << format_table(t);
+  // The cost: sph check's estimates summed (its rates were measured on 2 cores of this machine).
+  std::cout << fmt::format("total: {:.0f} material + {:.0f} boundary particles, {:.3g} material particle-steps; "
+                           "about {} on 2 cores, {:.3g} core-hours at sph check's rates{}{}\n",
+                           material, boundary, particle_steps, format_hms(seconds), 2 * seconds / 3600,
+                           unknown ? fmt::format(" ({} cases sph check could not estimate)", unknown) : "",
+                           at_rest ? fmt::format("; an upper bound: {} of the {} cases stop when the flow comes to "
+                                                 "rest, which may be well before their end_time",
+                                                 at_rest, cases.size())
+                                   : "");
+  return 0;
+}
 
-  Store store(o.db.string());
-  record(store, d, cases);
-  const std::string version = engine_version(tools);
-  const auto start_of = [&](const PlannedCase& c, const std::string& launcher) {
+// What the database and the case folders hold of a study's runs: the start row of a run, whether
+// a case goes on from its checkpoint, and a case folder made ready for sph.
+class Book {
+ public:
+  Book(Store& store, const Design& d, const RunOptions& o, const Shape& shape, std::string version)
+      : store_(store), d_(d), o_(o), shape_(shape), version_(std::move(version)) {}
+
+  Store& store() { return store_; }
+  std::filesystem::path dir(const PlannedCase& c) const { return case_dir(o_.db, d_.name, c.id); }
+
+  RunStart start_of(const PlannedCase& c, const std::string& launcher) const {
     RunStart s;
     s.case_id = c.id;
-    s.study = d.name;
+    s.study = d_.name;
     s.host = "";
-    s.engine_version = version;
+    s.engine_version = version_;
     s.launcher = launcher;
-    s.out_dir = case_dir(o.db, d.name, c.id).string();
-    s.ranks = ranks;
-    s.threads = threads;
+    s.out_dir = dir(c).string();
+    s.ranks = shape_.ranks;
+    s.threads = shape_.threads;
     s.pid = getpid();
     return s;
-  };
+  }
+
   // A case stopped on its way (SIGTERM, as Slurm sends at the time limit; the design's timeout;
   // Ctrl-C) has sph's checkpoint.h5 in its folder, and goes on from it. Any other case starts
   // at t = 0 and loses a stale checkpoint: one left by an unstable run would only blow up
   // again. --force always starts afresh.
-  const auto resumes = [&](const PlannedCase& c) {
-    if (o.force) return false;
+  bool resumes(const PlannedCase& c) {
+    if (o_.force) return false;
     const Table last =
-        store.query("SELECT status, end_reason FROM runs WHERE case_id = ?1 ORDER BY id DESC LIMIT 1", {c.id});
+        store_.query("SELECT status, end_reason FROM runs WHERE case_id = ?1 ORDER BY id DESC LIMIT 1", {c.id});
     if (last.rows.empty()) return false;
     // 'running' here is a run whose process died (the claim marks it interrupted) or one still
     // going (the claim refuses the case).
     const std::string status = last.rows[0][0].s, why = last.rows[0][1].s;
     return (status == "interrupted" || status == "running" || why == "terminated" || why == "timeout") &&
-           std::filesystem::exists(case_dir(o.db, d.name, c.id) / "checkpoint.h5");
-  };
-  const auto prepare = [&](const PlannedCase& c, bool resume) {
-    const auto dir = case_dir(o.db, d.name, c.id);
-    std::filesystem::create_directories(dir);
-    for (const char* stale : {"summary.toml", "resolved.toml", "slurm.done", "checkpoint.h5.tmp"})
-      std::filesystem::remove(dir / stale);
-    if (!resume) std::filesystem::remove(dir / "checkpoint.h5");
-    write_file(dir / "scene.toml", c.canonical);
-    return dir;
-  };
-
-  if (o.launcher == "slurm") {
-    // One array task per pending case; `study collect` ingests what they leave behind.
-    std::vector<const PlannedCase*> pending;
-    for (const auto& c : cases) {
-      const Table last = store.query("SELECT status FROM runs WHERE case_id = ?1 ORDER BY id DESC LIMIT 1", {c.id});
-      const std::string st = last.rows.empty() ? "" : last.rows[0][0].s;
-      if (st == "running" || st == "submitted") continue;
-      if (!o.force && (st == "done" || (st == "failed" && !o.retry_failed))) continue;
-      if (!o.force && !store.query("SELECT 1 FROM runs WHERE case_id = ?1 AND status = 'done'", {c.id}).rows.empty())
-        continue;
-      pending.push_back(&c);
-    }
-    if (pending.empty()) {
-      std::cout << fmt::format("study {}: nothing to submit ({} cases done or in flight)\n", d.name, cases.size());
-      return 0;
-    }
-    const auto sdir = std::filesystem::absolute(o.db).parent_path() / d.name / "slurm";
-    std::string list;
-    for (const auto* c : pending) list += prepare(*c, resumes(*c)).string() + "\n";
-    write_file(sdir / "cases.txt", list);
-    std::string script = fmt::format(
-        "#!/bin/bash\n"
-        "# study {}: one array task per pending case; written by `study run --launcher slurm`.\n"
-        "#SBATCH --job-name=study-{}\n#SBATCH --array=0-{}\n#SBATCH --ntasks={}\n"
-        "#SBATCH --output={}/task-%a.out\n"
-        "# SIGTERM to sph 120 s before the time limit: it writes its checkpoint and stops (exit 4);\n"
-        "# `study collect` records the case as terminated, `study run --retry-failed` goes on from it.\n"
-        "#SBATCH --signal=TERM@120\n",
-        d.name, d.name, pending.size() - 1, ranks, sdir.string());
-    if (threads > 0) script += fmt::format("#SBATCH --cpus-per-task={}\n", threads);
-    script += fmt::format(
-        "DIR=$(sed -n \"$((SLURM_ARRAY_TASK_ID + 1))p\" {})\n"
-        "# A SIGTERM to this script (scancel --full; the time limit itself) waits for srun, so that\n"
-        "# slurm.done is written.\n"
-        "trap 'echo \"array.sh: SIGTERM\" >&2' TERM\n"
-        "START=$(date +%s.%N)\n"
-        "# A case stopped on its way goes on from its checkpoint (study run keeps it only then).\n"
-        "if [ -f \"$DIR/checkpoint.h5\" ]; then FROM=(--restart \"$DIR/checkpoint.h5\"); else FROM=(\"$DIR/scene.toml\"); fi\n"
-        "srun --ntasks={} {} run \"${{FROM[@]}}\" --out \"$DIR\"{} > \"$DIR/stdout.txt\" 2> \"$DIR/stderr.txt\"\n"
-        "CODE=$?\n"
-        "END=$(date +%s.%N)\n"
-        "echo \"$CODE $(echo \"$END - $START\" | bc -l)\" > \"$DIR/slurm.done.tmp\" && mv \"$DIR/slurm.done.tmp\" \"$DIR/slurm.done\"\n",
-        shell_quote((sdir / "cases.txt").string()), ranks, shell_quote(tools.sph),
-        threads > 0 ? fmt::format(" --threads {}", threads) : "");
-    write_file(sdir / "array.sh", script);
-    std::filesystem::permissions(sdir / "array.sh", std::filesystem::perms::owner_exec, std::filesystem::perm_options::add);
-    std::string job = "";
-    if (o.submit) {
-      job = capture(fmt::format("sbatch --parsable {} 2>&1", shell_quote((sdir / "array.sh").string())));
-      while (!job.empty() && (job.back() == '\n' || job.back() == ' ')) job.pop_back();
-      if (job.empty() || !std::all_of(job.begin(), job.end(), [](char ch) { return std::isdigit(static_cast<unsigned char>(ch)) || ch == ';'; })) {
-        std::cerr << fmt::format("study: sbatch failed: {}\n", job);
-        return 1;
-      }
-    }
-    for (std::size_t i = 0; i < pending.size(); ++i) {
-      RunStart s = start_of(*pending[i], "slurm");
-      s.job_id = job.empty() ? "" : fmt::format("{}_{}", job, i);
-      store.add_submitted(s);
-    }
-    std::cout << fmt::format("study {}: {} cases {} as {} (script {})\n", d.name, pending.size(),
-                             job.empty() ? "written" : "submitted", job.empty() ? "-" : "job " + job,
-                             (sdir / "array.sh").string());
-    return 0;
+           std::filesystem::exists(dir(c) / "checkpoint.h5");
   }
 
+  // The case folder with scene.toml written and the previous run's outputs removed.
+  std::filesystem::path prepare(const PlannedCase& c, bool resume) {
+    const auto d = dir(c);
+    std::filesystem::create_directories(d);
+    for (const char* stale : {"summary.toml", "resolved.toml", "slurm.done", "checkpoint.h5.tmp"})
+      std::filesystem::remove(d / stale);
+    if (!resume) std::filesystem::remove(d / "checkpoint.h5");
+    write_file(d / "scene.toml", c.canonical);
+    return d;
+  }
+
+ private:
+  Store& store_;
+  const Design& d_;
+  const RunOptions& o_;
+  Shape shape_;
+  std::string version_;
+};
+
+// One Slurm array task per pending case; `study collect` ingests what they leave behind.
+int run_slurm(const Design& d, const RunOptions& o, const Tools& tools, const Shape& shape,
+              const std::vector<PlannedCase>& cases, Book& book) {
+  Store& store = book.store();
+  std::vector<const PlannedCase*> pending;
+  for (const auto& c : cases) {
+    const Table last = store.query("SELECT status FROM runs WHERE case_id = ?1 ORDER BY id DESC LIMIT 1", {c.id});
+    const std::string st = last.rows.empty() ? "" : last.rows[0][0].s;
+    if (st == "running" || st == "submitted") continue;
+    if (!o.force && (st == "done" || (st == "failed" && !o.retry_failed))) continue;
+    if (!o.force && !store.query("SELECT 1 FROM runs WHERE case_id = ?1 AND status = 'done'", {c.id}).rows.empty())
+      continue;
+    pending.push_back(&c);
+  }
+  if (pending.empty()) {
+    std::cout << fmt::format("study {}: nothing to submit ({} cases done or in flight)\n", d.name, cases.size());
+    return 0;
+  }
+  const auto sdir = std::filesystem::absolute(o.db).parent_path() / d.name / "slurm";
+  std::string list;
+  for (const auto* c : pending) list += book.prepare(*c, book.resumes(*c)).string() + "\n";
+  write_file(sdir / "cases.txt", list);
+  std::string script = fmt::format(
+      "#!/bin/bash\n"
+      "# study {}: one array task per pending case; written by `study run --launcher slurm`.\n"
+      "#SBATCH --job-name=study-{}\n#SBATCH --array=0-{}\n#SBATCH --ntasks={}\n"
+      "#SBATCH --output={}/task-%a.out\n"
+      "# SIGTERM to sph 120 s before the time limit: it writes its checkpoint and stops (exit 4);\n"
+      "# `study collect` records the case as terminated, `study run --retry-failed` goes on from it.\n"
+      "#SBATCH --signal=TERM@120\n",
+      d.name, d.name, pending.size() - 1, shape.ranks, sdir.string());
+  if (shape.threads > 0) script += fmt::format("#SBATCH --cpus-per-task={}\n", shape.threads);
+  script += fmt::format(
+      "DIR=$(sed -n \"$((SLURM_ARRAY_TASK_ID + 1))p\" {})\n"
+      "# A SIGTERM to this script (scancel --full; the time limit itself) waits for srun, so that\n"
+      "# slurm.done is written.\n"
+      "trap 'echo \"array.sh: SIGTERM\" >&2' TERM\n"
+      "START=$(date +%s.%N)\n"
+      "# A case stopped on its way goes on from its checkpoint (study run keeps it only then).\n"
+      "if [ -f \"$DIR/checkpoint.h5\" ]; then FROM=(--restart \"$DIR/checkpoint.h5\"); else FROM=(\"$DIR/scene.toml\"); fi\n"
+      "srun --ntasks={} {} run \"${{FROM[@]}}\" --out \"$DIR\"{} > \"$DIR/stdout.txt\" 2> \"$DIR/stderr.txt\"\n"
+      "CODE=$?\n"
+      "END=$(date +%s.%N)\n"
+      "echo \"$CODE $(echo \"$END - $START\" | bc -l)\" > \"$DIR/slurm.done.tmp\" && mv \"$DIR/slurm.done.tmp\" \"$DIR/slurm.done\"\n",
+      shell_quote((sdir / "cases.txt").string()), shape.ranks, shell_quote(tools.sph),
+      shape.threads > 0 ? fmt::format(" --threads {}", shape.threads) : "");
+  write_file(sdir / "array.sh", script);
+  std::filesystem::permissions(sdir / "array.sh", std::filesystem::perms::owner_exec, std::filesystem::perm_options::add);
+  std::string job = "";
+  if (o.submit) {
+    job = capture(fmt::format("sbatch --parsable {} 2>&1", shell_quote((sdir / "array.sh").string())));
+    while (!job.empty() && (job.back() == '\n' || job.back() == ' ')) job.pop_back();
+    if (job.empty() || !std::all_of(job.begin(), job.end(), [](char ch) { return std::isdigit(static_cast<unsigned char>(ch)) || ch == ';'; })) {
+      std::cerr << fmt::format("study: sbatch failed: {}\n", job);
+      return 1;
+    }
+  }
+  for (std::size_t i = 0; i < pending.size(); ++i) {
+    RunStart s = book.start_of(*pending[i], "slurm");
+    s.job_id = job.empty() ? "" : fmt::format("{}_{}", job, i);
+    store.add_submitted(s);
+  }
+  std::cout << fmt::format("study {}: {} cases {} as {} (script {})\n", d.name, pending.size(),
+                           job.empty() ? "written" : "submitted", job.empty() ? "-" : "job " + job,
+                           (sdir / "array.sh").string());
+  return 0;
+}
+
+// The argv of one local case: mpirun, sph run from the scene or the checkpoint, into its folder.
+std::vector<std::string> sph_argv(const Tools& tools, const Shape& shape, bool oversubscribe,
+                                  const std::filesystem::path& dir, bool resume) {
+  std::vector<std::string> argv = mpi_prefix(tools, shape.ranks, oversubscribe);
+  argv.push_back(tools.sph);
+  argv.push_back("run");
+  if (resume) argv.push_back("--restart");
+  argv.push_back((dir / (resume ? "checkpoint.h5" : "scene.toml")).string());
+  argv.push_back("--out");
+  argv.push_back(dir.string());
+  if (shape.threads > 0) {
+    argv.push_back("--threads");
+    argv.push_back(std::to_string(shape.threads));
+  }
+  return argv;
+}
+
+// The pending cases, `jobs` at a time on this machine; each finished run is recorded at once.
+int run_local(const Design& d, const RunOptions& o, const Tools& tools, const Shape& shape,
+              const std::vector<PlannedCase>& cases, Book& book) {
+  Store& store = book.store();
   install_stop_handler();
   std::vector<std::int64_t> run_ids(cases.size(), 0);
-  std::size_t n_done_before = 0, n_failed = 0, n_busy = 0;
+  std::size_t n_failed = 0, n_busy = 0;
   const bool tty = isatty(STDERR_FILENO);
   PoolHooks hooks;
   hooks.start = [&](std::size_t i, Launch& l) {
     const PlannedCase& c = cases[i];
-    const bool resume = resumes(c);  // before the claim adds this run
-    const Store::Claim claim = store.claim(start_of(c, "local"), o.force, o.retry_failed, run_ids[i]);
-    if (claim == Store::Claim::done || claim == Store::Claim::failed) ++n_done_before;
+    const bool resume = book.resumes(c);  // before the claim adds this run
+    const Store::Claim claim = store.claim(book.start_of(c, "local"), o.force, o.retry_failed, run_ids[i]);
     if (claim == Store::Claim::busy) ++n_busy;
     if (claim != Store::Claim::claimed) return false;
-    const auto dir = prepare(c, resume);
-    l.argv = mpi_prefix(tools, ranks, o.oversubscribe);
-    l.argv.push_back(tools.sph);
-    l.argv.push_back("run");
-    if (resume) l.argv.push_back("--restart");
-    l.argv.push_back((dir / (resume ? "checkpoint.h5" : "scene.toml")).string());
-    l.argv.push_back("--out");
-    l.argv.push_back(dir.string());
-    if (threads > 0) {
-      l.argv.push_back("--threads");
-      l.argv.push_back(std::to_string(threads));
-    }
+    const auto dir = book.prepare(c, resume);
+    l.argv = sph_argv(tools, shape, o.oversubscribe, dir, resume);
     l.stdout_path = dir / "stdout.txt";
     l.stderr_path = dir / "stderr.txt";
     l.timeout_s = d.timeout_s;
     return true;
   };
   hooks.finish = [&](std::size_t i, const ProcResult& r) {
-    const auto dir = case_dir(o.db, d.name, cases[i].id);
-    RunOutcome out = read_outcome(dir, r.exit_code, r.wall_s, r.timed_out);
+    RunOutcome out = read_outcome(book.dir(cases[i]), r.exit_code, r.wall_s, r.timed_out);
     if (r.interrupted) {
       out.status = "interrupted";
       out.end_reason = "interrupted";
@@ -556,7 +591,7 @@ int cmd_run(const Design& d, const RunOptions& o, const Tools& tools) {
     if (tty) std::cerr << fmt::format("\r\033[Kstudy {}: {}", d.name, line) << std::flush;
     else std::cerr << fmt::format("study {}: {}\n", d.name, line);
   };
-  const bool completed = run_pool(cases.size(), jobs, hooks);
+  const bool completed = run_pool(cases.size(), shape.jobs, hooks);
   if (tty) std::cerr << "\n";
   update_eq34(store, d.name, d.eq34_alpha, d.eq34_beta);
   store.refresh_view(d.name);
@@ -566,6 +601,18 @@ int cmd_run(const Design& d, const RunOptions& o, const Tools& tools) {
   }
   if (n_busy) std::cerr << fmt::format("study {}: {} cases were being run by another process\n", d.name, n_busy);
   return n_failed ? 1 : 0;
+}
+
+}  // namespace
+
+int cmd_run(const Design& d, const RunOptions& o, const Tools& tools) {
+  const Shape shape = shape_of(d, o);
+  const std::vector<PlannedCase> cases = plan(d, resolve_with_engine);
+  if (o.dry_run) return print_dry_run(d, cases, shape, tools);
+  Store store(o.db.string());
+  record(store, d, cases);
+  Book book(store, d, o, shape, engine_version(tools));
+  return o.launcher == "slurm" ? run_slurm(d, o, tools, shape, cases, book) : run_local(d, o, tools, shape, cases, book);
 }
 
 int cmd_collect(const std::filesystem::path& db, const std::string& study) {
