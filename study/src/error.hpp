@@ -1,5 +1,5 @@
 #pragma once
-// One fatal-error path for study (STYLE.md 10): typed exceptions raised while reading input
+// One fatal-error path for study: typed exceptions raised while reading input
 // and caught in main. DesignError is bad input (exit 2): one line naming the key, the value
 // and what was expected.
 #include <stdexcept>

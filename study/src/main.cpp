@@ -1,5 +1,5 @@
-// study: design files -> cases -> mpirun sph -> SQLite -> design tables and plots
-// (DESIGN.md, "study"). Exit codes: 0 success, 1 a case failed or an internal error,
+// study: design files -> cases -> mpirun sph -> SQLite -> design tables and plots.
+// Exit codes: 0 success, 1 a case failed or an internal error,
 // 2 bad input (one line naming the key, the value and what was expected), 130 interrupted.
 #include <cstdio>
 #include <exception>

@@ -10,12 +10,13 @@
 
 namespace study {
 
-// Eq. 35 (Van Dine 1996, see ERRATA): spacing L = H / ((1 - n) tan theta) between check
-// dam k and dam k+1, with H dam k's height (m), n the ratio of the deposit slope to the
-// channel slope (0 <= n < 1) and theta the channel slope (deg).
+// Eq. 35 (Van Dine 1996): spacing L = H / ((1 - n) tan theta) between check dam k and dam
+// k+1, with H dam k's height (m), n the ratio of the deposit slope to the channel slope
+// (0 <= n < 1) and theta the channel slope (deg). The formula as stated: 0.984 m for H = 0.12 m,
+// n = 3/4, theta = 26 deg; the paper's printed 0.66 m is H = 0.08 m, the dam's thickness.
 double van_dine_spacing(double height, double n, double slope_deg);
 
-// Eq. 34 (GEO Report 270, see ERRATA): F = alpha rho v^2 sin(beta) h w, in N, with rho in
+// Eq. 34 (GEO Report 270): F = alpha rho v^2 sin(beta) h w, in N, with rho in
 // kg/m3, v in m/s, beta in deg, h and w in m.
 double eq34_force(double alpha, double density, double velocity, double beta_deg, double depth,
                   double width);

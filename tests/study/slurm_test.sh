@@ -1,6 +1,6 @@
 #!/bin/bash
 # study --launcher slurm against a real Slurm: munged, slurmctld and slurmd started here on
-# localhost (../shared/notes/slurm-on-localhost.md), on their own socket, ports and state
+# localhost, on their own socket, ports and state
 # folder; stopped again on any exit. Exit 77 (ctest: skipped) only when the daemons cannot
 # start. Usage: slurm_test.sh STUDY SOURCE_DIR WORK_DIR
 set -u

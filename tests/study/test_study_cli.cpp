@@ -210,7 +210,7 @@ TEST_F(StudyCli, TwoProcessesOnOneDatabase) {
   ASSERT_EQ(study("run pair.toml --db results/results.db --dry-run").code, 0);
   const int a = std::system((cmd + " > a.txt 2>&1 &").c_str());
   // b starts once a has claimed its first case: started together on a loaded machine, a could
-  // start so late that b had run all eight (seen once, with make demo on the same 2 cores).
+  // start so late that b ran all eight.
   for (int i = 0; i < 300 && count("SELECT COUNT(*) FROM runs") < 1; ++i)
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   const int b = std::system((cmd + " > b.txt 2>&1; wait").c_str());
@@ -276,7 +276,7 @@ TEST_F(StudyCli, BadInputExitsTwoNamingTheKey) {
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("material.friction_angle = 95.0: expected"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(db()));
-  // Van Dine on a flume with one dam: the rule is named even before sph has flumes
+  // Van Dine on a flume with one dam: the rule is named before the engine reads the scene
   std::ofstream(dir / "flume.toml") << "[flume]\nslope = 26.0\nwidth = 0.2\n[[check_dams]]\ndistance = 0.8\nheight = 0.12\n";
   std::ofstream(dir / "dams.toml") << "[study]\nname = \"dams\"\nscene = \"flume.toml\"\n"
                                       "[rules]\ncheck_dam_spacing = { rule = \"van-dine\", n = 0.75 }\n";

@@ -27,7 +27,7 @@ using namespace study;
 
 namespace {
 
-// The paper's flume with three baffle rows and two check dams (issue 3's schema).
+// The paper's flume with three baffle rows and two check dams.
 const char* flume_scene = R"(
 [run]
 dimension = 3
@@ -104,7 +104,7 @@ TEST(StudyRules, VanDineMatchesTheErrata) {
   EXPECT_NEAR(van_dine_spacing(0.12, 0.75, 26.0), 0.984, 0.0005);
   EXPECT_NEAR(van_dine_spacing(0.12, 0.5, 26.0), 0.492, 0.0005);
   EXPECT_NEAR(van_dine_spacing(0.12, 2.0 / 3.0, 26.0), 0.738, 0.0005);
-  // The paper's printed 0.66 m is the formula with H = 0.08 m (ERRATA).
+  // The paper's printed 0.66 m is the formula with H = 0.08 m, the dam's thickness.
   EXPECT_NEAR(van_dine_spacing(0.08, 0.75, 26.0), 0.656, 0.0005);
   const auto d = van_dine_distances(0.8, {0.12, 0.10, 0.12}, 0.75, 26.0);
   ASSERT_EQ(d.size(), 3u);
