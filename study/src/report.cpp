@@ -379,7 +379,7 @@ std::string section_check_dams(const StudyData& s) {
   }
   return "\n## Check-dam positions\n\n" + table_md({"case", "parameters", "dam distances (m)"}, pr) +
          "\nVan Dine (Eq. 35): L = H / ((1 − n) tan θ). The paper prints 0.66 m for H = 0.12 m, n = 3/4, θ = 26°; "
-         "the formula gives 0.984 m (0.656 m comes out with H = 0.08 m, the dam's thickness; see ERRATA.md).\n";
+         "the formula gives 0.984 m (0.656 m comes out with H = 0.08 m, the dam's thickness).\n";
 }
 
 // The smallest baffle height beyond which the trend metric stops falling, per group of the
