@@ -1,7 +1,7 @@
 # study: the design-study orchestrator. It links the engine's scene parser (to resolve and
 # canonicalise scenes for case ids), never its physics; runs go through `mpirun sph`.
 add_library(study_core STATIC
-  src/keys.cpp src/rules.cpp src/design.cpp src/case_id.cpp src/store.cpp src/runner.cpp
+  src/keys.cpp src/rules.cpp src/design.cpp src/case_id.cpp src/store.cpp src/engine_lock.cpp src/runner.cpp
   src/study.cpp src/report.cpp src/series.cpp)
 add_library(study::core ALIAS study_core)
 target_include_directories(study_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)

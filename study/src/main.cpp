@@ -1,6 +1,8 @@
 // study: design files -> cases -> mpirun sph -> SQLite -> design tables and plots.
 // Exit codes: 0 success, 1 a case failed or an internal error,
 // 2 bad input (one line naming the key, the value and what was expected), 130 interrupted.
+#include <unistd.h>
+
 #include <cstdio>
 #include <exception>
 #include <iostream>
@@ -33,6 +35,13 @@ int main(int argc, char** argv) {
   run->add_flag("--retry-failed", ro.retry_failed, "rerun cases whose last run failed (one stopped by SIGTERM, the timeout or Ctrl-C goes on from its checkpoint)");
   run->add_flag("--oversubscribe", ro.oversubscribe, "allow jobs x ranks above the core count");
   run->add_option("--launcher", ro.launcher, "local (a job pool here) or slurm (an sbatch job array)");
+  run->add_flag("--kill-stale", ro.kill_stale,
+                "stop (SIGTERM: a checkpoint) the engines left running by a study that died, and go on from "
+                "their checkpoints; without it such an engine is waited for and its run recorded");
+  auto* die = run->add_flag("--engines-die-with-study,!--engines-outlive-study", ro.engines_die_with_study,
+                "an engine gets SIGTERM (and writes its checkpoint) when this study dies (kill -9, a dropped "
+                "terminal); with --engines-outlive-study it finishes its case and the next `study run` records "
+                "it. Default: die when stdin and stderr are a terminal, outlive otherwise (nohup, batch jobs)");
   run->add_option("--sph", tools.sph, "the sph executable");
   bool no_submit = false;
   run->add_flag("--no-submit", no_submit, "slurm: write the script, do not call sbatch");
@@ -59,6 +68,9 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "study: %s (see study --help)\n", e.what());
     return 2;
   }
+
+  if (die->count() == 0)
+    ro.engines_die_with_study = isatty(STDIN_FILENO) && isatty(STDERR_FILENO);
 
   try {
     ro.db = db;

@@ -2,6 +2,7 @@
 
 #include <fcntl.h>
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -12,6 +13,8 @@
 #include <thread>
 
 #include <fmt/format.h>
+
+#include "engine_lock.hpp"
 
 namespace study {
 namespace {
@@ -29,27 +32,105 @@ struct Running {
   Clock::time_point killed_at{};
 };
 
+// The supervisor's view of the signals to its process group, and of its parent's death.
+volatile std::sig_atomic_t g_group_stopped = 0, g_parent_died = 0;
+void on_group_stop(int) { g_group_stopped = 1; }
+void on_parent_death(int) { g_parent_died = 1; }
+
+void default_signals() {
+  for (int s : {SIGINT, SIGTERM, SIGHUP, SIGUSR1}) signal(s, SIG_DFL);
+}
+
+// In a forked child: stdin from /dev/null, stdout and stderr to the launch's files.
+void redirect(const Launch& l) {
+  const int out = open(l.stdout_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  const int err = open(l.stderr_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  const int in = open("/dev/null", O_RDONLY);
+  if (out < 0 || err < 0 || in < 0) _exit(126);
+  dup2(in, 0);
+  dup2(out, 1);
+  dup2(err, 2);
+}
+
+[[noreturn]] void exec(const Launch& l) {
+  std::vector<char*> argv;
+  for (const auto& a : l.argv) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  execvp(argv[0], argv.data());
+  const std::string msg = fmt::format("study: cannot start {}: {}\n", l.argv[0], std::strerror(errno));
+  [[maybe_unused]] auto w = write(2, msg.data(), msg.size());
+  _exit(127);
+}
+
+// The supervisor (a forked child, leader of its own process group): holds the folder's lock,
+// runs argv in its group, and writes engine.done with argv's status. A signal to the group
+// reaches argv directly; the supervisor only notes it. When its parent dies and the launch asks
+// for it, it stops argv as the pool would (SIGTERM, SIGKILL 30 s later).
+[[noreturn]] void supervise(const Launch& l, pid_t parent) {
+  struct sigaction sa {};
+  sigemptyset(&sa.sa_mask);
+  sa.sa_handler = on_group_stop;
+  for (int s : {SIGINT, SIGTERM, SIGHUP}) sigaction(s, &sa, nullptr);
+  sa.sa_handler = on_parent_death;
+  sigaction(SIGUSR1, &sa, nullptr);
+  if (l.die_with_parent) {
+    prctl(PR_SET_PDEATHSIG, SIGUSR1);
+    if (getppid() != parent) g_parent_died = 1;
+  }
+  redirect(l);
+  const LockHolder holder{host_name(), getpid(), parent, l.run_id, now_utc()};
+  int lock = take_lock(l.folder, holder);
+  for (int tries = 0; lock < 0 && tries < 20; ++tries) {  // a reader's brief shared lock
+    usleep(50000);
+    lock = take_lock(l.folder, holder);
+  }
+  if (lock < 0) {
+    const std::string msg = fmt::format("study: {} is locked by another engine\n", l.folder.string());
+    [[maybe_unused]] auto w = write(2, msg.data(), msg.size());
+    _exit(75);
+  }
+  const auto start = Clock::now();
+  const pid_t engine = fork();
+  if (engine < 0) _exit(126);
+  if (engine == 0) {
+    default_signals();
+    exec(l);
+  }
+  int status = 0;
+  bool stopping = false;
+  Clock::time_point stop_at{};
+  while (waitpid(engine, &status, WNOHANG) != engine) {
+    if (g_parent_died && !stopping) {
+      stopping = true;
+      stop_at = Clock::now();
+      kill(-getpgrp(), SIGTERM);
+    } else if (stopping && Clock::now() - stop_at > std::chrono::seconds(30)) {
+      write_done(l.folder, {128 + SIGKILL, std::chrono::duration<double>(Clock::now() - start).count(), l.run_id,
+                            "study-died"});
+      kill(-getpgrp(), SIGKILL);
+    }
+    usleep(50000);
+  }
+  const int code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  write_done(l.folder, {code, std::chrono::duration<double>(Clock::now() - start).count(), l.run_id,
+                        g_parent_died ? "study-died" : g_group_stopped ? "stopped" : "exited"});
+  _exit(code);
+}
+
 pid_t spawn(const Launch& l) {
+  const pid_t parent = getpid();
   const pid_t pid = fork();
   if (pid < 0) throw std::runtime_error(fmt::format("fork: {}", std::strerror(errno)));
   if (pid == 0) {
     setpgid(0, 0);
-    signal(SIGINT, SIG_DFL);
-    signal(SIGTERM, SIG_DFL);
-    const int out = open(l.stdout_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    const int err = open(l.stderr_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    const int in = open("/dev/null", O_RDONLY);
-    if (out < 0 || err < 0 || in < 0) _exit(126);
-    dup2(in, 0);
-    dup2(out, 1);
-    dup2(err, 2);
-    std::vector<char*> argv;
-    for (const auto& a : l.argv) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    execvp(argv[0], argv.data());
-    const std::string msg = fmt::format("study: cannot start {}: {}\n", l.argv[0], std::strerror(errno));
-    [[maybe_unused]] auto w = write(2, msg.data(), msg.size());
-    _exit(127);
+    default_signals();
+    if (!l.wait_for.empty()) {
+      wait_for_lock(l.wait_for);
+      _exit(0);
+    }
+    if (!l.folder.empty()) supervise(l, parent);
+    redirect(l);
+    exec(l);
   }
   setpgid(pid, pid);
   return pid;

@@ -1,6 +1,8 @@
 #pragma once
 // The local job pool: J processes at a time, each in its own process group, with per-case
-// timeouts and a clean stop on Ctrl-C. Knows nothing of sph or SQLite.
+// timeouts and a clean stop on Ctrl-C. A task is either a program run under a supervisor that
+// holds its case folder's lock (engine_lock.hpp), or a wait for another process's lock.
+// Knows nothing of sph or SQLite.
 #include <filesystem>
 #include <functional>
 #include <string>
@@ -12,6 +14,15 @@ struct Launch {
   std::vector<std::string> argv;
   std::filesystem::path stdout_path, stderr_path;
   double timeout_s = 0;  // 0: none
+  // Non-empty: argv runs under a supervisor that holds FOLDER/engine.lock (noting `run_id`)
+  // and writes FOLDER/engine.done when argv exits. The supervisor leads the process group, and
+  // exits with argv's status (128 + signal when argv was killed).
+  std::filesystem::path folder;
+  long run_id = 0;
+  // The supervisor sends SIGTERM to argv's group when the process that started it dies.
+  bool die_with_parent = false;
+  // Non-empty (and argv empty): wait until this folder's lock is free instead; exit 0.
+  std::filesystem::path wait_for;
 };
 
 struct ProcResult {

@@ -1,19 +1,16 @@
 #include "store.hpp"
 
-#include <signal.h>
-#include <unistd.h>
-
 #include <algorithm>
-#include <cerrno>
 #include <cmath>
 #include <filesystem>
-#include <ctime>
 #include <map>
 #include <set>
 #include <stdexcept>
 
 #include <fmt/format.h>
 #include <sqlite3.h>
+
+#include "engine_lock.hpp"
 
 namespace study {
 namespace {
@@ -58,21 +55,6 @@ CREATE TABLE eq34(
   PRIMARY KEY(case_id, alpha));
 )SQL",
 };
-
-std::string now_utc() {
-  char buf[32];
-  const std::time_t t = std::time(nullptr);
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
-  return buf;
-}
-
-bool pid_alive(long pid) { return pid > 0 && (kill(static_cast<pid_t>(pid), 0) == 0 || errno == EPERM); }
-
-std::string host_name() {
-  char buf[256] = {};
-  gethostname(buf, sizeof buf - 1);
-  return buf;
-}
 
 // RAII BEGIN IMMEDIATE ... COMMIT; rolls back when left by an exception.
 class Transaction {
@@ -214,21 +196,34 @@ void Store::record_study(const std::string& name, const std::string& description
   tx.commit();
 }
 
-Store::Claim Store::claim(const RunStart& s, bool force, bool retry_failed, std::int64_t& run_id) {
+Store::Claim Store::claim(const RunStart& s, bool force, bool retry_failed, std::int64_t& run_id,
+                          const FolderEngine& folder) {
   Transaction tx(*this);
   const std::string host = host_name();
   for (const auto& row :
-       query("SELECT id, host, pid FROM runs WHERE case_id = ?1 AND status = 'running'", {s.case_id}).rows)
-    if (row[1].s == host && !pid_alive(row[2].i))  // left behind by a process that died
-      query("UPDATE runs SET status = 'interrupted', finished_at = ?2 WHERE id = ?1",
-            {row[0].str(), now_utc()});
+       query("SELECT id, host, pid FROM runs WHERE case_id = ?1 AND status = 'running'", {s.case_id}).rows) {
+    if (row[1].s != host || pid_alive(row[2].i)) continue;
+    // Left behind by a process that died: its engine lives on or has left its result.
+    if (folder.state != FolderEngine::none && folder.run_id == row[0].i) {
+      query("UPDATE runs SET pid = ?2 WHERE id = ?1", {row[0].str(), std::to_string(s.pid)});
+      run_id = row[0].i;
+      tx.commit();
+      return Claim::adopted;
+    }
+    query("UPDATE runs SET status = 'interrupted', finished_at = ?2 WHERE id = ?1", {row[0].str(), now_utc()});
+  }
   const Table last = query("SELECT status FROM runs WHERE case_id = ?1 ORDER BY id DESC LIMIT 1", {s.case_id});
   const std::string status = last.rows.empty() ? "" : last.rows[0][0].s;
-  if (status == "running" || status == "submitted") return Claim::busy;
+  if (status == "running" || status == "submitted" || folder.state == FolderEngine::alive) {
+    tx.commit();
+    return Claim::busy;
+  }
   if (!force) {
-    if (!query("SELECT 1 FROM runs WHERE case_id = ?1 AND status = 'done'", {s.case_id}).rows.empty())
-      return Claim::done;
-    if (status == "failed" && !retry_failed) return Claim::failed;
+    const bool done = !query("SELECT 1 FROM runs WHERE case_id = ?1 AND status = 'done'", {s.case_id}).rows.empty();
+    if (done || (status == "failed" && !retry_failed)) {
+      tx.commit();
+      return done ? Claim::done : Claim::failed;
+    }
   }
   query("INSERT INTO runs(case_id, study, status, ranks, threads, engine_version, host, pid, launcher, "
         "started_at, out_dir) VALUES(?1, ?2, 'running', ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10)",

@@ -55,6 +55,13 @@ struct CaseRecord {
   std::optional<double> structure_width_m;
 };
 
+// What a case folder holds of an engine (engine_lock.hpp): none, a live one (its lock is
+// held), or one that has exited and left engine.done; run_id is the run it was started for.
+struct FolderEngine {
+  enum State { none, alive, exited } state = none;
+  long run_id = 0;
+};
+
 struct RunStart {
   std::string case_id, study, host, engine_version, launcher, out_dir, job_id;
   int ranks = 1, threads = 0;
@@ -80,11 +87,16 @@ class Store {
                     const std::string& scene_path, const std::string& axes_json,
                     const std::vector<std::pair<CaseRecord, std::string>>& cases_and_roles);
 
-  enum class Claim { claimed, done, failed, busy };
-  // Atomically decides whether this process runs the case: `done` when a finished run exists
-  // (unless force), `failed` when the last run failed (unless force or retry_failed), `busy`
-  // when another live process holds it; otherwise inserts a 'running' row and returns its id.
-  Claim claim(const RunStart& start, bool force, bool retry_failed, std::int64_t& run_id);
+  enum class Claim { claimed, done, failed, busy, adopted };
+  // Atomically decides whether this process runs the case. A 'running' run of a process on this
+  // host that died is `adopted` when `folder` holds its engine (alive or exited): its row
+  // passes to this process (start.pid) and run_id is its id. Other runs of dead processes
+  // become 'interrupted'. Then: `busy` when another live process holds the case or a live
+  // engine that no run accounts for holds its folder; `done` when a finished run exists
+  // (unless force); `failed` when the last run failed (unless force or retry_failed);
+  // otherwise inserts a 'running' row and returns its id.
+  Claim claim(const RunStart& start, bool force, bool retry_failed, std::int64_t& run_id,
+              const FolderEngine& folder = {});
   // A run submitted to a scheduler: recorded as 'submitted' until `study collect`.
   std::int64_t add_submitted(const RunStart& start);
   void finish(std::int64_t run_id, const RunOutcome& outcome);

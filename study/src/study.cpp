@@ -1,8 +1,10 @@
 #include "study.hpp"
 
+#include <signal.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -14,6 +16,7 @@
 
 #include <fmt/format.h>
 
+#include "engine_lock.hpp"
 #include "error.hpp"
 #include "keys.hpp"
 #include "rules.hpp"
@@ -452,7 +455,7 @@ class Book {
   std::filesystem::path prepare(const PlannedCase& c, bool resume) {
     const auto d = dir(c);
     std::filesystem::create_directories(d);
-    for (const char* stale : {"summary.toml", "resolved.toml", "slurm.done", "checkpoint.h5.tmp"})
+    for (const char* stale : {"summary.toml", "resolved.toml", "slurm.done", "checkpoint.h5.tmp", done_file})
       std::filesystem::remove(d / stale);
     if (!resume) std::filesystem::remove(d / "checkpoint.h5");
     write_file(d / "scene.toml", c.canonical);
@@ -552,46 +555,146 @@ std::vector<std::string> sph_argv(const Tools& tools, const Shape& shape, bool o
   return argv;
 }
 
+// What a case folder holds of an engine, from its lock and engine.done.
+FolderEngine folder_engine(const std::filesystem::path& dir) {
+  if (const auto h = lock_holder(dir)) return {FolderEngine::alive, h->run_id};
+  if (const auto d = engine_done(dir)) return {FolderEngine::exited, d->run_id};
+  return {};
+}
+
+// The run an engine finished, from its folder: done or failed as sph left it, or interrupted
+// when it was stopped (a signal to its group, or its study's death).
+RunOutcome outcome_of(const std::filesystem::path& dir, const EngineDone& e) {
+  RunOutcome out = read_outcome(dir, e.exit_code, e.wall_s, false);
+  if (e.how != "exited") {
+    out.status = "interrupted";
+    out.end_reason = "interrupted";
+  }
+  return out;
+}
+
+// --kill-stale: SIGTERM to every engine of these cases whose study died (it writes its
+// checkpoint and exits), SIGKILL after 30 s; returns once their folders are free.
+void stop_stale_engines(const std::string& study, const std::vector<PlannedCase>& cases, const Book& book) {
+  std::vector<std::pair<std::filesystem::path, LockHolder>> stale;
+  const std::string host = host_name();
+  for (const auto& c : cases)
+    if (const auto h = lock_holder(book.dir(c)); h && h->host == host && h->pid > 0 && !pid_alive(h->study_pid)) {
+      kill(-static_cast<pid_t>(h->pid), SIGTERM);
+      stale.emplace_back(book.dir(c), *h);
+    }
+  if (stale.empty()) return;
+  std::cerr << fmt::format("study {}: stopping {} engines whose study died (--kill-stale)\n", study, stale.size());
+  const auto start = std::chrono::steady_clock::now();
+  bool killed = false;
+  while (std::any_of(stale.begin(), stale.end(), [](const auto& s) { return lock_holder(s.first).has_value(); })) {
+    if (!killed && std::chrono::steady_clock::now() - start > std::chrono::seconds(30)) {
+      for (const auto& [dir, h] : stale) kill(-static_cast<pid_t>(h.pid), SIGKILL);
+      killed = true;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+}
+
 // The pending cases, `jobs` at a time on this machine; each finished run is recorded at once.
+// A case whose engine outlived its study is not started again: the slot waits for that engine
+// and records its run, or records the run it left behind.
 int run_local(const Design& d, const RunOptions& o, const Tools& tools, const Shape& shape,
               const std::vector<PlannedCase>& cases, Book& book) {
   Store& store = book.store();
   install_stop_handler();
+  if (o.kill_stale) stop_stale_engines(d.name, cases, book);
   std::vector<std::int64_t> run_ids(cases.size(), 0);
+  std::vector<bool> waiting(cases.size(), false);  // the task waits for an adopted engine
+  std::vector<std::size_t> todo(cases.size()), again;
+  for (std::size_t i = 0; i < cases.size(); ++i) todo[i] = i;
   std::size_t n_failed = 0, n_busy = 0;
   const bool tty = isatty(STDERR_FILENO);
-  PoolHooks hooks;
-  hooks.start = [&](std::size_t i, Launch& l) {
-    const PlannedCase& c = cases[i];
-    const bool resume = book.resumes(c);  // before the claim adds this run
-    const Store::Claim claim = store.claim(book.start_of(c, "local"), o.force, o.retry_failed, run_ids[i]);
-    if (claim == Store::Claim::busy) ++n_busy;
-    if (claim != Store::Claim::claimed) return false;
-    const auto dir = book.prepare(c, resume);
-    l.argv = sph_argv(tools, shape, o.oversubscribe, dir, resume);
-    l.stdout_path = dir / "stdout.txt";
-    l.stderr_path = dir / "stderr.txt";
-    l.timeout_s = d.timeout_s;
-    return true;
+  const std::string cr = tty ? "\r\033[K" : "";
+  const auto note = [&](const std::string& line) { std::cerr << fmt::format("{}study {}: {}\n", cr, d.name, line); };
+  const auto record = [&](std::size_t i, const RunOutcome& out, int exit_code) {
+    store.finish(run_ids[i], out);
+    if (out.status == "failed") {
+      ++n_failed;
+      note(fmt::format("case {} failed ({}, exit {}): {}", cases[i].id, out.end_reason, exit_code,
+                       tail_lines(out.stderr_tail, 1, 200)));
+    }
   };
-  hooks.finish = [&](std::size_t i, const ProcResult& r) {
-    RunOutcome out = read_outcome(book.dir(cases[i]), r.exit_code, r.wall_s, r.timed_out);
+  PoolHooks hooks;
+  hooks.start = [&](std::size_t task, Launch& l) {
+    const std::size_t i = todo[task];
+    const PlannedCase& c = cases[i];
+    const auto dir = book.dir(c);
+    waiting[i] = false;
+    while (true) {
+      const FolderEngine folder = folder_engine(dir);
+      const bool resume = book.resumes(c);  // before the claim adds this run
+      const Store::Claim claim = store.claim(book.start_of(c, "local"), o.force, o.retry_failed, run_ids[i], folder);
+      if (claim == Store::Claim::adopted && folder.state == FolderEngine::alive) {
+        const auto h = lock_holder(dir);
+        note(fmt::format("case {}: its engine (pid {}, started {}) outlived its study; waiting for it "
+                         "(--kill-stale stops it instead)", c.id, h ? h->pid : 0, h ? h->started : "?"));
+        waiting[i] = true;
+        l.wait_for = dir;
+        return true;
+      }
+      if (claim == Store::Claim::adopted) {  // the engine finished after its study died
+        const EngineDone e = *engine_done(dir);
+        const RunOutcome out = outcome_of(dir, e);
+        note(fmt::format("case {}: recorded the run its engine ended after its study died ({})", c.id, out.status));
+        record(i, out, e.exit_code);
+        continue;  // claim again: done, failed, or to be run (from its checkpoint)
+      }
+      if (claim == Store::Claim::busy) ++n_busy;
+      if (claim != Store::Claim::claimed) return false;
+      book.prepare(c, resume);
+      l.argv = sph_argv(tools, shape, o.oversubscribe, dir, resume);
+      l.stdout_path = dir / "stdout.txt";
+      l.stderr_path = dir / "stderr.txt";
+      l.timeout_s = d.timeout_s;
+      l.folder = dir;
+      l.run_id = static_cast<long>(run_ids[i]);
+      l.die_with_parent = o.engines_die_with_study;
+      return true;
+    }
+  };
+  hooks.finish = [&](std::size_t task, const ProcResult& r) {
+    const std::size_t i = todo[task];
+    const auto dir = book.dir(cases[i]);
+    if (waiting[i]) {
+      if (r.interrupted) return;  // the run stays with its engine, for the next study to adopt
+      const auto e = engine_done(dir);
+      RunOutcome out;
+      if (e && e->run_id == run_ids[i]) {
+        out = outcome_of(dir, *e);
+      } else {  // the engine and its supervisor were killed: nothing to record but the loss
+        out = read_outcome(dir, 128 + SIGKILL, 0, false);
+        out.status = "interrupted";
+        out.end_reason = "interrupted";
+      }
+      note(fmt::format("case {}: recorded the run of the engine it waited for ({})", cases[i].id, out.status));
+      record(i, out, e ? e->exit_code : 128 + SIGKILL);
+      if (out.status == "interrupted") again.push_back(i);
+      return;
+    }
+    RunOutcome out = read_outcome(dir, r.exit_code, r.wall_s, r.timed_out);
     if (r.interrupted) {
       out.status = "interrupted";
       out.end_reason = "interrupted";
     }
-    store.finish(run_ids[i], out);
-    if (out.status == "failed") {
-      ++n_failed;
-      std::cerr << fmt::format("{}study {}: case {} failed ({}, exit {}): {}\n", tty ? "\r\033[K" : "", d.name,
-                               cases[i].id, out.end_reason, r.exit_code, tail_lines(out.stderr_tail, 1, 200));
-    }
+    record(i, out, r.exit_code);
   };
   hooks.progress = [&](const std::string& line) {
     if (tty) std::cerr << fmt::format("\r\033[Kstudy {}: {}", d.name, line) << std::flush;
     else std::cerr << fmt::format("study {}: {}\n", d.name, line);
   };
-  const bool completed = run_pool(cases.size(), shape.jobs, hooks);
+  bool completed = run_pool(todo.size(), shape.jobs, hooks);
+  // An adopted engine that was stopped goes on from its checkpoint in a second pass.
+  if (completed && !again.empty()) {
+    todo = std::move(again);
+    again.clear();
+    completed = run_pool(todo.size(), shape.jobs, hooks);
+  }
   if (tty) std::cerr << "\n";
   update_eq34(store, d.name, d.eq34_alpha, d.eq34_beta);
   store.refresh_view(d.name);

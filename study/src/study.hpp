@@ -38,6 +38,8 @@ struct RunOptions {
   std::filesystem::path db = "results/results.db";
   int jobs = 0, ranks = 0, threads = 0;  // 0: from the design
   bool dry_run = false, force = false, retry_failed = false, oversubscribe = false;
+  bool kill_stale = false;              // stop engines whose study died instead of waiting for them
+  bool engines_die_with_study = false;  // an engine gets SIGTERM when its study dies
   std::string launcher = "local";
   bool submit = true;  // slurm: run sbatch on the script
 };

@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -20,6 +21,7 @@
 
 #include <fmt/format.h>
 
+#include "engine_lock.hpp"
 #include "store.hpp"
 
 namespace fs = std::filesystem;
@@ -68,17 +70,68 @@ class StudyCli : public ::testing::Test {
     return s.query(q);
   }
   std::int64_t count(const std::string& q) const { return sql(q).rows.at(0).at(0).i; }
-  // `study run DESIGN -j 1` in the background, stderr to err.txt.
-  pid_t start_study(const char* design) const {
+  // `study run DESIGN -j JOBS ARGS...` in the background, in its own process group (as a shell
+  // starts a job), stdin from /dev/null and stderr to err.txt: not a terminal.
+  pid_t start_study(const char* design, int jobs = 1, const std::vector<std::string>& args = {}) const {
+    const std::string j = std::to_string(jobs);
     const pid_t pid = fork();
     if (pid == 0) {
+      setpgid(0, 0);
       const int fd = ::open((dir / "err.txt").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+      const int in = ::open("/dev/null", O_RDONLY);
       dup2(fd, 2);
+      dup2(in, 0);
       if (chdir(dir.c_str()) != 0) _exit(126);
-      execl(STUDY_BINARY, STUDY_BINARY, "run", design, "--db", "results/results.db", "-j", "1", nullptr);
+      std::vector<const char*> argv{STUDY_BINARY, "run", design, "--db", "results/results.db", "-j", j.c_str()};
+      for (const auto& a : args) argv.push_back(a.c_str());
+      argv.push_back(nullptr);
+      execv(STUDY_BINARY, const_cast<char* const*>(argv.data()));
       _exit(127);
     }
+    setpgid(pid, pid);
     return pid;
+  }
+  // Waits (up to `seconds`) until `q` counts `n`.
+  bool wait_for(const std::string& q, std::int64_t n, double seconds) const {
+    for (int i = 0; i < seconds * 10; ++i) {
+      // once the study has made the database (WAL mode: its -wal file exists)
+      if (fs::exists(db().string() + "-wal") && count(q) == n) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    return false;
+  }
+  // Starts `design` (4 cases, the middle two long), waits until the two long ones run, and
+  // kills the study's whole process group with SIGKILL, as a dropped session or the OOM
+  // killer would. Returns the case folders of the two that were running.
+  std::vector<fs::path> kill_nine_mid_study(const char* design, const std::vector<std::string>& args = {}) const {
+    const pid_t pid = start_study(design, 2, args);
+    EXPECT_TRUE(wait_for("SELECT COUNT(*) FROM runs WHERE status = 'running'", 2, 120) &&
+                wait_for("SELECT COUNT(*) FROM runs WHERE status = 'done'", 1, 60))
+        << slurp(dir / "err.txt");
+    std::vector<fs::path> running;
+    for (const auto& row : sql("SELECT out_dir FROM runs WHERE status = 'running'").rows) running.push_back(row[0].s);
+    // and until both engines step (sph logs its decomposition then): a SIGTERM then gives a checkpoint
+    for (int i = 0; i < 600; ++i) {
+      if (std::all_of(running.begin(), running.end(), [](const fs::path& d) {
+            return slurp(d / "log.txt").find("decomposition:") != std::string::npos;
+          }))
+        break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    kill(-pid, SIGKILL);
+    int status = 0;
+    waitpid(pid, &status, 0);
+    EXPECT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL);
+    return running;
+  }
+  // Waits (up to `seconds`) until no engine holds any of these folders' locks.
+  static bool folders_free(const std::vector<fs::path>& dirs, double seconds) {
+    for (int i = 0; i < seconds * 10; ++i) {
+      if (std::none_of(dirs.begin(), dirs.end(), [](const fs::path& d) { return study::lock_holder(d).has_value(); }))
+        return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    return false;
   }
   // Ctrl-C to that process after `ms` milliseconds; its exit status.
   static int interrupt(pid_t pid, int ms) {
@@ -89,6 +142,9 @@ class StudyCli : public ::testing::Test {
     return WEXITSTATUS(status);
   }
 };
+
+// Four cases, the middle two long (several seconds), for a study killed while they run.
+const char* two_long = "[sweep]\n\"run.end_time\" = [0.1, 4.0, 4.1, 0.2]\n\"run.stop_at_rest\" = [false]\n";
 
 const char* three = "[sweep]\n\"material.friction_angle\" = [26.0, 30.0, 34.0]\n\"run.end_time\" = [0.2]\n";
 
@@ -201,6 +257,102 @@ TEST_F(StudyCli, AStoppedCaseGoesOnFromItsCheckpoint) {
   EXPECT_EQ(metric("restarts"), 0.0);
   EXPECT_NEAR(metric("front_position_m"), front, 1e-12 * std::abs(front));
   EXPECT_NEAR(metric("energy.dissipated_final_j"), dissipated, 1e-10 * std::abs(dissipated));
+}
+
+// kill -9 of a running study's process group leaves its engines running (they live in their
+// own groups). The immediate rerun starts no second engine in their folders: it waits for them
+// and records their runs. Every case ends done, each ran once, nothing is recorded failed.
+TEST_F(StudyCli, AfterKillNineTheRerunWaitsForTheEnginesAndRecordsThem) {
+  design("orphans", two_long);
+  const auto running = kill_nine_mid_study("orphans.toml");
+  ASSERT_EQ(running.size(), 2u);
+  for (const auto& d : running) {
+    const auto h = study::lock_holder(d);
+    EXPECT_TRUE(h.has_value()) << d << ": the engine outlives its study and holds the folder";
+    if (!h) continue;
+    EXPECT_EQ(h->host, study::host_name());
+    EXPECT_GT(h->pid, 0);
+    EXPECT_FALSE(h->started.empty());
+  }
+  const Result r = study("run orphans.toml --db results/results.db -j 2");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("outlived its study; waiting for it"), std::string::npos) << r.err;
+  EXPECT_EQ(count("SELECT COUNT(*) FROM runs"), 4) << "each case ran once";
+  EXPECT_EQ(count("SELECT COUNT(*) FROM runs WHERE status = 'done'"), 4);
+  EXPECT_EQ(count("SELECT COUNT(*) FROM runs WHERE status <> 'done'"), 0);
+  EXPECT_EQ(sql("PRAGMA integrity_check").rows.at(0).at(0).s, "ok");
+  for (const auto& d : running) {
+    EXPECT_FALSE(study::lock_holder(d).has_value()) << d;
+    EXPECT_EQ(slurp(d / "log.txt").find("restarted"), std::string::npos) << d;
+    EXPECT_EQ(slurp(d / "stderr.txt").find("unable to lock"), std::string::npos) << d;
+  }
+}
+
+// An engine whose study died finishes its case with no study at all; the next `study run`
+// records its run as done and runs only what was never started.
+TEST_F(StudyCli, AnEngineThatOutlivesItsStudyIsRecordedByTheNextRun) {
+  design("late", two_long);
+  const auto running = kill_nine_mid_study("late.toml");
+  ASSERT_EQ(running.size(), 2u);
+  ASSERT_TRUE(folders_free(running, 120));
+  for (const auto& d : running) {
+    const auto e = study::engine_done(d);
+    ASSERT_TRUE(e.has_value()) << d;
+    EXPECT_EQ(e->exit_code, 0);
+    EXPECT_EQ(e->how, "exited");
+    EXPECT_TRUE(fs::exists(d / "summary.toml"));
+  }
+  EXPECT_EQ(count("SELECT COUNT(*) FROM runs WHERE status = 'running'"), 2);  // as the dead study left them
+  const Result r = study("run late.toml --db results/results.db -j 2");
+  EXPECT_EQ(r.code, 0) << r.err;
+  std::size_t recorded = 0;
+  for (std::size_t at = 0; (at = r.err.find("recorded the run its engine ended after its study died (done)", at)) != std::string::npos; ++at)
+    ++recorded;
+  EXPECT_EQ(recorded, 2u) << r.err;
+  EXPECT_EQ(count("SELECT COUNT(*) FROM runs"), 4);
+  EXPECT_EQ(count("SELECT COUNT(*) FROM runs WHERE status = 'done' AND wall_time_s > 0 AND particles = 50"), 4);
+  EXPECT_EQ(count("SELECT COUNT(*) FROM v_late WHERE status = 'done' AND front_position_m > 0"), 4);
+  EXPECT_EQ(sql("PRAGMA integrity_check").rows.at(0).at(0).s, "ok");
+}
+
+// --kill-stale stops the engines of a dead study (SIGTERM: each writes its checkpoint), and the
+// rerun goes on from their checkpoints.
+TEST_F(StudyCli, KillStaleStopsTheDeadStudysEnginesAndGoesOnFromTheirCheckpoints) {
+  design("stale", two_long);
+  const auto running = kill_nine_mid_study("stale.toml");
+  ASSERT_EQ(running.size(), 2u);
+  const Result r = study("run stale.toml --db results/results.db -j 2 --kill-stale");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("stopping 2 engines whose study died (--kill-stale)"), std::string::npos) << r.err;
+  EXPECT_EQ(count("SELECT COUNT(DISTINCT case_id) FROM runs WHERE status = 'done'"), 4);
+  EXPECT_EQ(count("SELECT COUNT(*) FROM runs WHERE status = 'interrupted'"), 2);
+  EXPECT_EQ(count("SELECT COUNT(*) FROM runs WHERE status = 'failed'"), 0);
+  EXPECT_EQ(count("SELECT COUNT(*) FROM metrics m JOIN runs r ON r.id = m.run_id WHERE r.status = 'done' AND "
+                  "m.key = 'restarts' AND m.value = 1"), 2);
+  EXPECT_EQ(sql("PRAGMA integrity_check").rows.at(0).at(0).s, "ok");
+}
+
+// --engines-die-with-study: the engines of a study killed with -9 get SIGTERM from their
+// supervisors, write their checkpoints and exit; the rerun goes on from them.
+TEST_F(StudyCli, EnginesDieWithTheirStudyWhenAsked) {
+  design("tied", two_long);
+  const auto running = kill_nine_mid_study("tied.toml", {"--engines-die-with-study"});
+  ASSERT_EQ(running.size(), 2u);
+  ASSERT_TRUE(folders_free(running, 30)) << "the engines stopped";
+  for (const auto& d : running) {
+    const auto e = study::engine_done(d);
+    ASSERT_TRUE(e.has_value()) << d;
+    EXPECT_EQ(e->how, "study-died");
+    EXPECT_NE(slurp(d / "log.txt").find("terminated: stopped at step"), std::string::npos) << d << ": sph got SIGTERM";
+    EXPECT_TRUE(fs::exists(d / "checkpoint.h5")) << d;
+  }
+  const Result r = study("run tied.toml --db results/results.db -j 2");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(count("SELECT COUNT(DISTINCT case_id) FROM runs WHERE status = 'done'"), 4);
+  EXPECT_EQ(count("SELECT COUNT(*) FROM runs WHERE status = 'interrupted'"), 2);
+  EXPECT_EQ(count("SELECT COUNT(*) FROM runs WHERE status = 'failed'"), 0);
+  EXPECT_EQ(count("SELECT COUNT(*) FROM metrics m JOIN runs r ON r.id = m.run_id WHERE r.status = 'done' AND "
+                  "m.key = 'restarts' AND m.value = 1"), 2);
 }
 
 TEST_F(StudyCli, TwoProcessesOnOneDatabase) {
