@@ -192,13 +192,27 @@ Design load_design(const std::filesystem::path& path) {
   return parse_design(read_text(path, "design"), path.string(), path.parent_path());
 }
 
-std::filesystem::path find_design(const std::string& name, const std::filesystem::path& root) {
-  const std::filesystem::path p(name);
-  if (std::filesystem::exists(p)) return p;
-  for (const auto& candidate : {root / "designs" / name, root / "designs" / (name + ".toml")})
-    if (std::filesystem::is_regular_file(candidate)) return candidate;
-  fail(name, "design", fmt::format("\"{}\"", name),
-       fmt::format("a design file, or a name in {}/designs", root.string()));
+std::filesystem::path find_design(const std::string& name, const std::filesystem::path& project) {
+  namespace fs = std::filesystem;
+  const fs::path p(name);
+  if (fs::exists(p)) return p;
+  std::vector<fs::path> roots{"."};
+  std::error_code ec;
+  for (fs::path up = fs::current_path(ec).parent_path(); !ec && !up.empty(); up = up.parent_path()) {
+    if (fs::is_directory(up / "designs")) {
+      roots.push_back(up);
+      break;
+    }
+    if (up == up.root_path()) break;
+  }
+  if (!project.empty()) roots.push_back(project);
+  std::string looked = p.string();
+  for (const auto& root : roots) {
+    for (const auto& candidate : {root / "designs" / name, root / "designs" / (name + ".toml")})
+      if (fs::is_regular_file(candidate)) return candidate;
+    looked += fmt::format(", {}", (root / "designs" / (name + "[.toml]")).lexically_normal().string());
+  }
+  fail(name, "design", fmt::format("\"{}\"", name), fmt::format("a design file, or a name in designs/ (looked for {})", looked));
 }
 
 std::string CaseSpec::params_json() const {

@@ -42,9 +42,11 @@ Design parse_design(const std::string& text, const std::string& source,
                     const std::filesystem::path& design_dir);
 Design load_design(const std::filesystem::path& path);
 
-// A bare design name ("baffle-height") is looked up in designs/ under `root`, with or
-// without ".toml".
-std::filesystem::path find_design(const std::string& name, const std::filesystem::path& root);
+// A design file as named (relative to the current folder), else a bare name ("baffle-height",
+// with or without ".toml") in designs/ of: the current folder, the nearest folder above it that
+// holds designs/ (the project), and `project` (the source tree study was built from). The error
+// names every place it looked.
+std::filesystem::path find_design(const std::string& name, const std::filesystem::path& project);
 
 struct CaseSpec {
   struct Param {

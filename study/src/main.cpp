@@ -23,6 +23,13 @@ int main(int argc, char** argv) {
   study::RunOptions ro;
   study::Tools tools{STUDY_SPH_BINARY, STUDY_MPIRUN, STUDY_SOURCE_DIR};
 
+  app.add_flag_callback(
+      "--version",
+      [&] {
+        study::cmd_version(tools, db);
+        throw CLI::Success();
+      },
+      "print this study's version and the engine versions that results/results.db records");
   const auto add_db = [&](CLI::App* c) { c->add_option("--db", db, "SQLite database (default results/results.db)"); };
   auto* run = app.add_subcommand("run", "expand a design into cases and run the pending ones");
   run->add_option("design", design_name, "design file, or a name in designs/")->required();
@@ -76,11 +83,11 @@ int main(int argc, char** argv) {
     ro.db = db;
     ro.submit = !no_submit;
     if (run->parsed())
-      return study::cmd_run(study::load_design(study::find_design(design_name, ".")), ro, tools);
+      return study::cmd_run(study::load_design(study::find_design(design_name, tools.source_dir)), ro, tools);
     if (collect->parsed()) return study::cmd_collect(db, study_name);
     if (status->parsed()) return study::cmd_status(db, study_name);
     if (query->parsed()) return study::cmd_query(db, sql, format);
-    return study::cmd_report(db, design_name, out_dir);
+    return study::cmd_report(db, design_name, out_dir, tools.source_dir);
   } catch (const study::DesignError& e) {
     std::fprintf(stderr, "study: %s\n", e.what());
     return 2;

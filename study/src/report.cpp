@@ -284,7 +284,10 @@ void load_study(Store& store, const std::filesystem::path& db, const std::string
       "LEFT JOIN runs r ON r.id = (SELECT MAX(id) FROM runs WHERE case_id = sc.case_id) "
       "LEFT JOIN series s ON s.run_id = r.id WHERE sc.study = ?1 ORDER BY sc.ord",
       {name});
-  for (const auto& row : base.rows) s.cases.push_back(load_case(store, row, s.axes));
+  for (const auto& row : base.rows) {
+    s.cases.push_back(load_case(store, row, s.axes));
+    s.cases.back().series = store.file_of(s.cases.back().series);
+  }
   for (const auto& c : s.cases) (c.role == "case" ? s.main_cases : s.companions).push_back(&c);
   for (const auto& c : s.cases)
     for (const auto& [k, v] : c.m)
@@ -671,12 +674,13 @@ std::string section_plots(const Plots& plots) {
 
 }  // namespace
 
-int cmd_report(const std::filesystem::path& db, const std::string& design_arg, const std::filesystem::path& out_dir) {
+int cmd_report(const std::filesystem::path& db, const std::string& design_arg, const std::filesystem::path& out_dir,
+               const std::filesystem::path& project) {
   if (!std::filesystem::exists(db)) fail("study report", "--db", db.string(), "an existing database (run the study first)");
   Store store(db.string());
   std::string name = design_arg;
   if (store.query("SELECT 1 FROM studies WHERE name = ?1", {design_arg}).rows.empty())
-    name = load_design(find_design(design_arg, ".")).name;
+    name = load_design(find_design(design_arg, project)).name;
   StudyData s;
   load_study(store, db, name, design_arg, s);
 

@@ -40,7 +40,9 @@ std::optional<PressureProfile> pressure_profile(const std::string& series_file, 
 // else the first structure with a pressure lattice; empty when there is none.
 std::string profiled_structure(const std::string& series_file);
 
-// `design` is a design file, a name in designs/, or a study name in the database.
-int cmd_report(const std::filesystem::path& db, const std::string& design, const std::filesystem::path& out_dir);
+// `design` is a design file, a name in designs/ (find_design, with `project`), or a study name
+// in the database.
+int cmd_report(const std::filesystem::path& db, const std::string& design, const std::filesystem::path& out_dir,
+               const std::filesystem::path& project = {});
 
 }  // namespace study

@@ -274,8 +274,20 @@ void Store::finish(std::int64_t run_id, const RunOutcome& o) {
       throw std::runtime_error(fmt::format("{}: sqlite: {}", path_, sqlite3_errmsg(db_)));
   }
   if (!o.series_path.empty())
-    query("INSERT OR REPLACE INTO series(run_id, path) VALUES(?1, ?2)", {id, o.series_path});
+    query("INSERT OR REPLACE INTO series(run_id, path) VALUES(?1, ?2)", {id, stored_path(o.series_path)});
   tx.commit();
+}
+
+std::string Store::stored_path(const std::string& file) const {
+  namespace fs = std::filesystem;
+  const fs::path rel = fs::absolute(file).lexically_normal().lexically_relative(fs::absolute(path_).parent_path().lexically_normal());
+  return rel.empty() || *rel.begin() == ".." ? file : rel.string();
+}
+
+std::string Store::file_of(const std::string& stored) const {
+  namespace fs = std::filesystem;
+  if (stored.empty() || fs::path(stored).is_absolute()) return stored;
+  return (fs::absolute(path_).parent_path() / stored).string();
 }
 
 void Store::record_eq34(const std::string& case_id, const std::vector<std::vector<double>>& rows) {
@@ -300,7 +312,8 @@ void Store::refresh_view(const std::string& study) {
   if (st.rows.empty()) throw std::runtime_error(fmt::format("no study named '{}' in {}", study, path_));
   std::set<std::string> taken{"case_id", "role", "status", "exit_code", "run_wall_s", "run_ranks",
                               "host", "engine_version", "started_at", "stderr_tail"};
-  std::string cols = "sc.case_id AS case_id, sc.role AS role";
+  // One column per line, so that `.schema v_STUDY` reads as a list.
+  std::string cols = "sc.case_id AS case_id,\n  sc.role AS role";
   // Typed parameter columns: every cases column beyond the fixed ones that this study sets.
   const Table info = query("PRAGMA table_info(cases)");
   for (const auto& row : info.rows) {
@@ -309,10 +322,10 @@ void Store::refresh_view(const std::string& study) {
         c == "companion_gauge" || c == "structure_width_m")
       continue;
     if (st.rows[0][0].s.find(fmt::format("\"{}\"", c)) == std::string::npos) continue;
-    if (taken.insert(c).second) cols += fmt::format(", c.\"{}\" AS \"{}\"", c, c);
+    if (taken.insert(c).second) cols += fmt::format(",\n  c.\"{}\" AS \"{}\"", c, c);
   }
-  cols += ", r.status AS status, r.exit_code AS exit_code, r.wall_time_s AS run_wall_s, "
-          "r.ranks AS run_ranks, r.host AS host, r.engine_version AS engine_version, "
+  cols += ",\n  r.status AS status,\n  r.exit_code AS exit_code,\n  r.wall_time_s AS run_wall_s,\n  "
+          "r.ranks AS run_ranks,\n  r.host AS host,\n  r.engine_version AS engine_version,\n  "
           "r.started_at AS started_at";
   const Table keys = query(
       "SELECT DISTINCT m.key FROM metrics m JOIN runs r ON r.id = m.run_id "
@@ -321,21 +334,21 @@ void Store::refresh_view(const std::string& study) {
   for (const auto& row : keys.rows) {
     const std::string col = column_name(row[0].s);
     if (!taken.insert(col).second) continue;
-    cols += fmt::format(", MAX(CASE WHEN m.key = {} THEN COALESCE(m.value, m.text) END) AS \"{}\"",
+    cols += fmt::format(",\n  MAX(CASE WHEN m.key = {} THEN COALESCE(m.value, m.text) END) AS \"{}\"",
                         sql_quote(row[0].s), col);
   }
   for (const char* e : {"force_n", "ratio"})
     for (const char* which : {"MIN", "MAX"})
-      cols += fmt::format(", (SELECT e.{} FROM eq34 e WHERE e.case_id = sc.case_id ORDER BY e.alpha {} LIMIT 1) "
+      cols += fmt::format(",\n  (SELECT e.{} FROM eq34 e WHERE e.case_id = sc.case_id ORDER BY e.alpha {} LIMIT 1) "
                           "AS eq34_{}_{}",
                           e, std::string(which) == "MIN" ? "ASC" : "DESC", e,
                           std::string(which) == "MIN" ? "alpha_min" : "alpha_max");
   const std::string view = "v_" + column_name(study);
   exec(fmt::format("DROP VIEW IF EXISTS \"{}\"", view));
   exec(fmt::format(
-      "CREATE VIEW \"{}\" AS SELECT {} FROM study_cases sc JOIN cases c ON c.id = sc.case_id "
-      "LEFT JOIN runs r ON r.id = (SELECT MAX(id) FROM runs WHERE case_id = sc.case_id) "
-      "LEFT JOIN metrics m ON m.run_id = r.id WHERE sc.study = {} GROUP BY sc.case_id ORDER BY sc.ord",
+      "CREATE VIEW \"{}\" AS SELECT\n  {}\nFROM study_cases sc JOIN cases c ON c.id = sc.case_id\n"
+      "LEFT JOIN runs r ON r.id = (SELECT MAX(id) FROM runs WHERE case_id = sc.case_id)\n"
+      "LEFT JOIN metrics m ON m.run_id = r.id\nWHERE sc.study = {} GROUP BY sc.case_id ORDER BY sc.ord",
       view, cols, sql_quote(study)));
   tx.commit();
 }

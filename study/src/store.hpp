@@ -104,6 +104,12 @@ class Store {
   // Eq. 34 rows of a case, replaced as a whole.
   void record_eq34(const std::string& case_id, const std::vector<std::vector<double>>& rows);
 
+  // A file as series.path stores it: relative to the database's folder when inside it (a
+  // results folder can move), else as given; and back to a path to open (absolute rows, as
+  // older databases hold, stay as they are).
+  std::string stored_path(const std::string& file) const;
+  std::string file_of(const std::string& stored) const;
+
   // Recreates the view v_<study>: one row per case, parameters and metrics as columns.
   void refresh_view(const std::string& study);
 

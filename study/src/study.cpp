@@ -360,14 +360,30 @@ Shape shape_of(const Design& d, const RunOptions& o) {
   return s;
 }
 
-// --dry-run: every case with sph check's model, particles and time, and their sum.
+// `text` wrapped to `width` columns, every line after the first indented by `indent`.
+std::string wrap(const std::string& text, std::size_t width, std::size_t indent) {
+  std::string out, line;
+  std::istringstream words(text);
+  for (std::string w; words >> w;) {
+    if (!line.empty() && line.size() + 1 + w.size() > width) {
+      out += line + "\n";
+      line = std::string(indent, ' ');
+    }
+    line += (line.empty() || line.size() == indent ? "" : " ") + w;
+  }
+  return out + line + "\n";
+}
+
+// --dry-run: every case with sph check's model, particles and time, and their sum. The table
+// holds the model's kind; its reason, and the rate behind the times, are printed once per model.
 int print_dry_run(const Design& d, const std::vector<PlannedCase>& cases, const Shape& shape, const Tools& tools) {
   Table t;
   t.columns = {"case", "role"};
   for (const auto& k : d.axis_keys()) t.columns.push_back(k);
-  for (const char* c : {"model", "particles", "estimated time"}) t.columns.push_back(c);
+  for (const char* c : {"model", "material", "boundary", "time"}) t.columns.push_back(c);
   double material = 0, boundary = 0, particle_steps = 0, seconds = 0;
   std::size_t unknown = 0, at_rest = 0;
+  std::vector<std::string> models;  // "kind: reason (rate)", in order of first use
   for (const auto& c : cases) {
     std::vector<Cell> row;
     const auto text = [](std::string s) { Cell x; x.kind = Cell::text; x.s = std::move(s); return x; };
@@ -380,11 +396,21 @@ int print_dry_run(const Design& d, const std::vector<PlannedCase>& cases, const 
       row.push_back(text(v));
     }
     const CheckInfo info = sph_check(tools, c.canonical, c.id);
-    row.push_back(text(info.model));
-    row.push_back(text(info.particles));
-    row.push_back(text(info.time));
+    const auto colon = info.model.find(": ");
+    const std::string kind = colon == std::string::npos ? info.model : info.model.substr(0, colon);
+    // "~0:40 on 2 cores (at 0.35 M particle-steps/s), less if ...": the time, and its rate
+    const std::string time = info.time.substr(0, info.time.find(' '));
+    const auto open = info.time.find("(at "), close = info.time.find(')', open);
+    const std::string rate = open == std::string::npos || close == std::string::npos ? "" : info.time.substr(open + 4, close - open - 4);
+    const bool rests = info.time.find("comes to rest") != std::string::npos;  // sph check's wording
+    std::string model = info.model + (rate.empty() ? "" : fmt::format(" (estimated at {} on 2 cores)", rate));
+    if (std::find(models.begin(), models.end(), model) == models.end()) models.push_back(model);
+    row.push_back(text(kind));
+    row.push_back(text(std::isfinite(info.material) ? fmt::format("{:.0f}", info.material) : "?"));
+    row.push_back(text(std::isfinite(info.boundary) ? fmt::format("{:.0f}", info.boundary) : "?"));
+    row.push_back(text(time + (rests ? " *" : "")));
     t.rows.push_back(std::move(row));
-    if (info.time.find("comes to rest") != std::string::npos) ++at_rest;  // sph check's wording
+    if (rests) ++at_rest;
     if (std::isfinite(info.material) && std::isfinite(info.boundary) && std::isfinite(info.steps) && std::isfinite(info.seconds)) {
       material += info.material;
       boundary += info.boundary;
@@ -399,15 +425,19 @@ int print_dry_run(const Design& d, const std::vector<PlannedCase>& cases, const 
                            std::count_if(cases.begin(), cases.end(), [](auto& c) { return c.role == "companion"; }),
                            shape.ranks)
             << format_table(t);
+  std::cout << "\nmodels (sph check):\n";
+  for (const auto& m : models) std::cout << wrap("- " + m, 120, 2);
+  std::cout << "time: sph check's estimate to end_time on 2 cores";
+  if (at_rest) std::cout << "; * less if the flow comes to rest first";
+  std::cout << "\n";
   // The cost: sph check's estimates summed (its rates were measured on 2 cores of this machine).
-  std::cout << fmt::format("total: {:.0f} material + {:.0f} boundary particles, {:.3g} material particle-steps; "
-                           "about {} on 2 cores, {:.3g} core-hours at sph check's rates{}{}\n",
+  std::cout << fmt::format("total: {:.0f} material + {:.0f} boundary particles, {:.3g} material particle-steps;\n"
+                           "  about {} on 2 cores, {:.3g} core-hours at sph check's rates{}\n",
                            material, boundary, particle_steps, format_hms(seconds), 2 * seconds / 3600,
-                           unknown ? fmt::format(" ({} cases sph check could not estimate)", unknown) : "",
-                           at_rest ? fmt::format("; an upper bound: {} of the {} cases stop when the flow comes to "
-                                                 "rest, which may be well before their end_time",
-                                                 at_rest, cases.size())
-                                   : "");
+                           unknown ? fmt::format(" ({} cases sph check could not estimate)", unknown) : "");
+  if (at_rest)
+    std::cout << fmt::format("  an upper bound: {} of the {} cases stop when the flow comes to rest, which may be well "
+                             "before their end_time\n", at_rest, cases.size());
   return 0;
 }
 
@@ -775,7 +805,23 @@ int cmd_status(const std::filesystem::path& db, const std::string& study) {
   return 0;
 }
 
+int cmd_version(const Tools& tools, const std::filesystem::path& db) {
+  std::cout << fmt::format("study {} (engine {})\n", engine_version(tools), tools.sph);
+  if (!std::filesystem::is_regular_file(db)) {
+    std::cout << fmt::format("{}: no database\n", db.string());
+    return 0;
+  }
+  Store store(db.string());
+  const Table t = store.query(
+      "SELECT COALESCE(engine_version, '?'), COUNT(*), MAX(started_at) FROM runs GROUP BY 1 ORDER BY MAX(id) DESC");
+  if (t.rows.empty()) std::cout << fmt::format("{}: no runs yet\n", db.string());
+  for (const auto& r : t.rows)
+    std::cout << fmt::format("{}: engine {} ({} runs, the last started {})\n", db.string(), r[0].str(), r[1].str(), r[2].str());
+  return 0;
+}
+
 int cmd_query(const std::filesystem::path& db, const std::string& sql, const std::string& format) {
+  if (!std::filesystem::is_regular_file(db)) fail("study query", "--db", db.string(), "an existing database (run a study first)");
   Store store(db.string());
   const Table t = store.query(sql);
   if (format == "csv") std::cout << format_csv(t);

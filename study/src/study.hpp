@@ -55,6 +55,9 @@ std::filesystem::path case_dir(const std::filesystem::path& db, const std::strin
 int cmd_run(const Design& d, const RunOptions& o, const Tools& tools);
 int cmd_collect(const std::filesystem::path& db, const std::string& study);
 int cmd_status(const std::filesystem::path& db, const std::string& study);
+// `study --version`: the engine version this study records for its runs, and the versions
+// that the database's runs were made with.
+int cmd_version(const Tools& tools, const std::filesystem::path& db);
 int cmd_query(const std::filesystem::path& db, const std::string& sql, const std::string& format);
 
 // Eq. 34 rows of every structure case of a study whose companion has finished.

@@ -60,8 +60,10 @@ class StudyCli : public ::testing::Test {
   }
   static std::string fmt(const std::string& s) { return s; }
 
-  Result study(const std::string& args) const {
-    const std::string cmd = "cd '" + dir.string() + "' && '" STUDY_BINARY "' " + args + " > out.txt 2> err.txt";
+  Result study(const std::string& args) const { return study_in(dir, args); }
+  Result study_in(const fs::path& cwd, const std::string& args) const {
+    const std::string cmd = "cd '" + cwd.string() + "' && '" STUDY_BINARY "' " + args + " > '" + (dir / "out.txt").string() +
+                            "' 2> '" + (dir / "err.txt").string() + "'";
     const int status = std::system(cmd.c_str());
     return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(dir / "out.txt"), slurp(dir / "err.txt")};
   }
@@ -447,7 +449,8 @@ TEST_F(StudyCli, DryRunShowsTheEnginesChoice) {
   const Result r = study("run dry.toml --db results/results.db --dry-run");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("3 cases"), std::string::npos);
-  EXPECT_NE(r.out.find("2d (2D)  50 material, 232 boundary"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("model    material  boundary  time"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("2d (2D)  50        232"), std::string::npos) << r.out;
   // The estimate runs to end_time; the collapse stops at rest, so it is an upper bound.
   EXPECT_NE(r.out.find("less if the flow comes to rest first"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("an upper bound: 3 of the 3 cases stop when the flow comes to rest"), std::string::npos)
@@ -538,7 +541,7 @@ TEST_F(StudyCli, EveryShippedDesignDryRuns) {
   EXPECT_NE(p.out.find("study paper: 5 cases (1 with Eq. 34 companions)"), std::string::npos) << p.out;
   for (const char* s : {"scenes/flume.toml", "scenes/flume-baffles.toml", "scenes/flume-baffles-tall.toml", "scenes/flume-check-dams.toml"})
     EXPECT_NE(p.out.find(s), std::string::npos) << s;
-  EXPECT_NE(p.out.find("618813 material"), std::string::npos) << p.out;  // the baffle strip W/6 at 2.5 mm
+  EXPECT_NE(p.out.find("  618813  "), std::string::npos) << p.out;  // material particles of the baffle strip W/6 at 2.5 mm
   EXPECT_NE(p.out.find("core-hours at sph check's rates"), std::string::npos) << p.out;
 }
 
@@ -611,4 +614,94 @@ TEST_F(StudyCli, SeveralScenesAreAnAxis) {
   EXPECT_EQ(count("SELECT COUNT(DISTINCT particles) FROM runs"), 2) << "two scenes, two particle counts";
   ASSERT_EQ(study("report two --db results/results.db --out reports").code, 0);
   EXPECT_NE(slurp(dir / "reports" / "two.md").find("| `scene` | `material.friction_angle` |"), std::string::npos);
+}
+
+TEST_F(StudyCli, QueryRefusesAMissingDatabase) {
+  const Result r = study("query --db results/results.db \"select 1\"");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--db = results/results.db: expected an existing database"), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_FALSE(fs::exists(db()));
+}
+
+// A bare design name is found in designs/ of the current folder, of the project (the nearest
+// folder above holding designs/) and of the source tree; its scene relative to the design's own
+// folder. The error names every place it looked.
+TEST_F(StudyCli, DesignsAreFoundInTheProjectAndTheErrorSaysWhere) {
+  fs::create_directories(dir / "designs" / "scenes");
+  fs::create_directories(dir / "work" / "deep");
+  fs::copy_file(SPH_SOURCE_DIR "/designs/scenes/column-collapse.toml", dir / "designs" / "scenes" / "c.toml");
+  std::ofstream(dir / "designs" / "mine.toml") << "[study]\nname = \"mine\"\nscene = \"scenes/c.toml\"\n"
+                                                  "[sweep]\n\"material.friction_angle\" = [26.0]\n";
+  const Result r = study_in(dir / "work" / "deep", "run mine --dry-run");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("study mine: 1 cases"), std::string::npos) << r.out;
+  EXPECT_EQ(study_in(dir / "work" / "deep", "run quick --dry-run").code, 0) << "a design of the source tree";
+  const Result bad = study_in(dir / "work" / "deep", "run nosuch --dry-run");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_EQ(std::count(bad.err.begin(), bad.err.end(), '\n'), 1) << bad.err;
+  for (const std::string& where : {std::string("looked for nosuch, designs/nosuch[.toml], "), (dir / "designs" / "nosuch[.toml]").string(),
+                                   std::string(SPH_SOURCE_DIR "/designs/nosuch[.toml]")})
+    EXPECT_NE(bad.err.find(where), std::string::npos) << where << "\n" << bad.err;
+}
+
+TEST_F(StudyCli, VersionNamesTheEngineTheDatabaseRecords) {
+  design("v", "[sweep]\n\"run.end_time\" = [0.1]\n");
+  ASSERT_EQ(study("run v.toml --db results/results.db").code, 0);
+  const std::string recorded = sql("SELECT engine_version FROM runs").rows.at(0).at(0).s;
+  const Result r = study("--version");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.out.find("study "), 0u) << r.out;
+  EXPECT_NE(r.out.find("results/results.db: engine " + recorded + " (1 runs, the last started 20"), std::string::npos) << r.out;
+}
+
+// The dry run of the demo fits in 120 columns; each model's reason is printed once.
+TEST_F(StudyCli, DryRunFitsIn120Columns) {
+  const Result r = study("run '" SPH_SOURCE_DIR "/designs/quick.toml' --dry-run");
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::istringstream in(r.out);
+  for (std::string line; std::getline(in, line);) EXPECT_LE(line.size(), 120u) << line;
+  const auto times = [&](const std::string& s) {
+    std::size_t n = 0;
+    for (std::size_t at = 0; (at = r.out.find(s, at)) != std::string::npos; ++at) ++n;
+    return n;
+  };
+  EXPECT_EQ(times("mirror-symmetric"), 1u) << r.out;  // the strip's reason, for 4 cases
+  EXPECT_EQ(times("plane strain"), 1u) << r.out;      // the companion's
+}
+
+// series.path is relative to the database's folder: the results folder can move. Rows that
+// hold an absolute path are still read.
+TEST_F(StudyCli, SeriesPathsAreRelativeSoTheResultsFolderCanMove) {
+  design("mv", "[sweep]\n\"material.friction_angle\" = [26.0, 30.0]\n\"run.end_time\" = [0.1]\n");
+  ASSERT_EQ(study("run mv.toml --db results/results.db -j 2").code, 0);
+  EXPECT_EQ(count("SELECT COUNT(*) FROM series WHERE path LIKE 'mv/%/series.h5'"), 2);
+  fs::rename(dir / "results", dir / "moved");
+  ASSERT_EQ(study("report mv --db moved/results.db --out reports").code, 0);
+  const auto energy_plots = [&] {
+    const std::string md = slurp(dir / "reports" / "mv.md");
+    std::size_t n = 0;
+    for (std::size_t at = 0; (at = md.find("![energies of case", at)) != std::string::npos; ++at) ++n;
+    return n;
+  };
+  EXPECT_EQ(energy_plots(), 2u);
+  {
+    study::Store s((dir / "moved" / "results.db").string());
+    s.exec("UPDATE series SET path = '" + (dir / "moved").string() + "/' || path WHERE run_id = 1");
+  }
+  fs::remove_all(dir / "reports");
+  ASSERT_EQ(study("report mv --db moved/results.db --out reports").code, 0);
+  EXPECT_EQ(energy_plots(), 2u);
+}
+
+// `.schema v_STUDY` lists one column per line.
+TEST_F(StudyCli, ViewSchemaHasOneColumnPerLine) {
+  design("sch", "[sweep]\n\"run.end_time\" = [0.1]\n");
+  ASSERT_EQ(study("run sch.toml --db results/results.db").code, 0);
+  const std::string schema = sql("SELECT sql FROM sqlite_master WHERE name = 'v_sch'").rows.at(0).at(0).s;
+  const auto columns = sql("PRAGMA table_info(v_sch)").rows.size();
+  EXPECT_GT(columns, 20u);
+  EXPECT_GE(static_cast<std::size_t>(std::count(schema.begin(), schema.end(), '\n')), columns);
+  std::istringstream in(schema);
+  for (std::string line; std::getline(in, line);) EXPECT_LE(line.size(), 160u) << line;
 }
