@@ -32,7 +32,10 @@ int main(int argc, char** argv) {
       "print this study's version and the engine versions that results/results.db records");
   const auto add_db = [&](CLI::App* c) { c->add_option("--db", db, "SQLite database (default results/results.db)"); };
   auto* run = app.add_subcommand("run", "expand a design into cases and run the pending ones");
-  run->add_option("design", design_name, "design file, or a name in designs/")->required();
+  run->add_option("design", design_name,
+                 "design file, or a name in designs/ of the current folder, of the nearest folder above it "
+                 "that holds designs/, or of the source tree")
+      ->required();
   add_db(run);
   run->add_option("--jobs,-j", ro.jobs, "cases at a time (default: the design's [run] jobs)")->check(CLI::PositiveNumber);
   run->add_option("--ranks,-r", ro.ranks, "MPI ranks per case (default: the design's [run] ranks)")->check(CLI::PositiveNumber);
@@ -59,12 +62,12 @@ int main(int argc, char** argv) {
   auto* status = app.add_subcommand("status", "cases done, failed, running and pending per study");
   status->add_option("study", study_name, "one study, case by case");
   add_db(status);
-  auto* query = app.add_subcommand("query", "run SQL on the database");
+  auto* query = app.add_subcommand("query", "run SQL on an existing database");
   query->add_option("sql", sql, "an SQL statement, e.g. 'select * from v_baffle_height'")->required();
   query->add_option("--format", format, "table, csv or json")->check(CLI::IsMember({"table", "csv", "json"}));
   add_db(query);
   auto* report = app.add_subcommand("report", "write reports/STUDY.md, STUDY.csv and plots from the database");
-  report->add_option("design", design_name, "design file, a name in designs/, or a study name")->required();
+  report->add_option("design", design_name, "design file, a name in designs/ (as for run), or a study name")->required();
   report->add_option("--out", out_dir, "output folder (default reports/)");
   add_db(report);
 
