@@ -1,19 +1,16 @@
 #include "store.hpp"
 
-#include <signal.h>
-#include <unistd.h>
-
 #include <algorithm>
-#include <cerrno>
 #include <cmath>
 #include <filesystem>
-#include <ctime>
 #include <map>
 #include <set>
 #include <stdexcept>
 
 #include <fmt/format.h>
 #include <sqlite3.h>
+
+#include "engine_lock.hpp"
 
 namespace study {
 namespace {
@@ -58,21 +55,6 @@ CREATE TABLE eq34(
   PRIMARY KEY(case_id, alpha));
 )SQL",
 };
-
-std::string now_utc() {
-  char buf[32];
-  const std::time_t t = std::time(nullptr);
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
-  return buf;
-}
-
-bool pid_alive(long pid) { return pid > 0 && (kill(static_cast<pid_t>(pid), 0) == 0 || errno == EPERM); }
-
-std::string host_name() {
-  char buf[256] = {};
-  gethostname(buf, sizeof buf - 1);
-  return buf;
-}
 
 // RAII BEGIN IMMEDIATE ... COMMIT; rolls back when left by an exception.
 class Transaction {
@@ -214,21 +196,34 @@ void Store::record_study(const std::string& name, const std::string& description
   tx.commit();
 }
 
-Store::Claim Store::claim(const RunStart& s, bool force, bool retry_failed, std::int64_t& run_id) {
+Store::Claim Store::claim(const RunStart& s, bool force, bool retry_failed, std::int64_t& run_id,
+                          const FolderEngine& folder) {
   Transaction tx(*this);
   const std::string host = host_name();
   for (const auto& row :
-       query("SELECT id, host, pid FROM runs WHERE case_id = ?1 AND status = 'running'", {s.case_id}).rows)
-    if (row[1].s == host && !pid_alive(row[2].i))  // left behind by a process that died
-      query("UPDATE runs SET status = 'interrupted', finished_at = ?2 WHERE id = ?1",
-            {row[0].str(), now_utc()});
+       query("SELECT id, host, pid FROM runs WHERE case_id = ?1 AND status = 'running'", {s.case_id}).rows) {
+    if (row[1].s != host || pid_alive(row[2].i)) continue;
+    // Left behind by a process that died: its engine lives on or has left its result.
+    if (folder.state != FolderEngine::none && folder.run_id == row[0].i) {
+      query("UPDATE runs SET pid = ?2 WHERE id = ?1", {row[0].str(), std::to_string(s.pid)});
+      run_id = row[0].i;
+      tx.commit();
+      return Claim::adopted;
+    }
+    query("UPDATE runs SET status = 'interrupted', finished_at = ?2 WHERE id = ?1", {row[0].str(), now_utc()});
+  }
   const Table last = query("SELECT status FROM runs WHERE case_id = ?1 ORDER BY id DESC LIMIT 1", {s.case_id});
   const std::string status = last.rows.empty() ? "" : last.rows[0][0].s;
-  if (status == "running" || status == "submitted") return Claim::busy;
+  if (status == "running" || status == "submitted" || folder.state == FolderEngine::alive) {
+    tx.commit();
+    return Claim::busy;
+  }
   if (!force) {
-    if (!query("SELECT 1 FROM runs WHERE case_id = ?1 AND status = 'done'", {s.case_id}).rows.empty())
-      return Claim::done;
-    if (status == "failed" && !retry_failed) return Claim::failed;
+    const bool done = !query("SELECT 1 FROM runs WHERE case_id = ?1 AND status = 'done'", {s.case_id}).rows.empty();
+    if (done || (status == "failed" && !retry_failed)) {
+      tx.commit();
+      return done ? Claim::done : Claim::failed;
+    }
   }
   query("INSERT INTO runs(case_id, study, status, ranks, threads, engine_version, host, pid, launcher, "
         "started_at, out_dir) VALUES(?1, ?2, 'running', ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10)",
@@ -279,8 +274,20 @@ void Store::finish(std::int64_t run_id, const RunOutcome& o) {
       throw std::runtime_error(fmt::format("{}: sqlite: {}", path_, sqlite3_errmsg(db_)));
   }
   if (!o.series_path.empty())
-    query("INSERT OR REPLACE INTO series(run_id, path) VALUES(?1, ?2)", {id, o.series_path});
+    query("INSERT OR REPLACE INTO series(run_id, path) VALUES(?1, ?2)", {id, stored_path(o.series_path)});
   tx.commit();
+}
+
+std::string Store::stored_path(const std::string& file) const {
+  namespace fs = std::filesystem;
+  const fs::path rel = fs::absolute(file).lexically_normal().lexically_relative(fs::absolute(path_).parent_path().lexically_normal());
+  return rel.empty() || *rel.begin() == ".." ? file : rel.string();
+}
+
+std::string Store::file_of(const std::string& stored) const {
+  namespace fs = std::filesystem;
+  if (stored.empty() || fs::path(stored).is_absolute()) return stored;
+  return (fs::absolute(path_).parent_path() / stored).string();
 }
 
 void Store::record_eq34(const std::string& case_id, const std::vector<std::vector<double>>& rows) {
@@ -305,7 +312,8 @@ void Store::refresh_view(const std::string& study) {
   if (st.rows.empty()) throw std::runtime_error(fmt::format("no study named '{}' in {}", study, path_));
   std::set<std::string> taken{"case_id", "role", "status", "exit_code", "run_wall_s", "run_ranks",
                               "host", "engine_version", "started_at", "stderr_tail"};
-  std::string cols = "sc.case_id AS case_id, sc.role AS role";
+  // One column per line, so that `.schema v_STUDY` reads as a list.
+  std::string cols = "sc.case_id AS case_id,\n  sc.role AS role";
   // Typed parameter columns: every cases column beyond the fixed ones that this study sets.
   const Table info = query("PRAGMA table_info(cases)");
   for (const auto& row : info.rows) {
@@ -314,10 +322,10 @@ void Store::refresh_view(const std::string& study) {
         c == "companion_gauge" || c == "structure_width_m")
       continue;
     if (st.rows[0][0].s.find(fmt::format("\"{}\"", c)) == std::string::npos) continue;
-    if (taken.insert(c).second) cols += fmt::format(", c.\"{}\" AS \"{}\"", c, c);
+    if (taken.insert(c).second) cols += fmt::format(",\n  c.\"{}\" AS \"{}\"", c, c);
   }
-  cols += ", r.status AS status, r.exit_code AS exit_code, r.wall_time_s AS run_wall_s, "
-          "r.ranks AS run_ranks, r.host AS host, r.engine_version AS engine_version, "
+  cols += ",\n  r.status AS status,\n  r.exit_code AS exit_code,\n  r.wall_time_s AS run_wall_s,\n  "
+          "r.ranks AS run_ranks,\n  r.host AS host,\n  r.engine_version AS engine_version,\n  "
           "r.started_at AS started_at";
   const Table keys = query(
       "SELECT DISTINCT m.key FROM metrics m JOIN runs r ON r.id = m.run_id "
@@ -326,21 +334,21 @@ void Store::refresh_view(const std::string& study) {
   for (const auto& row : keys.rows) {
     const std::string col = column_name(row[0].s);
     if (!taken.insert(col).second) continue;
-    cols += fmt::format(", MAX(CASE WHEN m.key = {} THEN COALESCE(m.value, m.text) END) AS \"{}\"",
+    cols += fmt::format(",\n  MAX(CASE WHEN m.key = {} THEN COALESCE(m.value, m.text) END) AS \"{}\"",
                         sql_quote(row[0].s), col);
   }
   for (const char* e : {"force_n", "ratio"})
     for (const char* which : {"MIN", "MAX"})
-      cols += fmt::format(", (SELECT e.{} FROM eq34 e WHERE e.case_id = sc.case_id ORDER BY e.alpha {} LIMIT 1) "
+      cols += fmt::format(",\n  (SELECT e.{} FROM eq34 e WHERE e.case_id = sc.case_id ORDER BY e.alpha {} LIMIT 1) "
                           "AS eq34_{}_{}",
                           e, std::string(which) == "MIN" ? "ASC" : "DESC", e,
                           std::string(which) == "MIN" ? "alpha_min" : "alpha_max");
   const std::string view = "v_" + column_name(study);
   exec(fmt::format("DROP VIEW IF EXISTS \"{}\"", view));
   exec(fmt::format(
-      "CREATE VIEW \"{}\" AS SELECT {} FROM study_cases sc JOIN cases c ON c.id = sc.case_id "
-      "LEFT JOIN runs r ON r.id = (SELECT MAX(id) FROM runs WHERE case_id = sc.case_id) "
-      "LEFT JOIN metrics m ON m.run_id = r.id WHERE sc.study = {} GROUP BY sc.case_id ORDER BY sc.ord",
+      "CREATE VIEW \"{}\" AS SELECT\n  {}\nFROM study_cases sc JOIN cases c ON c.id = sc.case_id\n"
+      "LEFT JOIN runs r ON r.id = (SELECT MAX(id) FROM runs WHERE case_id = sc.case_id)\n"
+      "LEFT JOIN metrics m ON m.run_id = r.id\nWHERE sc.study = {} GROUP BY sc.case_id ORDER BY sc.ord",
       view, cols, sql_quote(study)));
   tx.commit();
 }

@@ -1,8 +1,10 @@
 #include "study.hpp"
 
+#include <signal.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -14,6 +16,7 @@
 
 #include <fmt/format.h>
 
+#include "engine_lock.hpp"
 #include "error.hpp"
 #include "keys.hpp"
 #include "rules.hpp"
@@ -214,9 +217,9 @@ std::vector<PlannedCase> plan(const Design& design, const Resolver& resolve) {
     } catch (const toml::parse_error& e) {
       throw DesignError(fmt::format("{}: expected valid TOML ({})", d.scene_path.string(), e.description()));
     }
-    // Expand on the resolved base (every key, defaults included). A base the engine cannot read
-    // yet (a [flume] scene before the flume exists) still has its design checked against the
-    // keys it writes, so that design errors come first; then the engine's error is raised.
+    // Expand on the resolved base (every key, defaults included). A base the engine refuses
+    // still has its design checked against the keys it writes, so that design errors come
+    // first; then the engine's error is raised.
     std::optional<DesignError> base_error;
     try {
       base = resolve(canonical_toml(base), d.scene_path.string());
@@ -340,223 +343,388 @@ void update_eq34(Store& store, const std::string& study, const std::vector<doubl
   }
 }
 
-int cmd_run(const Design& d, const RunOptions& o, const Tools& tools) {
-  const int jobs = o.jobs > 0 ? o.jobs : d.jobs;
-  const int ranks = o.ranks > 0 ? o.ranks : d.ranks;
-  const int threads = o.threads > 0 ? o.threads : d.threads;
+namespace {
+
+// The run's shape: the design's [run] table with the command line's overrides, checked.
+struct Shape {
+  int jobs = 1, ranks = 1, threads = 0;
+};
+
+Shape shape_of(const Design& d, const RunOptions& o) {
+  const Shape s{o.jobs > 0 ? o.jobs : d.jobs, o.ranks > 0 ? o.ranks : d.ranks, o.threads > 0 ? o.threads : d.threads};
   if (o.launcher != "local" && o.launcher != "slurm")
     fail("study run", "--launcher", o.launcher, "local or slurm");
-  if (o.launcher == "local" && !o.dry_run && jobs * ranks > static_cast<int>(cores()) && !o.oversubscribe)
-    fail("study run", "--jobs x --ranks", fmt::format("{} x {} = {}", jobs, ranks, jobs * ranks),
+  if (o.launcher == "local" && !o.dry_run && s.jobs * s.ranks > static_cast<int>(cores()) && !o.oversubscribe)
+    fail("study run", "--jobs x --ranks", fmt::format("{} x {} = {}", s.jobs, s.ranks, s.jobs * s.ranks),
          fmt::format("at most the {} cores of this machine (or --oversubscribe)", cores()));
+  return s;
+}
 
-  const std::vector<PlannedCase> cases = plan(d, resolve_with_engine);
-
-  if (o.dry_run) {
-    Table t;
-    t.columns = {"case", "role"};
-    for (const auto& k : d.axis_keys()) t.columns.push_back(k);
-    for (const char* c : {"model", "particles", "estimated time"}) t.columns.push_back(c);
-    double material = 0, boundary = 0, particle_steps = 0, seconds = 0;
-    std::size_t unknown = 0, at_rest = 0;
-    for (const auto& c : cases) {
-      std::vector<Cell> row;
-      const auto text = [](std::string s) { Cell x; x.kind = Cell::text; x.s = std::move(s); return x; };
-      row.push_back(text(c.id));
-      row.push_back(text(c.role));
-      for (const auto& k : d.axis_keys()) {
-        std::string v;
-        for (const auto& p : c.params)
-          if (p.key == k) v = format_value(p.value());
-        row.push_back(text(v));
-      }
-      const CheckInfo info = sph_check(tools, c.canonical, c.id);
-      row.push_back(text(info.model));
-      row.push_back(text(info.particles));
-      row.push_back(text(info.time));
-      t.rows.push_back(std::move(row));
-      if (info.time.find("comes to rest") != std::string::npos) ++at_rest;  // sph check's wording
-      if (std::isfinite(info.material) && std::isfinite(info.boundary) && std::isfinite(info.steps) && std::isfinite(info.seconds)) {
-        material += info.material;
-        boundary += info.boundary;
-        particle_steps += info.material * info.steps;
-        seconds += info.seconds;
-      } else {
-        ++unknown;
-      }
+// `text` wrapped to `width` columns, every line after the first indented by `indent`.
+std::string wrap(const std::string& text, std::size_t width, std::size_t indent) {
+  std::string out, line;
+  std::istringstream words(text);
+  for (std::string w; words >> w;) {
+    if (!line.empty() && line.size() + 1 + w.size() > width) {
+      out += line + "\n";
+      line = std::string(indent, ' ');
     }
-    std::cout << fmt::format("study {}: {} cases ({} with Eq. 34 companions), {} ranks each\n", d.name,
-                             cases.size(),
-                             std::count_if(cases.begin(), cases.end(), [](auto& c) { return c.role == "companion"; }),
-                             ranks)
-              << format_table(t);
-    // The cost: sph check's estimates summed (its rates were measured on 2 cores of this machine).
-    std::cout << fmt::format("total: {:.0f} material + {:.0f} boundary particles, {:.3g} material particle-steps; "
-                             "about {} on 2 cores, {:.3g} core-hours at sph check's rates{}{}\n",
-                             material, boundary, particle_steps, format_hms(seconds), 2 * seconds / 3600,
-                             unknown ? fmt::format(" ({} cases sph check could not estimate)", unknown) : "",
-                             at_rest ? fmt::format("; an upper bound: {} of the {} cases stop when the flow comes to "
-                                                   "rest, which may be well before their end_time",
-                                                   at_rest, cases.size())
-                                     : "");
-    return 0;
+    line += (line.empty() || line.size() == indent ? "" : " ") + w;
   }
+  return out + line + "\n";
+}
 
-  Store store(o.db.string());
-  record(store, d, cases);
-  const std::string version = engine_version(tools);
-  const auto start_of = [&](const PlannedCase& c, const std::string& launcher) {
+// --dry-run: every case with sph check's model, particles and time, and their sum. The table
+// holds the model's kind; its reason, and the rate behind the times, are printed once per model.
+int print_dry_run(const Design& d, const std::vector<PlannedCase>& cases, const Shape& shape, const Tools& tools) {
+  Table t;
+  t.columns = {"case", "role"};
+  for (const auto& k : d.axis_keys()) t.columns.push_back(k);
+  for (const char* c : {"model", "material", "boundary", "time"}) t.columns.push_back(c);
+  double material = 0, boundary = 0, particle_steps = 0, seconds = 0;
+  std::size_t unknown = 0, at_rest = 0;
+  std::vector<std::string> models;  // "kind: reason (rate)", in order of first use
+  for (const auto& c : cases) {
+    std::vector<Cell> row;
+    const auto text = [](std::string s) { Cell x; x.kind = Cell::text; x.s = std::move(s); return x; };
+    row.push_back(text(c.id));
+    row.push_back(text(c.role));
+    for (const auto& k : d.axis_keys()) {
+      std::string v;
+      for (const auto& p : c.params)
+        if (p.key == k) v = format_value(p.value());
+      row.push_back(text(v));
+    }
+    const CheckInfo info = sph_check(tools, c.canonical, c.id);
+    const auto colon = info.model.find(": ");
+    const std::string kind = colon == std::string::npos ? info.model : info.model.substr(0, colon);
+    // "~0:40 on 2 cores (at 0.35 M particle-steps/s), less if ...": the time, and its rate
+    const std::string time = info.time.substr(0, info.time.find(' '));
+    const auto open = info.time.find("(at "), close = info.time.find(')', open);
+    const std::string rate = open == std::string::npos || close == std::string::npos ? "" : info.time.substr(open + 4, close - open - 4);
+    const bool rests = info.time.find("comes to rest") != std::string::npos;  // sph check's wording
+    std::string model = info.model + (rate.empty() ? "" : fmt::format(" (estimated at {} on 2 cores)", rate));
+    if (std::find(models.begin(), models.end(), model) == models.end()) models.push_back(model);
+    row.push_back(text(kind));
+    row.push_back(text(std::isfinite(info.material) ? fmt::format("{:.0f}", info.material) : "?"));
+    row.push_back(text(std::isfinite(info.boundary) ? fmt::format("{:.0f}", info.boundary) : "?"));
+    row.push_back(text(time + (rests ? " *" : "")));
+    t.rows.push_back(std::move(row));
+    if (rests) ++at_rest;
+    if (std::isfinite(info.material) && std::isfinite(info.boundary) && std::isfinite(info.steps) && std::isfinite(info.seconds)) {
+      material += info.material;
+      boundary += info.boundary;
+      particle_steps += info.material * info.steps;
+      seconds += info.seconds;
+    } else {
+      ++unknown;
+    }
+  }
+  std::cout << fmt::format("study {}: {} cases ({} with Eq. 34 companions), {} ranks each\n", d.name,
+                           cases.size(),
+                           std::count_if(cases.begin(), cases.end(), [](auto& c) { return c.role == "companion"; }),
+                           shape.ranks)
+            << format_table(t);
+  std::cout << "\nmodels (sph check):\n";
+  for (const auto& m : models) std::cout << wrap("- " + m, 120, 2);
+  std::cout << "time: sph check's estimate to end_time on 2 cores";
+  if (at_rest) std::cout << "; * less if the flow comes to rest first";
+  std::cout << "\n";
+  // The cost: sph check's estimates summed (its rates were measured on 2 cores of this machine).
+  std::cout << fmt::format("total: {:.0f} material + {:.0f} boundary particles, {:.3g} material particle-steps;\n"
+                           "  about {} on 2 cores, {:.3g} core-hours at sph check's rates{}\n",
+                           material, boundary, particle_steps, format_hms(seconds), 2 * seconds / 3600,
+                           unknown ? fmt::format(" ({} cases sph check could not estimate)", unknown) : "");
+  if (at_rest)
+    std::cout << fmt::format("  an upper bound: {} of the {} cases stop when the flow comes to rest, which may be well "
+                             "before their end_time\n", at_rest, cases.size());
+  return 0;
+}
+
+// What the database and the case folders hold of a study's runs: the start row of a run, whether
+// a case goes on from its checkpoint, and a case folder made ready for sph.
+class Book {
+ public:
+  Book(Store& store, const Design& d, const RunOptions& o, const Shape& shape, std::string version)
+      : store_(store), d_(d), o_(o), shape_(shape), version_(std::move(version)) {}
+
+  Store& store() { return store_; }
+  std::filesystem::path dir(const PlannedCase& c) const { return case_dir(o_.db, d_.name, c.id); }
+
+  RunStart start_of(const PlannedCase& c, const std::string& launcher) const {
     RunStart s;
     s.case_id = c.id;
-    s.study = d.name;
+    s.study = d_.name;
     s.host = "";
-    s.engine_version = version;
+    s.engine_version = version_;
     s.launcher = launcher;
-    s.out_dir = case_dir(o.db, d.name, c.id).string();
-    s.ranks = ranks;
-    s.threads = threads;
+    s.out_dir = dir(c).string();
+    s.ranks = shape_.ranks;
+    s.threads = shape_.threads;
     s.pid = getpid();
     return s;
-  };
+  }
+
   // A case stopped on its way (SIGTERM, as Slurm sends at the time limit; the design's timeout;
   // Ctrl-C) has sph's checkpoint.h5 in its folder, and goes on from it. Any other case starts
   // at t = 0 and loses a stale checkpoint: one left by an unstable run would only blow up
   // again. --force always starts afresh.
-  const auto resumes = [&](const PlannedCase& c) {
-    if (o.force) return false;
+  bool resumes(const PlannedCase& c) {
+    if (o_.force) return false;
     const Table last =
-        store.query("SELECT status, end_reason FROM runs WHERE case_id = ?1 ORDER BY id DESC LIMIT 1", {c.id});
+        store_.query("SELECT status, end_reason FROM runs WHERE case_id = ?1 ORDER BY id DESC LIMIT 1", {c.id});
     if (last.rows.empty()) return false;
     // 'running' here is a run whose process died (the claim marks it interrupted) or one still
     // going (the claim refuses the case).
     const std::string status = last.rows[0][0].s, why = last.rows[0][1].s;
     return (status == "interrupted" || status == "running" || why == "terminated" || why == "timeout") &&
-           std::filesystem::exists(case_dir(o.db, d.name, c.id) / "checkpoint.h5");
-  };
-  const auto prepare = [&](const PlannedCase& c, bool resume) {
-    const auto dir = case_dir(o.db, d.name, c.id);
-    std::filesystem::create_directories(dir);
-    for (const char* stale : {"summary.toml", "resolved.toml", "slurm.done", "checkpoint.h5.tmp"})
-      std::filesystem::remove(dir / stale);
-    if (!resume) std::filesystem::remove(dir / "checkpoint.h5");
-    write_file(dir / "scene.toml", c.canonical);
-    return dir;
-  };
-
-  if (o.launcher == "slurm") {
-    // One array task per pending case; `study collect` ingests what they leave behind.
-    std::vector<const PlannedCase*> pending;
-    for (const auto& c : cases) {
-      const Table last = store.query("SELECT status FROM runs WHERE case_id = ?1 ORDER BY id DESC LIMIT 1", {c.id});
-      const std::string st = last.rows.empty() ? "" : last.rows[0][0].s;
-      if (st == "running" || st == "submitted") continue;
-      if (!o.force && (st == "done" || (st == "failed" && !o.retry_failed))) continue;
-      if (!o.force && !store.query("SELECT 1 FROM runs WHERE case_id = ?1 AND status = 'done'", {c.id}).rows.empty())
-        continue;
-      pending.push_back(&c);
-    }
-    if (pending.empty()) {
-      std::cout << fmt::format("study {}: nothing to submit ({} cases done or in flight)\n", d.name, cases.size());
-      return 0;
-    }
-    const auto sdir = std::filesystem::absolute(o.db).parent_path() / d.name / "slurm";
-    std::string list;
-    for (const auto* c : pending) list += prepare(*c, resumes(*c)).string() + "\n";
-    write_file(sdir / "cases.txt", list);
-    std::string script = fmt::format(
-        "#!/bin/bash\n"
-        "# study {}: one array task per pending case; written by `study run --launcher slurm`.\n"
-        "#SBATCH --job-name=study-{}\n#SBATCH --array=0-{}\n#SBATCH --ntasks={}\n"
-        "#SBATCH --output={}/task-%a.out\n"
-        "# SIGTERM to sph 120 s before the time limit: it writes its checkpoint and stops (exit 4);\n"
-        "# `study collect` records the case as terminated, `study run --retry-failed` goes on from it.\n"
-        "#SBATCH --signal=TERM@120\n",
-        d.name, d.name, pending.size() - 1, ranks, sdir.string());
-    if (threads > 0) script += fmt::format("#SBATCH --cpus-per-task={}\n", threads);
-    script += fmt::format(
-        "DIR=$(sed -n \"$((SLURM_ARRAY_TASK_ID + 1))p\" {})\n"
-        "# A SIGTERM to this script (scancel --full; the time limit itself) waits for srun, so that\n"
-        "# slurm.done is written.\n"
-        "trap 'echo \"array.sh: SIGTERM\" >&2' TERM\n"
-        "START=$(date +%s.%N)\n"
-        "# A case stopped on its way goes on from its checkpoint (study run keeps it only then).\n"
-        "if [ -f \"$DIR/checkpoint.h5\" ]; then FROM=(--restart \"$DIR/checkpoint.h5\"); else FROM=(\"$DIR/scene.toml\"); fi\n"
-        "srun --ntasks={} {} run \"${{FROM[@]}}\" --out \"$DIR\"{} > \"$DIR/stdout.txt\" 2> \"$DIR/stderr.txt\"\n"
-        "CODE=$?\n"
-        "END=$(date +%s.%N)\n"
-        "echo \"$CODE $(echo \"$END - $START\" | bc -l)\" > \"$DIR/slurm.done.tmp\" && mv \"$DIR/slurm.done.tmp\" \"$DIR/slurm.done\"\n",
-        shell_quote((sdir / "cases.txt").string()), ranks, shell_quote(tools.sph),
-        threads > 0 ? fmt::format(" --threads {}", threads) : "");
-    write_file(sdir / "array.sh", script);
-    std::filesystem::permissions(sdir / "array.sh", std::filesystem::perms::owner_exec, std::filesystem::perm_options::add);
-    std::string job = "";
-    if (o.submit) {
-      job = capture(fmt::format("sbatch --parsable {} 2>&1", shell_quote((sdir / "array.sh").string())));
-      while (!job.empty() && (job.back() == '\n' || job.back() == ' ')) job.pop_back();
-      if (job.empty() || !std::all_of(job.begin(), job.end(), [](char ch) { return std::isdigit(static_cast<unsigned char>(ch)) || ch == ';'; })) {
-        std::cerr << fmt::format("study: sbatch failed: {}\n", job);
-        return 1;
-      }
-    }
-    for (std::size_t i = 0; i < pending.size(); ++i) {
-      RunStart s = start_of(*pending[i], "slurm");
-      s.job_id = job.empty() ? "" : fmt::format("{}_{}", job, i);
-      store.add_submitted(s);
-    }
-    std::cout << fmt::format("study {}: {} cases {} as {} (script {})\n", d.name, pending.size(),
-                             job.empty() ? "written" : "submitted", job.empty() ? "-" : "job " + job,
-                             (sdir / "array.sh").string());
-    return 0;
+           std::filesystem::exists(dir(c) / "checkpoint.h5");
   }
 
-  install_stop_handler();
-  std::vector<std::int64_t> run_ids(cases.size(), 0);
-  std::size_t n_done_before = 0, n_failed = 0, n_busy = 0;
-  const bool tty = isatty(STDERR_FILENO);
-  PoolHooks hooks;
-  hooks.start = [&](std::size_t i, Launch& l) {
-    const PlannedCase& c = cases[i];
-    const bool resume = resumes(c);  // before the claim adds this run
-    const Store::Claim claim = store.claim(start_of(c, "local"), o.force, o.retry_failed, run_ids[i]);
-    if (claim == Store::Claim::done || claim == Store::Claim::failed) ++n_done_before;
-    if (claim == Store::Claim::busy) ++n_busy;
-    if (claim != Store::Claim::claimed) return false;
-    const auto dir = prepare(c, resume);
-    l.argv = mpi_prefix(tools, ranks, o.oversubscribe);
-    l.argv.push_back(tools.sph);
-    l.argv.push_back("run");
-    if (resume) l.argv.push_back("--restart");
-    l.argv.push_back((dir / (resume ? "checkpoint.h5" : "scene.toml")).string());
-    l.argv.push_back("--out");
-    l.argv.push_back(dir.string());
-    if (threads > 0) {
-      l.argv.push_back("--threads");
-      l.argv.push_back(std::to_string(threads));
+  // The case folder with scene.toml written and the previous run's outputs removed.
+  std::filesystem::path prepare(const PlannedCase& c, bool resume) {
+    const auto d = dir(c);
+    std::filesystem::create_directories(d);
+    for (const char* stale : {"summary.toml", "resolved.toml", "slurm.done", "checkpoint.h5.tmp", done_file})
+      std::filesystem::remove(d / stale);
+    if (!resume) std::filesystem::remove(d / "checkpoint.h5");
+    write_file(d / "scene.toml", c.canonical);
+    return d;
+  }
+
+ private:
+  Store& store_;
+  const Design& d_;
+  const RunOptions& o_;
+  Shape shape_;
+  std::string version_;
+};
+
+// One Slurm array task per pending case; `study collect` ingests what they leave behind.
+int run_slurm(const Design& d, const RunOptions& o, const Tools& tools, const Shape& shape,
+              const std::vector<PlannedCase>& cases, Book& book) {
+  Store& store = book.store();
+  std::vector<const PlannedCase*> pending;
+  for (const auto& c : cases) {
+    const Table last = store.query("SELECT status FROM runs WHERE case_id = ?1 ORDER BY id DESC LIMIT 1", {c.id});
+    const std::string st = last.rows.empty() ? "" : last.rows[0][0].s;
+    if (st == "running" || st == "submitted") continue;
+    if (!o.force && (st == "done" || (st == "failed" && !o.retry_failed))) continue;
+    if (!o.force && !store.query("SELECT 1 FROM runs WHERE case_id = ?1 AND status = 'done'", {c.id}).rows.empty())
+      continue;
+    pending.push_back(&c);
+  }
+  if (pending.empty()) {
+    std::cout << fmt::format("study {}: nothing to submit ({} cases done or in flight)\n", d.name, cases.size());
+    return 0;
+  }
+  const auto sdir = std::filesystem::absolute(o.db).parent_path() / d.name / "slurm";
+  std::string list;
+  for (const auto* c : pending) list += book.prepare(*c, book.resumes(*c)).string() + "\n";
+  write_file(sdir / "cases.txt", list);
+  std::string script = fmt::format(
+      "#!/bin/bash\n"
+      "# study {}: one array task per pending case; written by `study run --launcher slurm`.\n"
+      "#SBATCH --job-name=study-{}\n#SBATCH --array=0-{}\n#SBATCH --ntasks={}\n"
+      "#SBATCH --output={}/task-%a.out\n"
+      "# SIGTERM to sph 120 s before the time limit: it writes its checkpoint and stops (exit 4);\n"
+      "# `study collect` records the case as terminated, `study run --retry-failed` goes on from it.\n"
+      "#SBATCH --signal=TERM@120\n",
+      d.name, d.name, pending.size() - 1, shape.ranks, sdir.string());
+  if (shape.threads > 0) script += fmt::format("#SBATCH --cpus-per-task={}\n", shape.threads);
+  script += fmt::format(
+      "DIR=$(sed -n \"$((SLURM_ARRAY_TASK_ID + 1))p\" {})\n"
+      "# A SIGTERM to this script (scancel --full; the time limit itself) waits for srun, so that\n"
+      "# slurm.done is written.\n"
+      "trap 'echo \"array.sh: SIGTERM\" >&2' TERM\n"
+      "START=$(date +%s.%N)\n"
+      "# A case stopped on its way goes on from its checkpoint (study run keeps it only then).\n"
+      "if [ -f \"$DIR/checkpoint.h5\" ]; then FROM=(--restart \"$DIR/checkpoint.h5\"); else FROM=(\"$DIR/scene.toml\"); fi\n"
+      "srun --ntasks={} {} run \"${{FROM[@]}}\" --out \"$DIR\"{} > \"$DIR/stdout.txt\" 2> \"$DIR/stderr.txt\"\n"
+      "CODE=$?\n"
+      "END=$(date +%s.%N)\n"
+      "echo \"$CODE $(echo \"$END - $START\" | bc -l)\" > \"$DIR/slurm.done.tmp\" && mv \"$DIR/slurm.done.tmp\" \"$DIR/slurm.done\"\n",
+      shell_quote((sdir / "cases.txt").string()), shape.ranks, shell_quote(tools.sph),
+      shape.threads > 0 ? fmt::format(" --threads {}", shape.threads) : "");
+  write_file(sdir / "array.sh", script);
+  std::filesystem::permissions(sdir / "array.sh", std::filesystem::perms::owner_exec, std::filesystem::perm_options::add);
+  std::string job = "";
+  if (o.submit) {
+    job = capture(fmt::format("sbatch --parsable {} 2>&1", shell_quote((sdir / "array.sh").string())));
+    while (!job.empty() && (job.back() == '\n' || job.back() == ' ')) job.pop_back();
+    if (job.empty() || !std::all_of(job.begin(), job.end(), [](char ch) { return std::isdigit(static_cast<unsigned char>(ch)) || ch == ';'; })) {
+      std::cerr << fmt::format("study: sbatch failed: {}\n", job);
+      return 1;
     }
-    l.stdout_path = dir / "stdout.txt";
-    l.stderr_path = dir / "stderr.txt";
-    l.timeout_s = d.timeout_s;
-    return true;
+  }
+  for (std::size_t i = 0; i < pending.size(); ++i) {
+    RunStart s = book.start_of(*pending[i], "slurm");
+    s.job_id = job.empty() ? "" : fmt::format("{}_{}", job, i);
+    store.add_submitted(s);
+  }
+  std::cout << fmt::format("study {}: {} cases {} as {} (script {})\n", d.name, pending.size(),
+                           job.empty() ? "written" : "submitted", job.empty() ? "-" : "job " + job,
+                           (sdir / "array.sh").string());
+  return 0;
+}
+
+// The argv of one local case: mpirun, sph run from the scene or the checkpoint, into its folder.
+std::vector<std::string> sph_argv(const Tools& tools, const Shape& shape, bool oversubscribe,
+                                  const std::filesystem::path& dir, bool resume) {
+  std::vector<std::string> argv = mpi_prefix(tools, shape.ranks, oversubscribe);
+  argv.push_back(tools.sph);
+  argv.push_back("run");
+  if (resume) argv.push_back("--restart");
+  argv.push_back((dir / (resume ? "checkpoint.h5" : "scene.toml")).string());
+  argv.push_back("--out");
+  argv.push_back(dir.string());
+  if (shape.threads > 0) {
+    argv.push_back("--threads");
+    argv.push_back(std::to_string(shape.threads));
+  }
+  return argv;
+}
+
+// What a case folder holds of an engine, from its lock and engine.done.
+FolderEngine folder_engine(const std::filesystem::path& dir) {
+  if (const auto h = lock_holder(dir)) return {FolderEngine::alive, h->run_id};
+  if (const auto d = engine_done(dir)) return {FolderEngine::exited, d->run_id};
+  return {};
+}
+
+// The run an engine finished, from its folder: done or failed as sph left it, or interrupted
+// when it was stopped (a signal to its group, or its study's death).
+RunOutcome outcome_of(const std::filesystem::path& dir, const EngineDone& e) {
+  RunOutcome out = read_outcome(dir, e.exit_code, e.wall_s, false);
+  if (e.how != "exited") {
+    out.status = "interrupted";
+    out.end_reason = "interrupted";
+  }
+  return out;
+}
+
+// --kill-stale: SIGTERM to every engine of these cases whose study died (it writes its
+// checkpoint and exits), SIGKILL after 30 s; returns once their folders are free.
+void stop_stale_engines(const std::string& study, const std::vector<PlannedCase>& cases, const Book& book) {
+  std::vector<std::pair<std::filesystem::path, LockHolder>> stale;
+  const std::string host = host_name();
+  for (const auto& c : cases)
+    if (const auto h = lock_holder(book.dir(c)); h && h->host == host && h->pid > 0 && !pid_alive(h->study_pid)) {
+      kill(-static_cast<pid_t>(h->pid), SIGTERM);
+      stale.emplace_back(book.dir(c), *h);
+    }
+  if (stale.empty()) return;
+  std::cerr << fmt::format("study {}: stopping {} engines whose study died (--kill-stale)\n", study, stale.size());
+  const auto start = std::chrono::steady_clock::now();
+  bool killed = false;
+  while (std::any_of(stale.begin(), stale.end(), [](const auto& s) { return lock_holder(s.first).has_value(); })) {
+    if (!killed && std::chrono::steady_clock::now() - start > std::chrono::seconds(30)) {
+      for (const auto& [dir, h] : stale) kill(-static_cast<pid_t>(h.pid), SIGKILL);
+      killed = true;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+}
+
+// The pending cases, `jobs` at a time on this machine; each finished run is recorded at once.
+// A case whose engine outlived its study is not started again: the slot waits for that engine
+// and records its run, or records the run it left behind.
+int run_local(const Design& d, const RunOptions& o, const Tools& tools, const Shape& shape,
+              const std::vector<PlannedCase>& cases, Book& book) {
+  Store& store = book.store();
+  install_stop_handler();
+  if (o.kill_stale) stop_stale_engines(d.name, cases, book);
+  std::vector<std::int64_t> run_ids(cases.size(), 0);
+  std::vector<bool> waiting(cases.size(), false);  // the task waits for an adopted engine
+  std::vector<std::size_t> todo(cases.size()), again;
+  for (std::size_t i = 0; i < cases.size(); ++i) todo[i] = i;
+  std::size_t n_failed = 0, n_busy = 0;
+  const bool tty = isatty(STDERR_FILENO);
+  const std::string cr = tty ? "\r\033[K" : "";
+  const auto note = [&](const std::string& line) { std::cerr << fmt::format("{}study {}: {}\n", cr, d.name, line); };
+  const auto record = [&](std::size_t i, const RunOutcome& out, int exit_code) {
+    store.finish(run_ids[i], out);
+    if (out.status == "failed") {
+      ++n_failed;
+      note(fmt::format("case {} failed ({}, exit {}): {}", cases[i].id, out.end_reason, exit_code,
+                       tail_lines(out.stderr_tail, 1, 200)));
+    }
   };
-  hooks.finish = [&](std::size_t i, const ProcResult& r) {
-    const auto dir = case_dir(o.db, d.name, cases[i].id);
+  PoolHooks hooks;
+  hooks.start = [&](std::size_t task, Launch& l) {
+    const std::size_t i = todo[task];
+    const PlannedCase& c = cases[i];
+    const auto dir = book.dir(c);
+    waiting[i] = false;
+    while (true) {
+      const FolderEngine folder = folder_engine(dir);
+      const bool resume = book.resumes(c);  // before the claim adds this run
+      const Store::Claim claim = store.claim(book.start_of(c, "local"), o.force, o.retry_failed, run_ids[i], folder);
+      if (claim == Store::Claim::adopted && folder.state == FolderEngine::alive) {
+        const auto h = lock_holder(dir);
+        note(fmt::format("case {}: its engine (pid {}, started {}) outlived its study; waiting for it "
+                         "(--kill-stale stops it instead)", c.id, h ? h->pid : 0, h ? h->started : "?"));
+        waiting[i] = true;
+        l.wait_for = dir;
+        return true;
+      }
+      if (claim == Store::Claim::adopted) {  // the engine finished after its study died
+        const EngineDone e = *engine_done(dir);
+        const RunOutcome out = outcome_of(dir, e);
+        note(fmt::format("case {}: recorded the run its engine ended after its study died ({})", c.id, out.status));
+        record(i, out, e.exit_code);
+        continue;  // claim again: done, failed, or to be run (from its checkpoint)
+      }
+      if (claim == Store::Claim::busy) ++n_busy;
+      if (claim != Store::Claim::claimed) return false;
+      book.prepare(c, resume);
+      l.argv = sph_argv(tools, shape, o.oversubscribe, dir, resume);
+      l.stdout_path = dir / "stdout.txt";
+      l.stderr_path = dir / "stderr.txt";
+      l.timeout_s = d.timeout_s;
+      l.folder = dir;
+      l.run_id = static_cast<long>(run_ids[i]);
+      l.die_with_parent = o.engines_die_with_study;
+      return true;
+    }
+  };
+  hooks.finish = [&](std::size_t task, const ProcResult& r) {
+    const std::size_t i = todo[task];
+    const auto dir = book.dir(cases[i]);
+    if (waiting[i]) {
+      if (r.interrupted) return;  // the run stays with its engine, for the next study to adopt
+      const auto e = engine_done(dir);
+      RunOutcome out;
+      if (e && e->run_id == run_ids[i]) {
+        out = outcome_of(dir, *e);
+      } else {  // the engine and its supervisor were killed: nothing to record but the loss
+        out = read_outcome(dir, 128 + SIGKILL, 0, false);
+        out.status = "interrupted";
+        out.end_reason = "interrupted";
+      }
+      note(fmt::format("case {}: recorded the run of the engine it waited for ({})", cases[i].id, out.status));
+      record(i, out, e ? e->exit_code : 128 + SIGKILL);
+      if (out.status == "interrupted") again.push_back(i);
+      return;
+    }
     RunOutcome out = read_outcome(dir, r.exit_code, r.wall_s, r.timed_out);
     if (r.interrupted) {
       out.status = "interrupted";
       out.end_reason = "interrupted";
     }
-    store.finish(run_ids[i], out);
-    if (out.status == "failed") {
-      ++n_failed;
-      std::cerr << fmt::format("{}study {}: case {} failed ({}, exit {}): {}\n", tty ? "\r\033[K" : "", d.name,
-                               cases[i].id, out.end_reason, r.exit_code, tail_lines(out.stderr_tail, 1, 200));
-    }
+    record(i, out, r.exit_code);
   };
   hooks.progress = [&](const std::string& line) {
     if (tty) std::cerr << fmt::format("\r\033[Kstudy {}: {}", d.name, line) << std::flush;
     else std::cerr << fmt::format("study {}: {}\n", d.name, line);
   };
-  const bool completed = run_pool(cases.size(), jobs, hooks);
+  bool completed = run_pool(todo.size(), shape.jobs, hooks);
+  // An adopted engine that was stopped goes on from its checkpoint in a second pass.
+  if (completed && !again.empty()) {
+    todo = std::move(again);
+    again.clear();
+    completed = run_pool(todo.size(), shape.jobs, hooks);
+  }
   if (tty) std::cerr << "\n";
   update_eq34(store, d.name, d.eq34_alpha, d.eq34_beta);
   store.refresh_view(d.name);
@@ -566,6 +734,18 @@ int cmd_run(const Design& d, const RunOptions& o, const Tools& tools) {
   }
   if (n_busy) std::cerr << fmt::format("study {}: {} cases were being run by another process\n", d.name, n_busy);
   return n_failed ? 1 : 0;
+}
+
+}  // namespace
+
+int cmd_run(const Design& d, const RunOptions& o, const Tools& tools) {
+  const Shape shape = shape_of(d, o);
+  const std::vector<PlannedCase> cases = plan(d, resolve_with_engine);
+  if (o.dry_run) return print_dry_run(d, cases, shape, tools);
+  Store store(o.db.string());
+  record(store, d, cases);
+  Book book(store, d, o, shape, engine_version(tools));
+  return o.launcher == "slurm" ? run_slurm(d, o, tools, shape, cases, book) : run_local(d, o, tools, shape, cases, book);
 }
 
 int cmd_collect(const std::filesystem::path& db, const std::string& study) {
@@ -625,7 +805,23 @@ int cmd_status(const std::filesystem::path& db, const std::string& study) {
   return 0;
 }
 
+int cmd_version(const Tools& tools, const std::filesystem::path& db) {
+  std::cout << fmt::format("study {} (engine {})\n", engine_version(tools), tools.sph);
+  if (!std::filesystem::is_regular_file(db)) {
+    std::cout << fmt::format("{}: no database\n", db.string());
+    return 0;
+  }
+  Store store(db.string());
+  const Table t = store.query(
+      "SELECT COALESCE(engine_version, '?'), COUNT(*), MAX(started_at) FROM runs GROUP BY 1 ORDER BY MAX(id) DESC");
+  if (t.rows.empty()) std::cout << fmt::format("{}: no runs yet\n", db.string());
+  for (const auto& r : t.rows)
+    std::cout << fmt::format("{}: engine {} ({} runs, the last started {})\n", db.string(), r[0].str(), r[1].str(), r[2].str());
+  return 0;
+}
+
 int cmd_query(const std::filesystem::path& db, const std::string& sql, const std::string& format) {
+  if (!std::filesystem::is_regular_file(db)) fail("study query", "--db", db.string(), "an existing database (run a study first)");
   Store store(db.string());
   const Table t = store.query(sql);
   if (format == "csv") std::cout << format_csv(t);

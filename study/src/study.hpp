@@ -38,6 +38,8 @@ struct RunOptions {
   std::filesystem::path db = "results/results.db";
   int jobs = 0, ranks = 0, threads = 0;  // 0: from the design
   bool dry_run = false, force = false, retry_failed = false, oversubscribe = false;
+  bool kill_stale = false;              // stop engines whose study died instead of waiting for them
+  bool engines_die_with_study = false;  // an engine gets SIGTERM when its study dies
   std::string launcher = "local";
   bool submit = true;  // slurm: run sbatch on the script
 };
@@ -53,6 +55,9 @@ std::filesystem::path case_dir(const std::filesystem::path& db, const std::strin
 int cmd_run(const Design& d, const RunOptions& o, const Tools& tools);
 int cmd_collect(const std::filesystem::path& db, const std::string& study);
 int cmd_status(const std::filesystem::path& db, const std::string& study);
+// `study --version`: the engine version this study records for its runs, and the versions
+// that the database's runs were made with.
+int cmd_version(const Tools& tools, const std::filesystem::path& db);
 int cmd_query(const std::filesystem::path& db, const std::string& sql, const std::string& format);
 
 // Eq. 34 rows of every structure case of a study whose companion has finished.

@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -20,6 +21,7 @@
 
 #include <fmt/format.h>
 
+#include "engine_lock.hpp"
 #include "store.hpp"
 
 namespace fs = std::filesystem;
@@ -58,8 +60,10 @@ class StudyCli : public ::testing::Test {
   }
   static std::string fmt(const std::string& s) { return s; }
 
-  Result study(const std::string& args) const {
-    const std::string cmd = "cd '" + dir.string() + "' && '" STUDY_BINARY "' " + args + " > out.txt 2> err.txt";
+  Result study(const std::string& args) const { return study_in(dir, args); }
+  Result study_in(const fs::path& cwd, const std::string& args) const {
+    const std::string cmd = "cd '" + cwd.string() + "' && '" STUDY_BINARY "' " + args + " > '" + (dir / "out.txt").string() +
+                            "' 2> '" + (dir / "err.txt").string() + "'";
     const int status = std::system(cmd.c_str());
     return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(dir / "out.txt"), slurp(dir / "err.txt")};
   }
@@ -68,17 +72,68 @@ class StudyCli : public ::testing::Test {
     return s.query(q);
   }
   std::int64_t count(const std::string& q) const { return sql(q).rows.at(0).at(0).i; }
-  // `study run DESIGN -j 1` in the background, stderr to err.txt.
-  pid_t start_study(const char* design) const {
+  // `study run DESIGN -j JOBS ARGS...` in the background, in its own process group (as a shell
+  // starts a job), stdin from /dev/null and stderr to err.txt: not a terminal.
+  pid_t start_study(const char* design, int jobs = 1, const std::vector<std::string>& args = {}) const {
+    const std::string j = std::to_string(jobs);
     const pid_t pid = fork();
     if (pid == 0) {
+      setpgid(0, 0);
       const int fd = ::open((dir / "err.txt").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+      const int in = ::open("/dev/null", O_RDONLY);
       dup2(fd, 2);
+      dup2(in, 0);
       if (chdir(dir.c_str()) != 0) _exit(126);
-      execl(STUDY_BINARY, STUDY_BINARY, "run", design, "--db", "results/results.db", "-j", "1", nullptr);
+      std::vector<const char*> argv{STUDY_BINARY, "run", design, "--db", "results/results.db", "-j", j.c_str()};
+      for (const auto& a : args) argv.push_back(a.c_str());
+      argv.push_back(nullptr);
+      execv(STUDY_BINARY, const_cast<char* const*>(argv.data()));
       _exit(127);
     }
+    setpgid(pid, pid);
     return pid;
+  }
+  // Waits (up to `seconds`) until `q` counts `n`.
+  bool wait_for(const std::string& q, std::int64_t n, double seconds) const {
+    for (int i = 0; i < seconds * 10; ++i) {
+      // once the study has made the database (WAL mode: its -wal file exists)
+      if (fs::exists(db().string() + "-wal") && count(q) == n) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    return false;
+  }
+  // Starts `design` (4 cases, the middle two long), waits until the two long ones run, and
+  // kills the study's whole process group with SIGKILL, as a dropped session or the OOM
+  // killer would. Returns the case folders of the two that were running.
+  std::vector<fs::path> kill_nine_mid_study(const char* design, const std::vector<std::string>& args = {}) const {
+    const pid_t pid = start_study(design, 2, args);
+    EXPECT_TRUE(wait_for("SELECT COUNT(*) FROM runs WHERE status = 'running'", 2, 120) &&
+                wait_for("SELECT COUNT(*) FROM runs WHERE status = 'done'", 1, 60))
+        << slurp(dir / "err.txt");
+    std::vector<fs::path> running;
+    for (const auto& row : sql("SELECT out_dir FROM runs WHERE status = 'running'").rows) running.push_back(row[0].s);
+    // and until both engines step (sph logs its decomposition then): a SIGTERM then gives a checkpoint
+    for (int i = 0; i < 600; ++i) {
+      if (std::all_of(running.begin(), running.end(), [](const fs::path& d) {
+            return slurp(d / "log.txt").find("decomposition:") != std::string::npos;
+          }))
+        break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    kill(-pid, SIGKILL);
+    int status = 0;
+    waitpid(pid, &status, 0);
+    EXPECT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL);
+    return running;
+  }
+  // Waits (up to `seconds`) until no engine holds any of these folders' locks.
+  static bool folders_free(const std::vector<fs::path>& dirs, double seconds) {
+    for (int i = 0; i < seconds * 10; ++i) {
+      if (std::none_of(dirs.begin(), dirs.end(), [](const fs::path& d) { return study::lock_holder(d).has_value(); }))
+        return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    return false;
   }
   // Ctrl-C to that process after `ms` milliseconds; its exit status.
   static int interrupt(pid_t pid, int ms) {
@@ -89,6 +144,9 @@ class StudyCli : public ::testing::Test {
     return WEXITSTATUS(status);
   }
 };
+
+// Four cases, the middle two long (several seconds), for a study killed while they run.
+const char* two_long = "[sweep]\n\"run.end_time\" = [0.1, 4.0, 4.1, 0.2]\n\"run.stop_at_rest\" = [false]\n";
 
 const char* three = "[sweep]\n\"material.friction_angle\" = [26.0, 30.0, 34.0]\n\"run.end_time\" = [0.2]\n";
 
@@ -203,6 +261,102 @@ TEST_F(StudyCli, AStoppedCaseGoesOnFromItsCheckpoint) {
   EXPECT_NEAR(metric("energy.dissipated_final_j"), dissipated, 1e-10 * std::abs(dissipated));
 }
 
+// kill -9 of a running study's process group leaves its engines running (they live in their
+// own groups). The immediate rerun starts no second engine in their folders: it waits for them
+// and records their runs. Every case ends done, each ran once, nothing is recorded failed.
+TEST_F(StudyCli, AfterKillNineTheRerunWaitsForTheEnginesAndRecordsThem) {
+  design("orphans", two_long);
+  const auto running = kill_nine_mid_study("orphans.toml");
+  ASSERT_EQ(running.size(), 2u);
+  for (const auto& d : running) {
+    const auto h = study::lock_holder(d);
+    EXPECT_TRUE(h.has_value()) << d << ": the engine outlives its study and holds the folder";
+    if (!h) continue;
+    EXPECT_EQ(h->host, study::host_name());
+    EXPECT_GT(h->pid, 0);
+    EXPECT_FALSE(h->started.empty());
+  }
+  const Result r = study("run orphans.toml --db results/results.db -j 2");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("outlived its study; waiting for it"), std::string::npos) << r.err;
+  EXPECT_EQ(count("SELECT COUNT(*) FROM runs"), 4) << "each case ran once";
+  EXPECT_EQ(count("SELECT COUNT(*) FROM runs WHERE status = 'done'"), 4);
+  EXPECT_EQ(count("SELECT COUNT(*) FROM runs WHERE status <> 'done'"), 0);
+  EXPECT_EQ(sql("PRAGMA integrity_check").rows.at(0).at(0).s, "ok");
+  for (const auto& d : running) {
+    EXPECT_FALSE(study::lock_holder(d).has_value()) << d;
+    EXPECT_EQ(slurp(d / "log.txt").find("restarted"), std::string::npos) << d;
+    EXPECT_EQ(slurp(d / "stderr.txt").find("unable to lock"), std::string::npos) << d;
+  }
+}
+
+// An engine whose study died finishes its case with no study at all; the next `study run`
+// records its run as done and runs only what was never started.
+TEST_F(StudyCli, AnEngineThatOutlivesItsStudyIsRecordedByTheNextRun) {
+  design("late", two_long);
+  const auto running = kill_nine_mid_study("late.toml");
+  ASSERT_EQ(running.size(), 2u);
+  ASSERT_TRUE(folders_free(running, 120));
+  for (const auto& d : running) {
+    const auto e = study::engine_done(d);
+    ASSERT_TRUE(e.has_value()) << d;
+    EXPECT_EQ(e->exit_code, 0);
+    EXPECT_EQ(e->how, "exited");
+    EXPECT_TRUE(fs::exists(d / "summary.toml"));
+  }
+  EXPECT_EQ(count("SELECT COUNT(*) FROM runs WHERE status = 'running'"), 2);  // as the dead study left them
+  const Result r = study("run late.toml --db results/results.db -j 2");
+  EXPECT_EQ(r.code, 0) << r.err;
+  std::size_t recorded = 0;
+  for (std::size_t at = 0; (at = r.err.find("recorded the run its engine ended after its study died (done)", at)) != std::string::npos; ++at)
+    ++recorded;
+  EXPECT_EQ(recorded, 2u) << r.err;
+  EXPECT_EQ(count("SELECT COUNT(*) FROM runs"), 4);
+  EXPECT_EQ(count("SELECT COUNT(*) FROM runs WHERE status = 'done' AND wall_time_s > 0 AND particles = 50"), 4);
+  EXPECT_EQ(count("SELECT COUNT(*) FROM v_late WHERE status = 'done' AND front_position_m > 0"), 4);
+  EXPECT_EQ(sql("PRAGMA integrity_check").rows.at(0).at(0).s, "ok");
+}
+
+// --kill-stale stops the engines of a dead study (SIGTERM: each writes its checkpoint), and the
+// rerun goes on from their checkpoints.
+TEST_F(StudyCli, KillStaleStopsTheDeadStudysEnginesAndGoesOnFromTheirCheckpoints) {
+  design("stale", two_long);
+  const auto running = kill_nine_mid_study("stale.toml");
+  ASSERT_EQ(running.size(), 2u);
+  const Result r = study("run stale.toml --db results/results.db -j 2 --kill-stale");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("stopping 2 engines whose study died (--kill-stale)"), std::string::npos) << r.err;
+  EXPECT_EQ(count("SELECT COUNT(DISTINCT case_id) FROM runs WHERE status = 'done'"), 4);
+  EXPECT_EQ(count("SELECT COUNT(*) FROM runs WHERE status = 'interrupted'"), 2);
+  EXPECT_EQ(count("SELECT COUNT(*) FROM runs WHERE status = 'failed'"), 0);
+  EXPECT_EQ(count("SELECT COUNT(*) FROM metrics m JOIN runs r ON r.id = m.run_id WHERE r.status = 'done' AND "
+                  "m.key = 'restarts' AND m.value = 1"), 2);
+  EXPECT_EQ(sql("PRAGMA integrity_check").rows.at(0).at(0).s, "ok");
+}
+
+// --engines-die-with-study: the engines of a study killed with -9 get SIGTERM from their
+// supervisors, write their checkpoints and exit; the rerun goes on from them.
+TEST_F(StudyCli, EnginesDieWithTheirStudyWhenAsked) {
+  design("tied", two_long);
+  const auto running = kill_nine_mid_study("tied.toml", {"--engines-die-with-study"});
+  ASSERT_EQ(running.size(), 2u);
+  ASSERT_TRUE(folders_free(running, 30)) << "the engines stopped";
+  for (const auto& d : running) {
+    const auto e = study::engine_done(d);
+    ASSERT_TRUE(e.has_value()) << d;
+    EXPECT_EQ(e->how, "study-died");
+    EXPECT_NE(slurp(d / "log.txt").find("terminated: stopped at step"), std::string::npos) << d << ": sph got SIGTERM";
+    EXPECT_TRUE(fs::exists(d / "checkpoint.h5")) << d;
+  }
+  const Result r = study("run tied.toml --db results/results.db -j 2");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(count("SELECT COUNT(DISTINCT case_id) FROM runs WHERE status = 'done'"), 4);
+  EXPECT_EQ(count("SELECT COUNT(*) FROM runs WHERE status = 'interrupted'"), 2);
+  EXPECT_EQ(count("SELECT COUNT(*) FROM runs WHERE status = 'failed'"), 0);
+  EXPECT_EQ(count("SELECT COUNT(*) FROM metrics m JOIN runs r ON r.id = m.run_id WHERE r.status = 'done' AND "
+                  "m.key = 'restarts' AND m.value = 1"), 2);
+}
+
 TEST_F(StudyCli, TwoProcessesOnOneDatabase) {
   design("pair", "[sweep]\n\"material.friction_angle\" = [26.0, 28.0, 30.0, 32.0]\n\"run.end_time\" = [0.2, 0.3]\n");
   const std::string cmd = "cd '" + dir.string() + "' && '" STUDY_BINARY "' run pair.toml --db results/results.db -j 1";
@@ -210,7 +364,7 @@ TEST_F(StudyCli, TwoProcessesOnOneDatabase) {
   ASSERT_EQ(study("run pair.toml --db results/results.db --dry-run").code, 0);
   const int a = std::system((cmd + " > a.txt 2>&1 &").c_str());
   // b starts once a has claimed its first case: started together on a loaded machine, a could
-  // start so late that b had run all eight (seen once, with make demo on the same 2 cores).
+  // start so late that b ran all eight.
   for (int i = 0; i < 300 && count("SELECT COUNT(*) FROM runs") < 1; ++i)
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   const int b = std::system((cmd + " > b.txt 2>&1; wait").c_str());
@@ -276,7 +430,7 @@ TEST_F(StudyCli, BadInputExitsTwoNamingTheKey) {
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("material.friction_angle = 95.0: expected"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(db()));
-  // Van Dine on a flume with one dam: the rule is named even before sph has flumes
+  // Van Dine on a flume with one dam: the rule is named before the engine reads the scene
   std::ofstream(dir / "flume.toml") << "[flume]\nslope = 26.0\nwidth = 0.2\n[[check_dams]]\ndistance = 0.8\nheight = 0.12\n";
   std::ofstream(dir / "dams.toml") << "[study]\nname = \"dams\"\nscene = \"flume.toml\"\n"
                                       "[rules]\ncheck_dam_spacing = { rule = \"van-dine\", n = 0.75 }\n";
@@ -295,7 +449,8 @@ TEST_F(StudyCli, DryRunShowsTheEnginesChoice) {
   const Result r = study("run dry.toml --db results/results.db --dry-run");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("3 cases"), std::string::npos);
-  EXPECT_NE(r.out.find("2d (2D)  50 material, 232 boundary"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("model    material  boundary  time"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("2d (2D)  50        232"), std::string::npos) << r.out;
   // The estimate runs to end_time; the collapse stops at rest, so it is an upper bound.
   EXPECT_NE(r.out.find("less if the flow comes to rest first"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("an upper bound: 3 of the 3 cases stop when the flow comes to rest"), std::string::npos)
@@ -386,7 +541,7 @@ TEST_F(StudyCli, EveryShippedDesignDryRuns) {
   EXPECT_NE(p.out.find("study paper: 5 cases (1 with Eq. 34 companions)"), std::string::npos) << p.out;
   for (const char* s : {"scenes/flume.toml", "scenes/flume-baffles.toml", "scenes/flume-baffles-tall.toml", "scenes/flume-check-dams.toml"})
     EXPECT_NE(p.out.find(s), std::string::npos) << s;
-  EXPECT_NE(p.out.find("618813 material"), std::string::npos) << p.out;  // the baffle strip W/6 at 2.5 mm
+  EXPECT_NE(p.out.find("  618813  "), std::string::npos) << p.out;  // material particles of the baffle strip W/6 at 2.5 mm
   EXPECT_NE(p.out.find("core-hours at sph check's rates"), std::string::npos) << p.out;
 }
 
@@ -459,4 +614,94 @@ TEST_F(StudyCli, SeveralScenesAreAnAxis) {
   EXPECT_EQ(count("SELECT COUNT(DISTINCT particles) FROM runs"), 2) << "two scenes, two particle counts";
   ASSERT_EQ(study("report two --db results/results.db --out reports").code, 0);
   EXPECT_NE(slurp(dir / "reports" / "two.md").find("| `scene` | `material.friction_angle` |"), std::string::npos);
+}
+
+TEST_F(StudyCli, QueryRefusesAMissingDatabase) {
+  const Result r = study("query --db results/results.db \"select 1\"");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--db = results/results.db: expected an existing database"), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_FALSE(fs::exists(db()));
+}
+
+// A bare design name is found in designs/ of the current folder, of the project (the nearest
+// folder above holding designs/) and of the source tree; its scene relative to the design's own
+// folder. The error names every place it looked.
+TEST_F(StudyCli, DesignsAreFoundInTheProjectAndTheErrorSaysWhere) {
+  fs::create_directories(dir / "designs" / "scenes");
+  fs::create_directories(dir / "work" / "deep");
+  fs::copy_file(SPH_SOURCE_DIR "/designs/scenes/column-collapse.toml", dir / "designs" / "scenes" / "c.toml");
+  std::ofstream(dir / "designs" / "mine.toml") << "[study]\nname = \"mine\"\nscene = \"scenes/c.toml\"\n"
+                                                  "[sweep]\n\"material.friction_angle\" = [26.0]\n";
+  const Result r = study_in(dir / "work" / "deep", "run mine --dry-run");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("study mine: 1 cases"), std::string::npos) << r.out;
+  EXPECT_EQ(study_in(dir / "work" / "deep", "run quick --dry-run").code, 0) << "a design of the source tree";
+  const Result bad = study_in(dir / "work" / "deep", "run nosuch --dry-run");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_EQ(std::count(bad.err.begin(), bad.err.end(), '\n'), 1) << bad.err;
+  for (const std::string& where : {std::string("looked for nosuch, designs/nosuch[.toml], "), (dir / "designs" / "nosuch[.toml]").string(),
+                                   std::string(SPH_SOURCE_DIR "/designs/nosuch[.toml]")})
+    EXPECT_NE(bad.err.find(where), std::string::npos) << where << "\n" << bad.err;
+}
+
+TEST_F(StudyCli, VersionNamesTheEngineTheDatabaseRecords) {
+  design("v", "[sweep]\n\"run.end_time\" = [0.1]\n");
+  ASSERT_EQ(study("run v.toml --db results/results.db").code, 0);
+  const std::string recorded = sql("SELECT engine_version FROM runs").rows.at(0).at(0).s;
+  const Result r = study("--version");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.out.find("study "), 0u) << r.out;
+  EXPECT_NE(r.out.find("results/results.db: engine " + recorded + " (1 runs, the last started 20"), std::string::npos) << r.out;
+}
+
+// The dry run of the demo fits in 120 columns; each model's reason is printed once.
+TEST_F(StudyCli, DryRunFitsIn120Columns) {
+  const Result r = study("run '" SPH_SOURCE_DIR "/designs/quick.toml' --dry-run");
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::istringstream in(r.out);
+  for (std::string line; std::getline(in, line);) EXPECT_LE(line.size(), 120u) << line;
+  const auto times = [&](const std::string& s) {
+    std::size_t n = 0;
+    for (std::size_t at = 0; (at = r.out.find(s, at)) != std::string::npos; ++at) ++n;
+    return n;
+  };
+  EXPECT_EQ(times("mirror-symmetric"), 1u) << r.out;  // the strip's reason, for 4 cases
+  EXPECT_EQ(times("plane strain"), 1u) << r.out;      // the companion's
+}
+
+// series.path is relative to the database's folder: the results folder can move. Rows that
+// hold an absolute path are still read.
+TEST_F(StudyCli, SeriesPathsAreRelativeSoTheResultsFolderCanMove) {
+  design("mv", "[sweep]\n\"material.friction_angle\" = [26.0, 30.0]\n\"run.end_time\" = [0.1]\n");
+  ASSERT_EQ(study("run mv.toml --db results/results.db -j 2").code, 0);
+  EXPECT_EQ(count("SELECT COUNT(*) FROM series WHERE path LIKE 'mv/%/series.h5'"), 2);
+  fs::rename(dir / "results", dir / "moved");
+  ASSERT_EQ(study("report mv --db moved/results.db --out reports").code, 0);
+  const auto energy_plots = [&] {
+    const std::string md = slurp(dir / "reports" / "mv.md");
+    std::size_t n = 0;
+    for (std::size_t at = 0; (at = md.find("![energies of case", at)) != std::string::npos; ++at) ++n;
+    return n;
+  };
+  EXPECT_EQ(energy_plots(), 2u);
+  {
+    study::Store s((dir / "moved" / "results.db").string());
+    s.exec("UPDATE series SET path = '" + (dir / "moved").string() + "/' || path WHERE run_id = 1");
+  }
+  fs::remove_all(dir / "reports");
+  ASSERT_EQ(study("report mv --db moved/results.db --out reports").code, 0);
+  EXPECT_EQ(energy_plots(), 2u);
+}
+
+// `.schema v_STUDY` lists one column per line.
+TEST_F(StudyCli, ViewSchemaHasOneColumnPerLine) {
+  design("sch", "[sweep]\n\"run.end_time\" = [0.1]\n");
+  ASSERT_EQ(study("run sch.toml --db results/results.db").code, 0);
+  const std::string schema = sql("SELECT sql FROM sqlite_master WHERE name = 'v_sch'").rows.at(0).at(0).s;
+  const auto columns = sql("PRAGMA table_info(v_sch)").rows.size();
+  EXPECT_GT(columns, 20u);
+  EXPECT_GE(static_cast<std::size_t>(std::count(schema.begin(), schema.end(), '\n')), columns);
+  std::istringstream in(schema);
+  for (std::string line; std::getline(in, line);) EXPECT_LE(line.size(), 160u) << line;
 }
