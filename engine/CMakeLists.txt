@@ -5,7 +5,8 @@ target_include_directories(engine_core INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(engine_core INTERFACE Eigen3::Eigen OpenMP::OpenMP_CXX)
 
 # Scene files: parsing, validation, --set overrides, resolved.toml.
-add_library(engine_scene STATIC scene/scene.cpp)
+add_library(engine_scene STATIC scene/schema.cpp scene/validation.cpp scene/overrides.cpp
+                                scene/writer.cpp)
 add_library(sph::scene ALIAS engine_scene)
 target_include_directories(engine_scene PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(engine_scene PUBLIC tomlplusplus::tomlplusplus fmt::fmt PRIVATE project_warnings)
