@@ -344,15 +344,6 @@ class Context {
   }
 };
 
-std::string full_key(std::string_view prefix, std::string_view key) {
-  return prefix.empty() ? std::string(key) : fmt::format("{}.{}", prefix, key);
-}
-
-std::string vector_expected(int dimension) {
-  return dimension == 3 ? "an array of 3 numbers [x, y, z]"
-                        : "an array of 2 numbers [x, z] or 3 numbers [x, y, z]";
-}
-
 // Reads and validates a parsed scene (validation.cpp).
 Scene read_scene(const toml::table& root, Context& c);
 // Applies one --set key=value to the parsed document (overrides.cpp).

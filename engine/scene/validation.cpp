@@ -24,6 +24,15 @@ namespace {
 // ------------------------------------------------------------------------------------------
 // Reading.
 
+std::string full_key(std::string_view prefix, std::string_view key) {
+  return prefix.empty() ? std::string(key) : fmt::format("{}.{}", prefix, key);
+}
+
+std::string vector_expected(int dimension) {
+  return dimension == 3 ? "an array of 3 numbers [x, y, z]"
+                        : "an array of 2 numbers [x, z] or 3 numbers [x, y, z]";
+}
+
 // What the key expects, type and range at once: "a number in [0, 90) (deg)".
 template <class S>
 std::string expected_of(const Field<S>& f, int dimension) {
