@@ -275,97 +275,11 @@ class Solver {
     find_friction_images();
   }
 
-  // The mu of each image of a Coulomb floor or wall, this rank's or the halo's (the largest
-  // for an edge image; 0 for all others): empty when no mirror has friction.
-  void find_friction_images() {
-    image_mu_.clear();
-    if (std::none_of(images_.begin(), images_.end(), [](const auto& g) { return g.friction > 0.0; })) return;
-    image_mu_.assign(P.size(), 0.0);
-    for (std::size_t j = P.n_owned(); j < P.size(); ++j) {
-      for (const int fr : friction_of_[P.key[j] & Particles<D>::image_bits])
-        image_mu_[j] = std::max(image_mu_[j], images_[fr].friction);
-    }
-  }
-
-  void make_images() {
-    const std::size_t n_owned = P.n_owned();
-    P.resize_all(n_owned);
-    P.ghost_source.clear();
-    P.ghost_transform.clear();
-    if (images_.empty()) return;
-    const double reach = list_radius();
-    const std::size_t G = images_.size();
-    if (composite_.empty()) build_composites();
-    for (std::size_t i = 0; i < P.n_material; ++i) {
-      unsigned near = 0;
-      for (std::size_t g = 0; g < G; ++g)
-        if (images_[g].near(P.x[i], reach)) near |= 1u << g;
-      if (!near) continue;
-      // Every non-empty subset of the nearby generators, one per group at most.
-      for (unsigned s = near; s; s = (s - 1) & near) {
-        if (!valid_subset_[s]) continue;
-        const Vec<D> xg = composite_[s].apply(P.x[i]);
-        P.ghost_source.push_back(static_cast<std::uint32_t>(i));
-        P.ghost_transform.push_back(static_cast<std::uint16_t>(s));
-        P.x.push_back(xg);
-        P.key.push_back(P.key[i] | s);
-      }
-    }
-    const std::size_t n = P.x.size();
-    P.v.resize(n); P.rho.resize(n); P.p.resize(n); P.mass.resize(n);
-    P.sigma.resize(n); P.grad_rho.resize(n);
-    copy_image_fields(/*with_stress=*/false);
-  }
-
-  void build_composites() {
-    const std::size_t G = images_.size();
-    composite_.assign(std::size_t(1) << G, Isometry<D>{});
-    valid_subset_.assign(std::size_t(1) << G, true);
-    friction_of_.assign(std::size_t(1) << G, {});
-    for (unsigned s = 1; s < (1u << G); ++s) {
-      Isometry<D> m;
-      unsigned groups = 0;
-      for (std::size_t g = 0; g < G; ++g)
-        if (s & (1u << g)) {
-          const unsigned bit = 1u << images_[g].group;
-          if (groups & bit) valid_subset_[s] = false;
-          groups |= bit;
-          m = m.then(images_[g].map);
-          if (images_[g].friction > 0.0) friction_of_[s].push_back(static_cast<int>(g));
-        }
-      composite_[s] = m;
-    }
-  }
-
-  void copy_image_fields(bool with_stress) {
-    const std::size_t base = P.n_owned();
-    const std::size_t ng = P.ghost_source.size();
-#pragma omp parallel for schedule(static)
-    for (std::size_t k = 0; k < ng; ++k) {
-      const std::size_t g = base + k, s = P.ghost_source[k];
-      const Mat<D>& R = composite_[P.ghost_transform[k]].R;
-      if (!with_stress) {
-        P.x[g] = composite_[P.ghost_transform[k]].apply(P.x[s]);
-        P.v[g] = R * P.v[s];
-        P.rho[g] = P.rho[s];
-        P.p[g] = P.p[s];
-        P.mass[g] = P.mass[s];
-      } else {
-        // An image across Coulomb floors or walls carries their tractions in its stress (an
-        // edge image both: the mirror of each one's image in the other).
-        Mat<D> sigma = P.sigma[s];
-        for (const int fr : friction_of_[P.ghost_transform[k]]) {
-          const ImageGenerator<D>& plane = images_[fr];
-          const CoulombTraction<D> coulomb{plane.friction, par_.dx / par_.dt};
-          const Vec<D>& n = plane.normal;
-          sigma += CoulombTraction<D>::image_stress_increment(n, coulomb.traction(n, P.sigma[s], P.rho[s], P.v[s]));
-        }
-        P.sigma[g] = R * sigma * R.transpose();
-        P.grad_rho[g] = R * P.grad_rho[s];
-        P.p[g] = P.p[s];
-      }
-    }
-  }
+  // Images of the boundary planes (core/solver_images.hpp).
+  void find_friction_images();
+  void make_images();
+  void build_composites();
+  void copy_image_fields(bool with_stress);
 
   void refresh_images() { copy_image_fields(/*with_stress=*/true); }
 
@@ -550,72 +464,8 @@ class Solver {
     });
   }
 
-  std::optional<Failure> enforce_domain() {
-    std::vector<char> remove;
-    std::optional<Failure> failure;
-    const double lo = (1.0 - par_.density_bound) * par_.rho0, hi = (1.0 + par_.density_bound) * par_.rho0;
-    for (std::size_t i = 0; i < P.n_material && !failure; ++i) {
-      auto fail = [&](const std::string& cause) { failure = Failure{P.id[i], step_, cause}; };
-      if (!P.x_n[i].allFinite() || !P.v_n[i].allFinite() || !std::isfinite(P.rho_n[i])) {
-        fail("NaN or infinite position, velocity or density");
-        break;
-      }
-      if (P.rho_n[i] < lo || P.rho_n[i] > hi) {
-        fail("density " + std::to_string(P.rho_n[i]) + " kg/m3 left [" + std::to_string(lo) + ", " +
-             std::to_string(hi) + "]");
-        break;
-      }
-      for (const auto& pl : planes_) {
-        const double d = pl.distance(P.x_n[i]);
-        if (d >= 0.0) continue;
-        if (pl.kind == PlaneKind::open) {
-          if (remove.empty()) remove.assign(P.n_material, 0);
-          remove[i] = 1;
-        } else if (pl.kind == PlaneKind::symmetry) {
-          P.x_n[i] -= (2.0 * d) * pl.normal;
-          P.v_n[i] -= (2.0 * P.v_n[i].dot(pl.normal)) * pl.normal;
-        } else if (pl.kind == PlaneKind::periodic) {
-          // The partner plane lies `period` away along the normal.
-          P.x_n[i] += period_ * pl.normal;
-          P.unwrap[i] += period_ * pl.normal;
-          rebuild_ = true;
-        } else {
-          max_penetration_ = std::max(max_penetration_, -d);
-          if (d < -0.5 * par_.dx) {
-            fail("passed through a wall (" + std::to_string(-d) + " m beyond it)");
-            break;
-          }
-        }
-      }
-      for (std::size_t b = 0; b < solids_.size(); ++b) {
-        Vec<D> n;
-        const double d = -solids_[b].clearance(P.x_n[i], n);
-        if (d <= 0.0) continue;
-        max_penetration_ = std::max(max_penetration_, d);
-        if (d > 0.5 * par_.dx) {
-          Eigen::Index axis = 0;
-          n.cwiseAbs().maxCoeff(&axis);
-          fail("entered structure " + std::to_string(b) + " (" + std::to_string(d) + " m inside it, nearest face " +
-               (n.sum() < 0 ? "-" : "+") + "xyz"[D == 2 && axis == 1 ? 2 : static_cast<int>(axis)] + ")");
-          break;
-        }
-      }
-    }
-    if (failure) return failure;
-    if (!remove.empty()) {
-      std::vector<std::uint32_t> order;
-      for (std::uint32_t i = 0; i < P.n_material; ++i)
-        if (!remove[i]) order.push_back(i);
-        else {
-          ++removed_;
-          removed_mass_ += P.mass[i];
-          removed_energy_ += P.mass[i] * (0.5 * P.v_n[i].squaredNorm() - gravity_.dot(P.x_n[i] - P.unwrap[i]));
-        }
-      reorder_material(order, order.size());
-      rebuild_ = true;
-    }
-    return std::nullopt;
-  }
+  // Periodic wrap, symmetry planes, open walls and the watchdog (core/solver_domain.hpp).
+  std::optional<Failure> enforce_domain();
 
  public:
   void set_period(double period) { period_ = period; }
@@ -663,3 +513,6 @@ class Solver {
 };
 
 }  // namespace sph
+
+#include "core/solver_domain.hpp"
+#include "core/solver_images.hpp"
