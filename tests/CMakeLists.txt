@@ -269,3 +269,11 @@ add_test(NAME Mpi.SigtermRestartMatchesUninterrupted
          COMMAND $<TARGET_FILE:compare_runs> ${SPH_MPI_RUNS}/collapse-np0 ${SPH_MPI_RUNS}/sigterm-np2 1e-12 1e-10)
 set_tests_properties(Mpi.SigtermRestartMatchesUninterrupted PROPERTIES LABELS mpi
                      FIXTURES_REQUIRED "collapse_np0;sigterm_np2")
+
+# docs/user/scenes.md is generated from the scene schema by `sph keys --markdown`: the committed
+# file must equal the output.
+add_test(NAME Docs.ScenesMdMatchesSchema
+         COMMAND ${CMAKE_COMMAND} -DDOC=${PROJECT_SOURCE_DIR}/docs/user/scenes.md
+                 "-DREGENERATE=regenerate it with build/engine/sph keys --markdown > docs/user/scenes.md"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_generated.cmake -- $<TARGET_FILE:sph> keys --markdown)
+set_tests_properties(Docs.ScenesMdMatchesSchema PROPERTIES LABELS docs)

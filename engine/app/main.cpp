@@ -1,5 +1,6 @@
-// sph: runs or checks one scene (DESIGN.md, "Contracts"). Exit codes: 0 success, 1 internal
-// error, 2 bad input, 3 unstable run, 4 terminated by SIGTERM (checkpoint.h5 written).
+// sph: runs or checks one scene, or prints the reference of the scene keys. Exit codes:
+// 0 success, 1 internal error, 2 bad input, 3 unstable run, 4 terminated by SIGTERM
+// (checkpoint.h5 written).
 #include <signal.h>
 #include <unistd.h>
 
@@ -51,6 +52,10 @@ int main(int argc, char** argv) {
   check->add_option("scene", scene_path, "scene TOML file")->required();
   check->add_option("--set", sets, "override a scene key: key=value")->take_all();
 
+  auto* keys = app.add_subcommand("keys", "print the reference of every scene key");
+  bool markdown = false;
+  keys->add_flag("--markdown", markdown, "as Markdown (docs/user/scenes.md)")->required();
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -59,6 +64,10 @@ int main(int argc, char** argv) {
     return 2;
   }
 
+  if (keys->parsed()) {
+    if (root) std::fputs(sph::keys_markdown().c_str(), stdout);
+    return 0;
+  }
   if (run->parsed() && restart_path.empty() == scene_path.empty()) {
     if (root) std::fprintf(stderr, "sph: run: expected a scene file or --restart CHECKPOINT (got %s)\n",
                            restart_path.empty() ? "neither" : "both");

@@ -163,7 +163,7 @@ struct FaceContact {
 // step; below mu sigma_n the floor holds, as a stiff damper, instead of reversing the slip.
 // The traction acts across the kernel's depth, as a no-slip floor's shear does through its
 // virtual particles; applied as a force on the first layer alone, that layer stuck and the
-// material above slid over it on its internal friction (README, "Known limitations").
+// material above slid over it on its internal friction.
 template <int D>
 struct CoulombTraction {
   double mu;

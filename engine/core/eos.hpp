@@ -1,6 +1,6 @@
 #pragma once
 // Eq. 15: linear equation of state p = c^2 (rho - rho0). `sound_speed` is the c of Eq. 15,
-// not the cohesion of Eqs. 17-20 (ERRATA.md).
+// not the cohesion of Eqs. 17-20, which the paper also writes c.
 
 namespace sph {
 

@@ -1,5 +1,5 @@
 #pragma once
-// Wendland C2 kernel, Eq. 4 as corrected in ERRATA.md:
+// Wendland C2 kernel with support 2h (Eq. 4, whose printed form is garbled):
 //   W = alpha_d (1 - q/2)^4 (2q + 1),  q = r/h in [0, 2],
 //   alpha_d = 7/(4 pi h^2) in 2D and 21/(16 pi h^3) in 3D.
 #include <cmath>

@@ -14,9 +14,8 @@
 // A block pass may read the fields of j from Records: per-particle rows of W doubles that the
 // solver packs before the pass. The pair loop then loads the rows of i's pairs whole and
 // transposes them to one array per field (PairBlock::field), which the pass reads like the
-// pair geometry. That replaces one AVX-512 gather per field and 8 pairs: on this machine's
-// CPU (AMD Zen 5) 15 gathers of 8 doubles took 77 ns, 8 rows of 16 loaded and transposed
-// 24 ns (README, Performance).
+// pair geometry. That replaces one AVX-512 gather per field and 8 pairs, which costs more
+// than loading the rows whole and transposing them.
 #include <algorithm>
 #include <cstdint>
 #include <vector>

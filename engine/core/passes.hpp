@@ -149,7 +149,7 @@ struct GradientPass {
 // v_w one step old (extrapolated after the first pass, as before), a mode that reverses
 // every step (the chatter of Eq. 20 at rest) sees the wall move *with* it instead of
 // against it; where two or three no-slip walls meet, the walls hold most of the support and
-// that feedback grew without bound (README, "Numerical choices").
+// that feedback grows without bound.
 //
 // WallStressPass, after it: the shear stress, the Shepard average of the material's continued
 // across a floor (see there), sigma_w = tau_w - p_w I.
@@ -192,7 +192,7 @@ struct WallPass {
 // across that distance: the tangential balance at rest, -dp/dt + dtau_tn/dn + rho g_t = 0,
 // gives dtau_tn/dn = (grad p - rho g)_t, with grad p = c^2 grad rho (Eq. 15). Without that
 // term the basal shear is short by rho g sin(theta) d, a large share of it under a thin layer,
-// which then creeps down slopes it should hold (README, "Numerical choices"). So, for the
+// which then creeps down slopes it should hold. So, for the
 // granular rheology,
 //   tau_w = <tau> + (G_t (x) n + n (x) G_t) (<x_w - x_f> . n),  G = <c^2 grad rho - rho g>,
 // with <.> the Shepard average over the material, n the unit normal into the material
@@ -257,10 +257,10 @@ struct ForceParameters {
 };
 
 // Pass 2 (material i, all neighbours): Eq. 9 continuity with delta-SPH diffusion, Eq. 8
-// momentum with the full stress, Eq. 10 artificial viscosity (ERRATA form), and the sum of
+// momentum with the full stress, Eq. 10 artificial viscosity (on approaching pairs), and the sum of
 // the shifting vector of Eq. 28.
 // The acceleration of i due to j: Eq. 8, m_j (sigma_i/rho_i^2 + sigma_j/rho_j^2) . grad_i W,
-// plus Eq. 10 (ERRATA), alpha h c rho0 V_j / rho_i * pi_ij grad_i W on approaching pairs only.
+// plus Eq. 10, alpha h c rho0 V_j / rho_i * pi_ij grad_i W on approaching pairs only.
 // m_i times it is antisymmetric in (i, j): the force pairs of Newton's third law.
 // In components, so that a loop over pairs (one SIMD lane per pair) vectorises: GCC 12 keeps
 // small arrays private to a lane in registers when they are passed by value, not by pointer.
@@ -399,7 +399,7 @@ struct ForcePass {
       }
       drho += wall ? rhoi * Vj * vig : rhoi * Vj * vg + diffusion_ * Vj * psig;
       const Lane<D> acc = pair_acceleration<D>(mj, Vj, Si, Sj, visc_i, vij, x, c.r2[s], g, eta2_);
-      // Eq. 28 sum (ERRATA form).
+      // Eq. 28 sum: [1 + 0.2 (W_ij / W(dx))^4] grad_i W_ij m_j / (rho_i + rho_j).
       const double ratio = c.w[s] * inv_w_dx_;
       const double r2 = ratio * ratio;
       const double sc = (1.0 + 0.2 * r2 * r2) * mj / (rhoi + rhoj);

@@ -8,7 +8,7 @@
 
 namespace sph {
 
-// gamma_dot = grad v + grad v^T, deviatoric part (ERRATA.md, Eq. 20).
+// gamma_dot = grad v + grad v^T, deviatoric part (the strain rate of Eq. 20).
 template <int D>
 Mat<D> deviatoric_strain_rate(const Mat<D>& grad_v) {
   Mat<D> g = grad_v + grad_v.transpose();
@@ -29,8 +29,9 @@ double strain_rate_norm(const Mat<D>& gamma_dev) {
   return std::sqrt(0.5 * s);
 }
 
-// Eq. 20: modified Bingham with Mohr-Coulomb yield stress (see ERRATA):
-//   tau = eta0 gamma + (cohesion + max(p, 0) tan(phi)) gamma / ||gamma||.
+// Eq. 20: modified Bingham with Mohr-Coulomb yield stress:
+//   tau = eta0 gamma + (cohesion + max(p, 0) tan(phi)) gamma / ||gamma||,
+// ||gamma|| = sqrt(gamma:gamma / 2), max(p, 0): no tensile strength.
 // The ratio is guarded by `strain_rate_floor`: below it, gamma/||gamma|| is scaled down
 // linearly instead of dividing by a vanishing norm.
 struct BinghamMohrCoulomb {

@@ -52,7 +52,7 @@ struct Failure {
 
 // What a step reads from the steps before it, besides the material's integrator state in
 // Particles (x_n, v_n, rho_n, dv, drho, unwrap, mass, id) and the positions of the last list
-// build: the whole of a checkpoint's solver part (README, "Checkpoint and restart").
+// build: the whole of a checkpoint's solver part.
 struct SolverState {
   std::int64_t step = 0;
   double v_max = 0.0;  // the largest |v_n| of the last step: the next shifting scale (Eq. 28)
@@ -190,7 +190,7 @@ class Solver {
     partition().exchange(P, HaloStage::walls);
     compute_rates();              // Eqs. 9-10 (second pass) and the Eq. 28 sum
     apply_boundary_forces();      // Eq. 21, structure contact
-    update_full_step();           // Eqs. 24-26 (ERRATA)
+    update_full_step();           // Eqs. 24-26, x with v_{n+1/2}
     shift_particles();            // Eqs. 28-33
     ++step_;
     time_ = step_ * par_.dt;
@@ -378,19 +378,16 @@ class Solver {
     return {par_.h, par_.sound_speed, par_.rho0, par_.alpha, par_.delta, kernel_.W(par_.dx)};
   }
 
-  // Thin structures. At coarse dx a baffle is 2-4 particles thick and 2 wide: its virtual
-  // particles fill much less than the 2h of support the ERRATA asks for, and to the material in
-  // front of it the empty lee behind looks like a free surface, so the pressure of a pile
-  // pushes a particle into the face (a 0.02 m wide, 0.02 m thick baffle at dx = 10 mm: dx/2
-  // deep after 1.14 s, and the watchdog stops the run; README, "Thin structures"). So a
-  // structure also pushes out what has got into it, by a FaceContact as stiff as the material,
-  // omega = c / (2 dx) (omega dt = 0.18 at the CFL step): a particle thrown at a face at 6 m/s
-  // stops v / (omega e) = 1.3 mm inside it at dx = 10 mm. It acts from the face, not before
-  // it: reaching out to dx/4, it also stopped the sparse front of a flow before the face,
-  // which the virtual particles do more gently, and the boundary force of the row it hit
-  // sampled a 16 N spike against 3.9 N. Eq. 21 (D = c^2, at r0 = dx/2) did not do: it turns
-  // a particle back within about one step, and with the leap-frog's drift one step behind the
-  // force it threw a particle that came at a face at 6 m/s back at 12 m/s.
+  // Thin structures. At coarse dx a baffle is only a few particles thick, and its virtual
+  // particles fill less than the 2h of support: to the material in front of it the empty lee
+  // looks like a free surface, and the pressure of a pile can push a particle into the face.
+  // So a structure also pushes out what has got into it, by a FaceContact as stiff as the
+  // material, omega = c / (2 dx) (omega dt = 0.18 at the CFL step). It acts from the face
+  // inwards, not before it, so the virtual particles alone stop the material in front: a
+  // particle thrown at a face at 6 m/s stops v / (omega e) = 1.3 mm inside it at dx = 10 mm.
+  // Eq. 21's repulsion (D = c^2) is not used for this: it turns a particle back within about
+  // one step, and with the leap-frog's drift a step behind the force it returns it faster than
+  // it came.
   Vec<D> structure_push(const SolidBox<D>& box, const Vec<D>& x, const Vec<D>& v) const {
     Vec<D> n;
     const double d = box.clearance(x, n);
@@ -421,7 +418,7 @@ class Solver {
     }
   }
 
-  // Eqs. 24-25, and x_{n+1} = x_n + dt v_{n+1/2} (ERRATA for Eq. 26).
+  // Eqs. 24-25, and Eq. 26 in its second-order form x_{n+1} = x_n + dt v_{n+1/2}.
   void update_full_step() {
     const double dt = par_.dt;
     times_.update += timed([&] {

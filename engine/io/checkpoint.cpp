@@ -39,9 +39,9 @@ const std::vector<double>& Checkpoint::get(const std::string& name) const {
 }
 
 namespace {
-// 2: the state "loads" (the structure loads' partial sums over the output interval, since
-// 15 Dec 2026); a format-1 checkpoint lacks it, so it is refused here, before a restart touches
-// its run folder.
+// Format 2 holds the state "loads" (the structure loads' partial sums over the output
+// interval); a checkpoint of another format is refused here, before a restart touches its run
+// folder.
 constexpr std::int64_t checkpoint_format = 2;
 
 // A double dataset of the shape of `space`, written whole (serial file).

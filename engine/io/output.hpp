@@ -11,7 +11,7 @@
 
 namespace sph::io {
 
-// series.h5: 1-D datasets that grow by one sample per output (DESIGN.md, "series.h5").
+// series.h5: 1-D datasets that grow by one sample per output.
 // Paths may contain groups ("gauges/g1/depth"); groups are created on first use.
 // A row of another length than the dataset's first, or mixing append and append_row on one
 // dataset, throws std::invalid_argument. set_attribute needs the object to exist already.
@@ -106,7 +106,7 @@ void write_summary(const std::string& path, const std::vector<SummaryEntry>& ent
 // Writes text to a file atomically (tmp + rename), for resolved.toml and summary.toml.
 void write_text_file(const std::string& path, const std::string& text);
 
-// checkpoint.h5: what a run needs to continue exactly (README, "Checkpoint and restart").
+// checkpoint.h5: what a run needs to continue exactly.
 //   /particles/id (int64) and /particles/NAME (rows x cols doubles): one row per material
 //       particle, rows in rank order, written collectively by all ranks like snapshots;
 //   /state/NAME: small double arrays, the solver's and the probes' state;

@@ -1,6 +1,8 @@
 #pragma once
 // Scene description: the parsed, validated and defaulted contents of a scene TOML file
-// (DESIGN.md, "Scene files"). Parsing lives in scene.cpp; nothing here does I/O.
+// and the reference of its keys. The schema (every key's unit, range and meaning) is
+// scene/schema.hpp, the defaults are the initialisers below; reading and validation, --set
+// overrides and writing live in the units beside it.
 #include <array>
 #include <optional>
 #include <stdexcept>
@@ -203,5 +205,9 @@ std::optional<std::vector<KeyPathPart>> parse_key_path(std::string_view key);
 
 // The resolved scene as TOML text: every key, defaults included (written as resolved.toml).
 std::string to_toml(const Scene& scene);
+
+// The reference of every scene key as Markdown (docs/user/scenes.md): per table, each key's
+// unit, default, allowed values and meaning, from the schema that reading uses.
+std::string keys_markdown();
 
 }  // namespace sph

@@ -95,19 +95,41 @@ std::string join(std::span<const std::string_view> items, std::string_view sep,
 
 const std::vector<SectionInfo>& sections() {
   static const std::vector<SectionInfo> all = {
-      {"run", false, keys_of<R>(run_fields)},
-      {"resolution", false, keys_of<Res>(resolution_fields)},
-      {"material", false, keys_of<M>(material_fields)},
-      {"numerics", false, keys_of<N>(numerics_fields)},
-      {"gravity", false, keys_of<G>(gravity_fields)},
-      {"tank", false, keys_of<Tk>(tank_fields)},
-      {"blocks", true, keys_of<B>(block_fields)},
-      {"gauges", true, keys_of<Ga>(gauge_fields)},
-      {"flume", false, keys_of<Fl>(flume_fields)},
-      {"container", false, keys_of<Co>(container_fields)},
-      {"baffles", true, keys_of<Ba>(baffle_fields)},
-      {"check_dams", true, keys_of<Cd>(check_dam_fields)},
-      {"flow_planes", true, keys_of<Fp>(flow_plane_fields)},
+      {"run", false, keys_of<R>(run_fields),
+       "What to run: the model, how long, and how often to write (a [flume] scene has "
+       "dimension = 3 unless it sets it)."},
+      {"resolution", false, keys_of<Res>(resolution_fields),
+       "The particle spacing and the smoothing length."},
+      {"material", false, keys_of<M>(material_fields),
+       "The flowing material: modified Bingham with a Mohr-Coulomb yield stress (granular, "
+       "Eq. 20), or Newtonian."},
+      {"numerics", false, keys_of<N>(numerics_fields),
+       "Parameters of the scheme; the equations are the paper's."},
+      {"gravity", false, keys_of<G>(gravity_fields),
+       "Gravity of a [tank] scene (a [flume] scene tilts it by the slope)."},
+      {"tank", false, keys_of<Tk>(tank_fields),
+       "A box x in [0, length], y in [0, width], z in [0, height], with the material in "
+       "[[blocks]]; a scene has either [tank] or [flume]."},
+      {"blocks", true, keys_of<B>(block_fields),
+       "The material of a [tank] scene: boxes filled with particles at spacing dx (at least "
+       "one; they must not overlap)."},
+      {"gauges", true, keys_of<Ga>(gauge_fields),
+       "Depth gauges: the flow depth, the front arrival and its speed at a distance, in "
+       "series.h5 and summary.toml."},
+      {"flume", false, keys_of<Fl>(flume_fields),
+       "The flume, in its own frame: x downslope from the container gate, y across, z normal "
+       "to the bed; at x = length it meets a horizontal run-out region."},
+      {"container", false, keys_of<Co>(container_fields),
+       "The box upstream of the gate (x in [-length, 0]) that holds the material; its free "
+       "surface is horizontal."},
+      {"baffles", true, keys_of<Ba>(baffle_fields),
+       "One row of baffles: boxes standing normal to the bed, upstream face at distance, one "
+       "per entry of centres."},
+      {"check_dams", true, keys_of<Cd>(check_dam_fields),
+       "A check dam: a wall across the whole width, standing normal to the bed."},
+      {"flow_planes", true, keys_of<Fp>(flow_plane_fields),
+       "Planes across the flume that measure the flow through them: rate and volume, in "
+       "series.h5 and summary.toml."},
   };
   return all;
 }

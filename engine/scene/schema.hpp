@@ -194,7 +194,8 @@ inline const Field<N> numerics_fields[] = {
 
 using G = GravityConfig;
 inline const Field<G> gravity_fields[] = {
-    {.key = "g", .member = &G::g, .unit = "m/s2", .range = non_negative},
+    {.key = "g", .member = &G::g, .unit = "m/s2", .note = "gravitational acceleration",
+     .range = non_negative},
     {.key = "angle", .member = &G::angle, .unit = "deg",
      .note = "tilt in the x-z plane: g (sin a, 0, -cos a)", .range = open(-90, 90)},
 };
@@ -215,7 +216,7 @@ inline const Field<Tk> tank_fields[] = {
 
 using B = BlockConfig;
 inline const Field<B> block_fields[] = {
-    {.key = "min", .member = &B::min, .unit = "m", .note = "lower corner [x, y, z]",
+    {.key = "min", .member = &B::min, .unit = "m", .note = "lower corner [x, y, z]; y is ignored in 2D",
      .required = true},
     {.key = "max", .member = &B::max, .unit = "m", .note = "upper corner [x, y, z]",
      .required = true},
@@ -236,7 +237,8 @@ inline const Field<Fl> flume_fields[] = {
      .range = closed_open(0, 60)},
     {.key = "length", .member = &Fl::length, .unit = "m", .note = "gate to toe",
      .range = positive},
-    {.key = "width", .member = &Fl::width, .unit = "m", .range = positive},
+    {.key = "width", .member = &Fl::width, .unit = "m", .note = "between the side walls",
+     .range = positive},
     {.key = "wall_height", .member = &Fl::wall_height, .unit = "m", .note = "normal to the bed",
      .range = positive},
     {.key = "runout_length", .member = &Fl::runout_length, .unit = "m",
@@ -265,7 +267,8 @@ using Ba = BaffleRowConfig;
 inline const Field<Ba> baffle_fields[] = {
     {.key = "distance", .member = &Ba::distance, .unit = "m",
      .note = "gate to the upstream face", .range = non_negative, .required = true},
-    {.key = "height", .member = &Ba::height, .unit = "m", .range = positive, .required = true},
+    {.key = "height", .member = &Ba::height, .unit = "m", .note = "normal to the bed",
+     .range = positive, .required = true},
     {.key = "width", .member = &Ba::width, .unit = "m", .note = "across the flume",
      .range = positive, .required = true},
     {.key = "thickness", .member = &Ba::thickness, .unit = "m", .note = "along the flow",
@@ -278,8 +281,10 @@ using Cd = CheckDamConfig;
 inline const Field<Cd> check_dam_fields[] = {
     {.key = "distance", .member = &Cd::distance, .unit = "m",
      .note = "gate to the upstream face", .range = non_negative, .required = true},
-    {.key = "height", .member = &Cd::height, .unit = "m", .range = positive, .required = true},
-    {.key = "thickness", .member = &Cd::thickness, .unit = "m", .note = "along the flow",
+    {.key = "height", .member = &Cd::height, .unit = "m", .note = "normal to the bed",
+     .range = positive, .required = true},
+    {.key = "thickness", .member = &Cd::thickness, .unit = "m",
+     .note = "along the flow; the dam spans the full width",
      .range = positive, .required = true},
 };
 
@@ -302,8 +307,38 @@ struct SectionInfo {
   std::string_view name;
   bool is_array;  // [[blocks]] rather than [run]
   std::vector<std::string_view> keys;
+  std::string_view about;  // what the section describes (the key reference's text)
   std::string title() const { return is_array ? fmt::format("[[{}]]", name) : fmt::format("[{}]", name); }
 };
+
+inline std::string vector_expected(int dimension) {
+  return dimension == 3 ? "an array of 3 numbers [x, y, z]"
+                        : "an array of 2 numbers [x, z] or 3 numbers [x, y, z]";
+}
+
+// What the key expects, type and range at once: "a number in [0, 90) (deg)"; the error
+// messages and the key reference both say it. `with_unit` false leaves the unit out.
+template <class S>
+std::string expected_of(const Field<S>& f, int dimension, bool with_unit = true) {
+  if (!f.expected.empty()) return std::string(f.expected);
+  const std::string unit = !with_unit || f.unit.empty() ? "" : fmt::format(" ({})", f.unit);
+  return std::visit(
+      [&](auto member) -> std::string {
+        using V = std::remove_cvref_t<decltype(std::declval<S&>().*member)>;
+        if constexpr (std::is_same_v<V, double>) return "a number" + f.range.describe() + unit;
+        else if constexpr (std::is_same_v<V, int>) return "an integer" + f.range.describe() + unit;
+        else if constexpr (std::is_same_v<V, bool>) return "true or false";
+        else if constexpr (std::is_same_v<V, std::string>) return "a string";
+        else if constexpr (std::is_same_v<V, Vec3>) return vector_expected(dimension) + unit;
+        else if constexpr (std::is_same_v<V, Numbers>) return "a non-empty array of numbers" + unit;
+        else {
+          std::vector<std::string_view> texts;
+          for (const auto& c : f.choices) texts.push_back(c.text);
+          return "one of " + join(texts, ", ", "\"", "\"");
+        }
+      },
+      f.member);
+}
 
 // Every section, in the order of the reference; find_section: null for an unknown name.
 const std::vector<SectionInfo>& sections();

@@ -28,34 +28,6 @@ std::string full_key(std::string_view prefix, std::string_view key) {
   return prefix.empty() ? std::string(key) : fmt::format("{}.{}", prefix, key);
 }
 
-std::string vector_expected(int dimension) {
-  return dimension == 3 ? "an array of 3 numbers [x, y, z]"
-                        : "an array of 2 numbers [x, z] or 3 numbers [x, y, z]";
-}
-
-// What the key expects, type and range at once: "a number in [0, 90) (deg)".
-template <class S>
-std::string expected_of(const Field<S>& f, int dimension) {
-  if (!f.expected.empty()) return std::string(f.expected);
-  const std::string unit = f.unit.empty() ? "" : fmt::format(" ({})", f.unit);
-  return std::visit(
-      [&](auto member) -> std::string {
-        using V = std::remove_cvref_t<decltype(std::declval<S&>().*member)>;
-        if constexpr (std::is_same_v<V, double>) return "a number" + f.range.describe() + unit;
-        else if constexpr (std::is_same_v<V, int>) return "an integer" + f.range.describe() + unit;
-        else if constexpr (std::is_same_v<V, bool>) return "true or false";
-        else if constexpr (std::is_same_v<V, std::string>) return "a string";
-        else if constexpr (std::is_same_v<V, Vec3>) return vector_expected(dimension) + unit;
-        else if constexpr (std::is_same_v<V, Numbers>) return "a non-empty array of numbers" + unit;
-        else {
-          std::vector<std::string_view> texts;
-          for (const auto& c : f.choices) texts.push_back(c.text);
-          return "one of " + join(texts, ", ", "\"", "\"");
-        }
-      },
-      f.member);
-}
-
 std::optional<double> as_number(const toml::node& n) {
   if (const auto* i = n.as_integer()) return static_cast<double>(i->get());
   if (const auto* d = n.as_floating_point()) return d->get();

@@ -1,0 +1,25 @@
+# Fails when a committed generated file differs from the output of the command that makes it.
+#   cmake -DDOC=FILE -DREGENERATE="how to regenerate" -P check_generated.cmake -- COMMAND ARGS...
+# (the command follows "--"; its standard output must equal FILE byte for byte).
+set(cmd)
+set(seen FALSE)
+foreach(i RANGE ${CMAKE_ARGC})
+  if(seen)
+    list(APPEND cmd "${CMAKE_ARGV${i}}")
+  elseif("${CMAKE_ARGV${i}}" STREQUAL "--")
+    set(seen TRUE)
+  endif()
+endforeach()
+if(NOT cmd)
+  message(FATAL_ERROR "check_generated.cmake: no command after --")
+endif()
+execute_process(COMMAND ${cmd} OUTPUT_VARIABLE out RESULT_VARIABLE rc)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "${cmd}: exited with ${rc}")
+endif()
+file(READ "${DOC}" committed)
+if(NOT out STREQUAL committed)
+  file(WRITE "${CMAKE_CURRENT_BINARY_DIR}/generated.out" "${out}")
+  message(FATAL_ERROR "${DOC} differs from the output of `${cmd}` (written to "
+                      "${CMAKE_CURRENT_BINARY_DIR}/generated.out): ${REGENERATE}")
+endif()
