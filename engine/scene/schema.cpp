@@ -96,8 +96,8 @@ std::string join(std::span<const std::string_view> items, std::string_view sep,
 const std::vector<SectionInfo>& sections() {
   static const std::vector<SectionInfo> all = {
       {"run", false, keys_of<R>(run_fields),
-       "What to run: the model, how long, and how often to write (a [flume] scene has "
-       "dimension = 3 unless it sets it)."},
+       "What to run: the model, how long, and how often to write (a [flume] scene is 3D unless "
+       "it sets dimension; model = \"auto\" reduces it to what the scene needs)."},
       {"resolution", false, keys_of<Res>(resolution_fields),
        "The particle spacing and the smoothing length."},
       {"material", false, keys_of<M>(material_fields),
