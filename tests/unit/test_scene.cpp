@@ -741,6 +741,39 @@ std::vector<ErrorCase> flume_cases() {
 }
 INSTANTIATE_TEST_SUITE_P(SceneFlume, SceneErrors, testing::ValuesIn(flume_cases()), case_name);
 
+// The key reference (sph keys --markdown, docs/user/scenes.md) lists every table and key that
+// resolved.toml writes, each in its table's section, with the default of the struct.
+TEST(SceneKeys, ReferenceListsEveryKeyThatResolvedTomlWrites) {
+  const std::string ref = sph::keys_markdown();
+  const std::string flume = kFlumeScene + baffle_row("1.0", "[0.1]") +
+                            "[[check_dams]]\ndistance = 2.0\nheight = 0.1\nthickness = 0.05\n"
+                            "[[flow_planes]]\nname = \"p1\"\ndistance = 3.0\n"
+                            "[[gauges]]\nname = \"g1\"\ndistance = 0.5\n";
+  const std::string tank = with("[[gauges]]\nname = \"g1\"\ndistance = 0.5\n");
+  std::size_t keys = 0;
+  for (const std::string& text : {flume, tank}) {
+    std::istringstream lines(sph::to_toml(parse(text)));
+    std::string line, section;
+    while (std::getline(lines, line)) {
+      if (line.starts_with("[")) {
+        const std::string title = "\n## " + line + "\n";
+        ASSERT_TRUE(contains(ref, title)) << line;
+        section = ref.substr(ref.find(title) + 1);
+        section = section.substr(0, section.find("\n## "));
+      } else if (const auto eq = line.find(" = "); eq != std::string::npos && !line.starts_with("#")) {
+        const std::string key = line.substr(0, eq);
+        EXPECT_TRUE(contains(section, "| `" + key + "` |")) << key << " in " << section.substr(0, 20);
+        ++keys;
+      }
+    }
+  }
+  EXPECT_GT(keys, 60u);
+  // Defaults and ranges come from the schema: h_factor = 1.75 in [1.2, 2.5], friction in [0, 90).
+  EXPECT_TRUE(contains(ref, "| `h_factor` | - | `1.75` | a number in [1.2, 2.5] |")) << ref;
+  EXPECT_TRUE(contains(ref, "| `friction_angle` | deg | `27.5` | a number in [0, 90) |")) << ref;
+  EXPECT_TRUE(contains(ref, "| `centres` | m | required |")) << ref;
+}
+
 TEST(SceneSyntax, ParserErrorGivesTheLineNumber) {
   const std::string msg = error_of("[run]\nend_time = 1.0\nfoo = = 2\n");
   EXPECT_EQ(msg.rfind("test.toml: line 3, column", 0), 0u) << msg;
