@@ -287,3 +287,11 @@ add_test(NAME Docs.TutorialQuickCommandsRun
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/docs/tutorial_test.sh ${PROJECT_SOURCE_DIR} $<TARGET_FILE:sph>
                  $<TARGET_FILE:study> ${CMAKE_CURRENT_BINARY_DIR}/docs-tutorial)
 set_tests_properties(Docs.TutorialQuickCommandsRun PROPERTIES LABELS "docs;integration" TIMEOUT 1200 PROCESSORS 2)
+
+# docs/user/scenes.md is generated from the scene schema by `sph keys --markdown`: the committed
+# file must equal the output.
+add_test(NAME Docs.ScenesMdMatchesSchema
+         COMMAND ${CMAKE_COMMAND} -DDOC=${PROJECT_SOURCE_DIR}/docs/user/scenes.md
+                 "-DREGENERATE=regenerate it with build/engine/sph keys --markdown > docs/user/scenes.md"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_generated.cmake -- $<TARGET_FILE:sph> keys --markdown)
+set_tests_properties(Docs.ScenesMdMatchesSchema PROPERTIES LABELS docs)
