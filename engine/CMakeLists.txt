@@ -32,5 +32,12 @@ add_library(sph::sim ALIAS engine_sim)
 target_include_directories(engine_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(engine_sim PUBLIC engine_core engine_scene engine_io engine_parallel fmt::fmt PRIVATE project_warnings)
 
+# sph --version: the project's version and `git describe`, refreshed at every build.
+add_custom_target(sph_version
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DVERSION=${PROJECT_VERSION}
+          -DOUT=${CMAKE_CURRENT_BINARY_DIR}/generated/sph_version.hpp -P ${CMAKE_CURRENT_SOURCE_DIR}/app/version.cmake
+  BYPRODUCTS ${CMAKE_CURRENT_BINARY_DIR}/generated/sph_version.hpp VERBATIM)
 add_executable(sph app/main.cpp)
+add_dependencies(sph sph_version)
+target_include_directories(sph PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(sph PRIVATE engine_sim engine_parallel CLI11::CLI11 project_warnings)

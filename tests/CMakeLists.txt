@@ -90,13 +90,13 @@ target_link_libraries(compare_runs PRIVATE tomlplusplus::tomlplusplus ${HDF5_C_L
 set(SPH_MPI_RUNS ${CMAKE_CURRENT_BINARY_DIR}/mpi-runs)
 add_test(NAME MpiRun.Collapse3D_serial
          COMMAND ${CMAKE_COMMAND} -E env OMP_NUM_THREADS=1 $<TARGET_FILE:sph> run
-                 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/collapse-3d.toml --out ${SPH_MPI_RUNS}/collapse-np0 --quiet)
+                 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/collapse-3d.toml --out ${SPH_MPI_RUNS}/collapse-np0 --quiet --overwrite)
 set_tests_properties(MpiRun.Collapse3D_serial PROPERTIES LABELS mpi FIXTURES_SETUP collapse_np0 TIMEOUT 120)
 foreach(ranks 1 2 3 4)
   sph_mpi_command(launch ${ranks})
   add_test(NAME MpiRun.Collapse3D_np${ranks}
            COMMAND ${CMAKE_COMMAND} -E env OMP_NUM_THREADS=1 ${launch} $<TARGET_FILE:sph> run
-                   ${CMAKE_CURRENT_SOURCE_DIR}/mpi/collapse-3d.toml --out ${SPH_MPI_RUNS}/collapse-np${ranks} --quiet)
+                   ${CMAKE_CURRENT_SOURCE_DIR}/mpi/collapse-3d.toml --out ${SPH_MPI_RUNS}/collapse-np${ranks} --quiet --overwrite)
   set_tests_properties(MpiRun.Collapse3D_np${ranks} PROPERTIES LABELS mpi FIXTURES_SETUP collapse_np${ranks}
                        TIMEOUT 180 PROCESSORS ${ranks})
   # Positions within 1e-8 m, summary within 1e-6 relative, count and mass identical at every
@@ -137,13 +137,13 @@ endforeach()
 foreach(scene incline-periodic open-walls)
   add_test(NAME MpiRun.${scene}_serial
            COMMAND ${CMAKE_COMMAND} -E env OMP_NUM_THREADS=1 $<TARGET_FILE:sph> run
-                   ${CMAKE_CURRENT_SOURCE_DIR}/mpi/${scene}.toml --out ${SPH_MPI_RUNS}/${scene}-np0 --quiet)
+                   ${CMAKE_CURRENT_SOURCE_DIR}/mpi/${scene}.toml --out ${SPH_MPI_RUNS}/${scene}-np0 --quiet --overwrite)
   set_tests_properties(MpiRun.${scene}_serial PROPERTIES LABELS mpi FIXTURES_SETUP ${scene}_np0 TIMEOUT 120)
   foreach(ranks 2 3)
     sph_mpi_command(launch ${ranks})
     add_test(NAME MpiRun.${scene}_np${ranks}
              COMMAND ${CMAKE_COMMAND} -E env OMP_NUM_THREADS=1 ${launch} $<TARGET_FILE:sph> run
-                     ${CMAKE_CURRENT_SOURCE_DIR}/mpi/${scene}.toml --out ${SPH_MPI_RUNS}/${scene}-np${ranks} --quiet)
+                     ${CMAKE_CURRENT_SOURCE_DIR}/mpi/${scene}.toml --out ${SPH_MPI_RUNS}/${scene}-np${ranks} --quiet --overwrite)
     set_tests_properties(MpiRun.${scene}_np${ranks} PROPERTIES LABELS mpi FIXTURES_SETUP ${scene}_np${ranks}
                          TIMEOUT 180 PROCESSORS ${ranks})
     add_test(NAME Mpi.${scene}MatchesSerial_np${ranks}
@@ -159,7 +159,7 @@ sph_mpi_command(launch 2)
 add_test(NAME MpiRun.Collapse3D_np2_threads2
          COMMAND ${CMAKE_COMMAND} -E env OMP_WAIT_POLICY=passive
                  ${launch} --bind-to none $<TARGET_FILE:sph> run ${CMAKE_CURRENT_SOURCE_DIR}/mpi/collapse-3d.toml
-                 --out ${SPH_MPI_RUNS}/collapse-np2-t2 --threads 2 --quiet)
+                 --out ${SPH_MPI_RUNS}/collapse-np2-t2 --threads 2 --quiet --overwrite)
 set_tests_properties(MpiRun.Collapse3D_np2_threads2 PROPERTIES LABELS mpi FIXTURES_SETUP collapse_np2_t2
                      TIMEOUT 180 PROCESSORS 2)
 add_test(NAME Mpi.Collapse3DHybridMatchesSerial_np2_threads2
@@ -203,7 +203,7 @@ foreach(scene flume-baffles flume-check-dams)
     add_test(NAME MpiRun.${scene}_np${ranks}
              COMMAND ${CMAKE_COMMAND} -E env OMP_NUM_THREADS=1 ${launch} $<TARGET_FILE:sph> run
                      ${PROJECT_SOURCE_DIR}/designs/scenes/${scene}.toml ${sets}
-                     --out ${SPH_MPI_RUNS}/${scene}-np${ranks} --quiet)
+                     --out ${SPH_MPI_RUNS}/${scene}-np${ranks} --quiet --overwrite)
     set_tests_properties(MpiRun.${scene}_np${ranks} PROPERTIES LABELS mpi
                          FIXTURES_SETUP ${scene}_np${ranks} TIMEOUT 600 PROCESSORS ${ranks})
   endforeach()
@@ -232,7 +232,7 @@ sph_mpi_command(launch 1)
 add_test(NAME MpiRun.Checkpointed_np1
          COMMAND ${CMAKE_COMMAND} -E env OMP_NUM_THREADS=1 ${launch} $<TARGET_FILE:sph> run
                  ${CMAKE_CURRENT_SOURCE_DIR}/mpi/collapse-3d.toml --set run.checkpoint_interval=0.01
-                 --out ${SPH_MPI_RUNS}/checkpoint-np1 --quiet)
+                 --out ${SPH_MPI_RUNS}/checkpoint-np1 --quiet --overwrite)
 set_tests_properties(MpiRun.Checkpointed_np1 PROPERTIES LABELS mpi FIXTURES_SETUP checkpoint_np1 TIMEOUT 120)
 sph_mpi_command(launch 2)
 add_test(NAME MpiRun.RestartHalfTime_np2
@@ -251,7 +251,7 @@ sph_mpi_command(launch 1)
 add_test(NAME MpiRun.CheckpointedOpenWalls_np1
          COMMAND ${CMAKE_COMMAND} -E env OMP_NUM_THREADS=1 ${launch} $<TARGET_FILE:sph> run
                  ${CMAKE_CURRENT_SOURCE_DIR}/mpi/open-walls.toml --set run.checkpoint_interval=0.02
-                 --out ${SPH_MPI_RUNS}/checkpoint-open-np1 --quiet)
+                 --out ${SPH_MPI_RUNS}/checkpoint-open-np1 --quiet --overwrite)
 set_tests_properties(MpiRun.CheckpointedOpenWalls_np1 PROPERTIES LABELS mpi FIXTURES_SETUP checkpoint_open_np1
                      TIMEOUT 120)
 sph_mpi_command(launch 2)
@@ -272,6 +272,16 @@ add_test(NAME MpiRun.SigtermLeavesUsableCheckpoint_np2
                  ${SPH_MPI_RUNS}/sigterm-np2 $<TARGET_FILE:sph> ${launch})
 set_tests_properties(MpiRun.SigtermLeavesUsableCheckpoint_np2 PROPERTIES LABELS mpi FIXTURES_SETUP sigterm_np2
                      TIMEOUT 180 PROCESSORS 2)
+# kill -9 of a run (of rank 0, which writes series.h5, in a 2-rank run): series.h5 opens and
+# holds whole samples, every dataset of one length.
+add_test(NAME MpiRun.KillNineLeavesReadableSeries_serial
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/mpi/restart_test.sh kill9 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/collapse-3d.toml
+                 ${SPH_MPI_RUNS}/kill9-np0 $<TARGET_FILE:sph>)
+set_tests_properties(MpiRun.KillNineLeavesReadableSeries_serial PROPERTIES LABELS mpi TIMEOUT 180)
+add_test(NAME MpiRun.KillNineLeavesReadableSeries_np2
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/mpi/restart_test.sh kill9 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/collapse-3d.toml
+                 ${SPH_MPI_RUNS}/kill9-np2 $<TARGET_FILE:sph> ${launch})
+set_tests_properties(MpiRun.KillNineLeavesReadableSeries_np2 PROPERTIES LABELS mpi TIMEOUT 180 PROCESSORS 2)
 add_test(NAME Mpi.SigtermRestartMatchesUninterrupted
          COMMAND $<TARGET_FILE:compare_runs> ${SPH_MPI_RUNS}/collapse-np0 ${SPH_MPI_RUNS}/sigterm-np2 1e-12 1e-10)
 set_tests_properties(Mpi.SigtermRestartMatchesUninterrupted PROPERTIES LABELS mpi

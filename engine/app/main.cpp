@@ -1,6 +1,7 @@
 // sph: runs or checks one scene, or prints the reference of the scene keys. Exit codes:
 // 0 success, 1 internal error, 2 bad input, 3 unstable run, 4 terminated by SIGTERM
-// (checkpoint.h5 written).
+// (checkpoint.h5 written). SIGINT and SIGHUP stop a run as SIGTERM does, then the process ends
+// by that signal again, so that the shell sees 130 (129) and a script's loop stops with it.
 #include <signal.h>
 #include <unistd.h>
 
@@ -15,17 +16,81 @@
 #include <fmt/format.h>
 
 #include "parallel/mpi_communicator.hpp"
+#include "sph_version.hpp"
 #include "scene/scene.hpp"
 #include "sim/simulation.hpp"
 
 namespace {
-// Slurm sends SIGTERM before it kills a job: the run loop sees this, writes a checkpoint and
-// stops (simulation.hpp, RunOptions::stop_request).
+// Slurm sends SIGTERM before it kills a job, Ctrl-C sends SIGINT and a closed terminal SIGHUP:
+// the run loop sees the signal's number, writes a checkpoint and stops (simulation.hpp,
+// RunOptions::stop_request).
 volatile std::sig_atomic_t stop_requested = 0;
-extern "C" void on_sigterm(int) { stop_requested = 1; }
+extern "C" void on_stop_signal(int sig) { stop_requested = sig; }
+
+// The files a run writes into its folder: a new run into a folder that holds them replaces
+// another run's results, which needs --overwrite.
+constexpr const char* run_files[] = {"summary.toml", "series.h5",       "particles.h5",       "particles.xdmf",
+                                     "checkpoint.h5", "checkpoint.h5.tmp", "resolved.toml", "log.txt"};
+
+std::vector<std::string> run_files_in(const std::string& dir) {
+  std::vector<std::string> found;
+  for (const char* f : run_files)
+    if (std::filesystem::exists(std::filesystem::path(dir) / f)) found.emplace_back(f);
+  return found;
+}
+
+// Levenshtein distance, for "did you mean".
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diag = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diag = up;
+    }
+  }
+  return row[b.size()];
+}
+
+// 10000 -> "10 000".
+std::string grouped(std::int64_t n) {
+  std::string digits = std::to_string(n < 0 ? -n : n), out;
+  for (std::size_t i = 0; i < digits.size(); ++i) {
+    if (i > 0 && (digits.size() - i) % 3 == 0) out += ' ';
+    out += digits[i];
+  }
+  return n < 0 ? "-" + out : out;
+}
+
+// The closing line of a run that finished.
+std::string finished_line(const sph::Scene& scene, const sph::RunResult& r, const std::string& out_dir) {
+  const std::string how = r.end_reason == "at_rest"
+                              ? fmt::format("at rest at t = {:.4g} s", r.number("sim_time_s"))
+                              : fmt::format("reached run.end_time = {:.4g} s", scene.run.end_time);
+  return fmt::format("finished: {} after {} steps in {:.0f} s; summary in {}/summary.toml", how,
+                     grouped(static_cast<std::int64_t>(r.number("steps"))), r.number("wall_time_s"), out_dir);
+}
+
+int run_main(int argc, char** argv, int& reraise);
 }  // namespace
 
+// A run stopped by SIGINT or SIGHUP ends by that signal once everything is written and MPI is
+// finalised (run_main returned).
 int main(int argc, char** argv) {
+  int reraise = 0;
+  const int code = run_main(argc, argv, reraise);
+  if (reraise != 0) {
+    std::signal(reraise, SIG_DFL);
+    std::raise(reraise);
+  }
+  return code;
+}
+
+namespace {
+int run_main(int argc, char** argv, int& reraise) {
   // Every rank parses the same arguments and scene, so bad input fails on all ranks alike
   // (rank 0 reports it); anything else that fails on one rank aborts them all.
   sph::parallel::MpiSession mpi(argc, argv);
@@ -33,10 +98,11 @@ int main(int argc, char** argv) {
   const bool root = world.rank() == 0;
   CLI::App app{"sph: SPH engine for dry granular flow (modified Bingham / Mohr-Coulomb)"};
   app.require_subcommand(1);
+  app.set_version_flag("--version", "sph " SPH_VERSION, "print the engine version and exit");
   std::string scene_path, out_dir, restart_path;
   std::vector<std::string> sets;
   int threads = 0;
-  bool quiet = false;
+  bool quiet = false, overwrite = false;
 
   auto* run = app.add_subcommand("run", "run a scene");
   run->add_option("scene", scene_path, "scene TOML file (none with --restart)");
@@ -47,6 +113,8 @@ int main(int argc, char** argv) {
   run->add_option("--set", sets, "override a scene key: key=value")->take_all();
   run->add_option("--threads", threads, "threads per process")->check(CLI::PositiveNumber);
   run->add_flag("--quiet", quiet, "no progress line");
+  run->add_flag("--overwrite", overwrite,
+                "replace the run in --out (its summary, series, snapshots and checkpoint are deleted first)");
 
   auto* check = app.add_subcommand("check", "validate a scene and print derived quantities");
   check->add_option("scene", scene_path, "scene TOML file")->required();
@@ -56,6 +124,25 @@ int main(int argc, char** argv) {
   bool markdown = false;
   keys->add_flag("--markdown", markdown, "as Markdown (docs/user/scenes.md)")->required();
 
+  if (argc > 1 && argv[1][0] != '-') {
+    const std::string given = argv[1];
+    std::string nearest;
+    std::size_t best = 3;  // at most two edits away
+    bool known = false;
+    for (const CLI::App* sub : app.get_subcommands({})) {
+      known = known || sub->get_name() == given;
+      if (const std::size_t d = edit_distance(given, sub->get_name()); d < best) {
+        best = d;
+        nearest = sub->get_name();
+      }
+    }
+    if (!known) {
+      if (root)
+        std::fprintf(stderr, "sph: unknown subcommand '%s'%s; expected run, check or keys (see sph --help)\n",
+                     given.c_str(), nearest.empty() ? "" : fmt::format(" (did you mean {}?)", nearest).c_str());
+      return 2;
+    }
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -99,16 +186,43 @@ int main(int argc, char** argv) {
       if (root) std::fputs(sph::check_scene(scene).c_str(), stdout);
       return 0;
     }
+    // A restart into its checkpoint's folder continues that run; any other run into a folder
+    // that holds one replaces it, which only --overwrite may do (and the old run's files go
+    // first, so that no stale checkpoint.h5 stays beside the new results).
+    namespace fs = std::filesystem;
+    const bool continues = !restart_path.empty() && fs::exists(out_dir) &&
+                           fs::equivalent(fs::path(restart_path).parent_path().empty() ? fs::path(".")
+                                                                                       : fs::path(restart_path).parent_path(),
+                                          out_dir);
+    if (!continues) {
+      const std::vector<std::string> found = run_files_in(out_dir);
+      if (!found.empty() && !overwrite) {
+        std::string list;
+        for (const auto& f : found) list += (list.empty() ? "" : ", ") + f;
+        throw sph::InputError(fmt::format("run: --out {}: holds another run ({}); expected a new or empty "
+                                          "folder, or --overwrite to replace that run", out_dir, list));
+      }
+      world.any(false);  // every rank has looked before rank 0 deletes
+      if (root)
+        for (const auto& f : found) fs::remove(fs::path(out_dir) / f);
+    }
     struct sigaction action {};
-    action.sa_handler = on_sigterm;
+    action.sa_handler = on_stop_signal;
     sigemptyset(&action.sa_mask);
     action.sa_flags = SA_RESTART;
-    sigaction(SIGTERM, &action, nullptr);
+    for (int sig : {SIGTERM, SIGINT, SIGHUP}) {
+      struct sigaction was {};
+      sigaction(sig, nullptr, &was);
+      // Ignored on entry (nohup's SIGHUP, a background job's SIGINT): stays ignored.
+      if (sig != SIGTERM && was.sa_handler == SIG_IGN) continue;
+      sigaction(sig, &action, nullptr);
+    }
     sph::RunOptions opt;
     opt.out_dir = out_dir;
     opt.threads = threads;
     opt.quiet = quiet;
-    opt.progress = !quiet && root && isatty(STDERR_FILENO);
+    opt.progress = !quiet && root;
+    opt.terminal = isatty(STDERR_FILENO);
     opt.comm = &world;
     opt.restart = restart_path.empty() ? nullptr : &checkpoint;
     opt.stop_request = &stop_requested;
@@ -118,10 +232,14 @@ int main(int argc, char** argv) {
       return 3;
     }
     if (r.exit_code == 4) {
-      if (root) std::fprintf(stderr, "sph: terminated: %s\n", r.message.c_str());
+      if (root) std::fprintf(stderr, "sph: %s: %s\n", r.end_reason.c_str(), r.message.c_str());
+      if (r.stop_signal == SIGINT || r.stop_signal == SIGHUP) {
+        if (world.size() == 1) reraise = r.stop_signal;  // mpirun reports its ranks' codes itself
+        return 128 + r.stop_signal;
+      }
       return 4;
     }
-    if (!quiet && root) std::fprintf(stderr, "sph: %s, summary in %s/summary.toml\n", r.end_reason.c_str(), out_dir.c_str());
+    if (!quiet && root) std::fprintf(stderr, "sph: %s\n", finished_line(scene, r, out_dir).c_str());
     return 0;
   } catch (const sph::InputError& e) {
     if (root) std::fprintf(stderr, "sph: %s\n", e.what());
@@ -132,3 +250,4 @@ int main(int argc, char** argv) {
     return 1;
   }
 }
+}  // namespace

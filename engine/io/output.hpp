@@ -18,6 +18,9 @@ namespace sph::io {
 //
 // The writer keeps what it wrote (data()), so that a checkpoint can hold the series so far; a
 // restarted run starts a new file with them (the `start` argument).
+//
+// flush() after each complete sample keeps the file readable if the process dies (SIGKILL):
+// the file then holds every sample up to the last flush, all datasets of equal length.
 struct SeriesData {
   struct Dataset {
     std::size_t cols = 0;  // 0: 1-D; else a 2-D dataset of rows of this length

@@ -1,4 +1,8 @@
-// series.h5: 1-D and 2-D datasets that grow by one sample (row) per output.
+// series.h5: 1-D and 2-D datasets that grow by one sample (row) per output. The caller flushes
+// after each complete sample: what is on the disk is then a whole HDF5 file whose datasets all
+// end at that sample, and it stays so until the next flush (the metadata and the chunks of
+// the samples after it wait in HDF5's caches), so a process killed between two flushes leaves
+// the file as it was at the last one.
 #include "io/output.hpp"
 #include "io/hdf5.hpp"
 
@@ -106,6 +110,7 @@ SeriesWriter::SeriesWriter(const std::string& path, const SeriesData& start)
   }
   for (const auto& [object, attributes] : start.attributes)
     for (const auto& [name, values] : attributes) set_attribute(object, name, values);
+  flush();
 }
 
 const SeriesData& SeriesWriter::data() const { return impl_->data; }

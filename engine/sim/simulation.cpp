@@ -530,6 +530,7 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
     }
     sample_structures(t);
     sample_planes(t);
+    if (series_out) series_out->flush();  // a whole sample on the disk: readable after a kill
     // Rest: E_K below rest_fraction of its peak for rest_hold seconds.
     if (ek_peak > 0.0 && e.kinetic < s.run.rest_fraction * ek_peak) {
       if (!rest_since) rest_since = t;
@@ -667,16 +668,18 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
   std::optional<Failure> failure;
   std::string end_reason = "end_time";
   bool terminated = false;
-  auto last_progress = Clock::now();
-  const bool progress = o.progress && !o.quiet;
+  int stop_signal = 0;
+  auto last_progress = Clock::now(), last_logged = last_progress;
+  const bool redraw = o.progress && !o.quiet && o.terminal;
   const std::int64_t first_step = solver.steps();
   // Structure loads measured every this many steps for the means of the samples (by the step
   // count: a restart keeps the schedule); 0: at the output samples only.
   const std::int64_t load_steps =
       flume && s.run.load_interval > 0 ? std::max<std::int64_t>(1, std::llround(s.run.load_interval / solver.dt())) : 0;
   while (solver.steps() < n_steps) {
-    // A stop asked for on any rank (SIGTERM) stops every rank between two steps.
-    if (comm.any(o.stop_request && *o.stop_request != 0)) {
+    // A stop asked for on any rank (a signal) stops every rank between two steps.
+    if (const double sig = comm.max(o.stop_request ? static_cast<double>(*o.stop_request) : 0.0); sig > 0) {
+      stop_signal = static_cast<int>(sig);
       terminated = true;
       break;
     }
@@ -703,16 +706,26 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
       while (next_ckpt <= t + 1e-9 * solver.dt()) next_ckpt += s.run.checkpoint_interval;
       checkpoint();
     }
-    if (progress && Clock::now() - last_progress > std::chrono::milliseconds(500)) {
-      last_progress = Clock::now();
-      const double elapsed = std::chrono::duration<double>(last_progress - wall_start).count();
+    // Progress: redrawn twice a second on a terminal; a line every 10 s into log.txt, and on
+    // stderr when it is not a terminal.
+    const auto now = Clock::now();
+    const bool to_log = now - last_logged >= std::chrono::seconds(10);
+    if (to_log || (redraw && now - last_progress > std::chrono::milliseconds(500))) {
+      last_progress = now;
+      const double elapsed = std::chrono::duration<double>(now - wall_start).count();
       const double rate = (k - first_step) / elapsed;
-      std::fprintf(stderr, "\r  t = %.3f / %.3f s   %.0f steps/s   ETA %s   ", solver.time(), end,
-                   rate, format_duration((n_steps - k) / rate).c_str());
+      const std::string line = fmt::format("t = {:.3f} / {:.3f} s   step {}   {:.0f} steps/s   ETA {}", solver.time(),
+                                           end, k, rate, format_duration((n_steps - k) / rate));
+      if (redraw) std::fprintf(stderr, "\r  %s   ", line.c_str());
+      if (to_log) {
+        last_logged = now;
+        say("progress: " + line);
+        if (o.progress && !o.quiet && !o.terminal) std::fprintf(stderr, "sph: %s\n", line.c_str());
+      }
       std::fflush(stderr);
     }
   }
-  if (progress) std::fprintf(stderr, "\r%80s\r", "");
+  if (redraw) std::fprintf(stderr, "\r%80s\r", "");
   if (terminated) checkpoint();
   const double wall = wall_before + std::chrono::duration<double>(Clock::now() - wall_start).count();
 
@@ -728,14 +741,15 @@ RunResult run_impl(const Scene& s, const RunOptions& o, Rheology rheology) {
   put("restarts", static_cast<std::int64_t>(restarts));
   if (terminated) {
     // Stopped on request: where to continue from, and no metrics of an unfinished run.
-    result.end_reason = "terminated";
+    result.end_reason = stop_signal == SIGTERM ? "terminated" : "interrupted";
     result.exit_code = 4;
+    result.stop_signal = stop_signal;
     result.message = fmt::format("stopped at step {} (t = {:.6g} s); continue with sph run --restart {}",
                                  solver.steps(), solver.time(), checkpoint_path);
-    put("end_reason", std::string("terminated"));
+    put("end_reason", result.end_reason);
     put("message", result.message);
     if (write) put("checkpoint", checkpoint_path);
-    say("terminated: " + result.message);
+    say(result.end_reason + ": " + result.message);
   } else if (failure) {
     // A blown-up run reports why and where, and no metrics that could pass for results.
     result.end_reason = "unstable";

@@ -2,7 +2,7 @@
 // The simulation driver: a scene in, a run folder out (summary.toml, series.h5,
 // particles.h5/.xdmf, resolved.toml, log.txt, checkpoint.h5). It owns the time loop around Solver::step,
 // the probes and the outputs. Exit codes follow DESIGN.md: 0 ok, 2 bad input, 3 unstable;
-// 4 terminated (SIGTERM: checkpoint.h5 written, README "Checkpoint and restart").
+// 4 stopped by a signal (SIGTERM, SIGINT, SIGHUP: checkpoint.h5 written, docs/user/hpc.md).
 #include <csignal>
 #include <map>
 #include <string>
@@ -18,13 +18,17 @@ struct RunOptions {
   std::string out_dir;
   int threads = 0;        // 0: OpenMP's default
   bool quiet = false;
-  bool progress = false;  // a progress line on stderr (the CLI turns it on for terminals)
+  // Progress lines: into log.txt, and on stderr, which is a terminal (one line redrawn twice a
+  // second) or not (a line every 10 s: nohup, a log file, Slurm).
+  bool progress = false;
+  bool terminal = false;
   // The ranks of the run (not owned); null: one process without MPI.
   parallel::Communicator* comm = nullptr;
   // Continues the run of this checkpoint (not owned; the scene is restart_scene()'s).
   const io::Checkpoint* restart = nullptr;
-  // Non-zero once a stop was asked for (a SIGTERM handler sets it): the ranks agree, write
-  // checkpoint.h5 and stop with end_reason "terminated".
+  // Non-zero once a stop was asked for: the number of the signal (SIGTERM, SIGINT, SIGHUP)
+  // whose handler set it. The ranks agree, write checkpoint.h5 and stop with end_reason
+  // "terminated" (SIGTERM) or "interrupted" (SIGINT, SIGHUP).
   const volatile std::sig_atomic_t* stop_request = nullptr;
 };
 
@@ -39,9 +43,10 @@ struct Series {
 };
 
 struct RunResult {
-  std::string end_reason;  // "end_time", "at_rest", "unstable" or "terminated"
+  std::string end_reason;  // "end_time", "at_rest", "unstable", "terminated" or "interrupted"
   std::string message;     // the watchdog's reason when unstable
   int exit_code = 0;
+  int stop_signal = 0;  // the signal that stopped the run (exit_code 4), agreed by the ranks
   std::vector<io::SummaryEntry> summary;
   Series series;
 

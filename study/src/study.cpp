@@ -292,15 +292,24 @@ RunOutcome read_outcome(const std::filesystem::path& dir, int exit_code, double 
   if (std::filesystem::exists(dir / "series.h5")) o.series_path = (dir / "series.h5").string();
   if (timed_out) o.end_reason = "timeout";
   else if (o.end_reason.empty()) o.end_reason = exit_code == 0 ? "no summary" : fmt::format("exit {}", exit_code);
-  // A terminated run (SIGTERM: sph wrote checkpoint.h5 and exit 4, or mpirun's own code) has
-  // no metrics: it is failed whatever the launcher returned.
+  // A run stopped by a signal (SIGTERM: sph wrote checkpoint.h5 and exit 4, SIGINT or SIGHUP:
+  // "interrupted", or mpirun's own code) has no metrics: it is failed whatever the launcher returned.
   const bool ok = exit_code == 0 && !timed_out && !summary.empty() && o.end_reason != "unstable" &&
-                  o.end_reason != "terminated" && o.end_reason != "no summary";
+                  o.end_reason != "terminated" && o.end_reason != "interrupted" && o.end_reason != "no summary";
   o.status = ok ? "done" : "failed";
   return o;
 }
 
+// What `sph --version` says after "sph " (the project's version and its git describe), as
+// the runs record it.
 std::string engine_version(const Tools& t) {
+  std::string v = capture(fmt::format("{} --version 2>/dev/null", shell_quote(t.sph)));
+  while (!v.empty() && (v.back() == '\n' || v.back() == ' ')) v.pop_back();
+  if (v.starts_with("sph ")) v.erase(0, 4);
+  return v.empty() ? "unknown" : v;
+}
+
+std::string study_version(const Tools& t) {
   std::string v = capture(fmt::format("git -C {} describe --always --dirty --tags 2>/dev/null", shell_quote(t.source_dir)));
   while (!v.empty() && (v.back() == '\n' || v.back() == ' ')) v.pop_back();
   return v.empty() ? "unknown" : v;
@@ -477,7 +486,8 @@ class Book {
     // 'running' here is a run whose process died (the claim marks it interrupted) or one still
     // going (the claim refuses the case).
     const std::string status = last.rows[0][0].s, why = last.rows[0][1].s;
-    return (status == "interrupted" || status == "running" || why == "terminated" || why == "timeout") &&
+    return (status == "interrupted" || status == "running" || why == "terminated" || why == "interrupted" ||
+            why == "timeout") &&
            std::filesystem::exists(dir(c) / "checkpoint.h5");
   }
 
@@ -539,7 +549,7 @@ int run_slurm(const Design& d, const RunOptions& o, const Tools& tools, const Sh
       "trap 'echo \"array.sh: SIGTERM\" >&2' TERM\n"
       "START=$(date +%s.%N)\n"
       "# A case stopped on its way goes on from its checkpoint (study run keeps it only then).\n"
-      "if [ -f \"$DIR/checkpoint.h5\" ]; then FROM=(--restart \"$DIR/checkpoint.h5\"); else FROM=(\"$DIR/scene.toml\"); fi\n"
+      "if [ -f \"$DIR/checkpoint.h5\" ]; then FROM=(--restart \"$DIR/checkpoint.h5\"); else FROM=(\"$DIR/scene.toml\" --overwrite); fi\n"
       "srun --ntasks={} {} run \"${{FROM[@]}}\" --out \"$DIR\"{} > \"$DIR/stdout.txt\" 2> \"$DIR/stderr.txt\"\n"
       "CODE=$?\n"
       "END=$(date +%s.%N)\n"
@@ -578,6 +588,7 @@ std::vector<std::string> sph_argv(const Tools& tools, const Shape& shape, bool o
   argv.push_back((dir / (resume ? "checkpoint.h5" : "scene.toml")).string());
   argv.push_back("--out");
   argv.push_back(dir.string());
+  if (!resume) argv.push_back("--overwrite");  // the case starts afresh: the folder's old run goes
   if (shape.threads > 0) {
     argv.push_back("--threads");
     argv.push_back(std::to_string(shape.threads));
@@ -806,7 +817,7 @@ int cmd_status(const std::filesystem::path& db, const std::string& study) {
 }
 
 int cmd_version(const Tools& tools, const std::filesystem::path& db) {
-  std::cout << fmt::format("study {} (engine {})\n", engine_version(tools), tools.sph);
+  std::cout << fmt::format("study {} (engine {}: {})\n", study_version(tools), tools.sph, engine_version(tools));
   if (!std::filesystem::is_regular_file(db)) {
     std::cout << fmt::format("{}: no database\n", db.string());
     return 0;

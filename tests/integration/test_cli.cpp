@@ -1,12 +1,15 @@
 // The sph executable against its contract (exit codes, bad input, the run folder): it runs the real binary (SPH_BINARY) in a
 // temporary folder and reads back what it prints and writes. Tiny scenes and one thread keep the
 // whole file to a few seconds.
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <signal.h>
 #include <sys/wait.h>
 #include <toml++/toml.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -19,6 +22,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -794,4 +798,211 @@ TEST(CliRestart, BadRestartsExitTwoAndLeaveTheRunFolder) {
       << text;
   EXPECT_TRUE(contains(text, "restarts = 1")) << text;
   EXPECT_TRUE(contains(text, "end_reason = \"end_time\"")) << text;
+}
+
+// ==========================================================================================
+// The command line's messages: --version, a mistyped subcommand, the closing line.
+
+TEST(CliMessages, VersionNamesTheProjectVersion) {
+  TempDir dir;
+  const Result r = sph(dir.path(), {"--version"});
+  EXPECT_EQ(r.code, 0) << describe(r);
+  EXPECT_TRUE(std::regex_match(r.out, std::regex(R"(sph [0-9]+\.[0-9]+\.[0-9]+( \([^)]+\))?\n)"))) << r.out;
+}
+
+TEST(CliMessages, UnknownSubcommandSuggestsTheNearest) {
+  TempDir dir;
+  const Result r = sph(dir.path(), {"chek", "scene.toml"});
+  EXPECT_EQ(r.code, 2) << describe(r);
+  EXPECT_TRUE(is_one_line(r.err));
+  EXPECT_TRUE(contains(r.err, "unknown subcommand 'chek' (did you mean check?)")) << r.err;
+  const Result far = sph(dir.path(), {"simulate"});
+  EXPECT_EQ(far.code, 2) << describe(far);
+  EXPECT_TRUE(contains(far.err, "unknown subcommand 'simulate'") && !contains(far.err, "did you mean")) << far.err;
+}
+
+TEST(CliMessages, ClosingLineSaysHowTheRunEndedInWords) {
+  TempDir dir;
+  write_text(dir / "tiny.toml", tiny_scene);
+  const Result r = sph(dir.path(), {"run", "tiny.toml", "--out", "out", "--threads", "1"});
+  ASSERT_EQ(r.code, 0) << describe(r);
+  const std::int64_t steps = std::lround(std::ceil(tiny_end / tiny_dt - 1e-9));
+  EXPECT_TRUE(std::regex_match(r.err, std::regex("sph: finished: reached run.end_time = 0.05 s after " +
+                                                 std::to_string(steps) + " steps in [0-9]+ s; summary in "
+                                                 "out/summary.toml\n")))
+      << r.err;
+}
+
+// ==========================================================================================
+// A run folder holds one run: another one into it needs --overwrite, which removes it first.
+
+TEST(CliOut, AnotherRunIntoAFolderNeedsOverwrite) {
+  ASSERT_NO_FATAL_FAILURE(expect_hdf5_usable());
+  TempDir dir;
+  write_text(dir / "tiny.toml", tiny_scene);
+  const Result first = sph(dir.path(), {"run", "tiny.toml", "--out", "out", "--threads", "1", "--quiet",
+                                        "--set", "run.checkpoint_interval=0.02"});
+  ASSERT_EQ(first.code, 0) << describe(first);
+  ASSERT_TRUE(fs::exists(dir / "out/checkpoint.h5"));
+  const std::string summary = read_text(dir / "out/summary.toml");
+  const Result again = sph(dir.path(), {"run", "tiny.toml", "--out", "out", "--threads", "1", "--quiet"});
+  EXPECT_EQ(again.code, 2) << describe(again);
+  EXPECT_TRUE(is_one_line(again.err));
+  EXPECT_TRUE(contains(again.err, "--out out") && contains(again.err, "summary.toml") &&
+              contains(again.err, "--overwrite"))
+      << again.err;
+  EXPECT_EQ(read_text(dir / "out/summary.toml"), summary);
+  // A restart elsewhere is a new run too.
+  fs::create_directories(dir / "other");
+  write_text(dir / "other/series.h5", "not a run of this checkpoint");
+  const Result elsewhere = sph(dir.path(), {"run", "--restart", "out/checkpoint.h5", "--out", "other", "--quiet"});
+  EXPECT_EQ(elsewhere.code, 2) << describe(elsewhere);
+  EXPECT_TRUE(contains(elsewhere.err, "--out other")) << elsewhere.err;
+
+  // --overwrite: the old run's files go first, so no stale checkpoint stays with the new run.
+  const Result replaced = sph(dir.path(), {"run", "tiny.toml", "--out", "out", "--threads", "1", "--quiet",
+                                           "--overwrite", "--set", "material.friction_angle=25"});
+  ASSERT_EQ(replaced.code, 0) << describe(replaced);
+  EXPECT_FALSE(fs::exists(dir / "out/checkpoint.h5")) << "a stale checkpoint of the replaced run";
+  EXPECT_TRUE(contains(read_text(dir / "out/resolved.toml"), "friction_angle = 25")) << read_text(dir / "out/resolved.toml");
+  EXPECT_NE(read_text(dir / "out/summary.toml"), summary);
+  // Files that are not the run's stay.
+  write_text(dir / "out/notes.txt", "mine");
+  ASSERT_EQ(sph(dir.path(), {"run", "tiny.toml", "--out", "out", "--threads", "1", "--quiet", "--overwrite"}).code, 0);
+  EXPECT_EQ(read_text(dir / "out/notes.txt"), "mine");
+}
+
+// ==========================================================================================
+// Signals and kills on real processes: nothing of the run is lost.
+
+// Starts `sph ARGS...` in `dir`, stdout and stderr to files, with every signal at its default
+// disposition (a background job of a non-interactive shell would start with SIGINT ignored).
+pid_t start_sph(const fs::path& dir, const std::vector<std::string>& args, const fs::path& err) {
+  std::vector<std::string> words = {SPH_BINARY};
+  words.insert(words.end(), args.begin(), args.end());
+  const pid_t pid = ::fork();
+  if (pid != 0) return pid;
+  for (int sig : {SIGINT, SIGHUP, SIGTERM, SIGQUIT}) ::signal(sig, SIG_DFL);
+  sigset_t none;
+  sigemptyset(&none);
+  ::sigprocmask(SIG_SETMASK, &none, nullptr);
+  const int fd = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644), null = ::open("/dev/null", O_RDWR);
+  if (fd < 0 || null < 0 || ::chdir(dir.c_str()) != 0) ::_exit(126);
+  ::dup2(null, 0);
+  ::dup2(null, 1);
+  ::dup2(fd, 2);
+  std::vector<char*> argv;
+  for (auto& w : words) argv.push_back(w.data());
+  argv.push_back(nullptr);
+  ::execv(argv[0], argv.data());
+  ::_exit(127);
+}
+
+// The wait status of `pid`, or nullopt (and the process killed) after `seconds`.
+std::optional<int> wait_for_exit(pid_t pid, double seconds) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  int status = 0;
+  while (::waitpid(pid, &status, WNOHANG) == 0) {
+    if (std::chrono::steady_clock::now() > until) {
+      ::kill(pid, SIGKILL);
+      ::waitpid(pid, &status, 0);
+      return std::nullopt;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return status;
+}
+
+// Waits until `file` exists and holds `text` (the run has got that far); false after `seconds`.
+bool wait_for_text(const fs::path& file, const std::string& text, double seconds) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  while (std::chrono::steady_clock::now() < until) {
+    if (fs::exists(file) && contains(read_text(file), text)) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return false;
+}
+
+// The run's arguments: the tiny column for far longer than a test waits.
+std::vector<std::string> long_run(const std::string& out) {
+  return {"run", "tiny.toml", "--out", out, "--threads", "1", "--set", "run.end_time=100"};
+}
+
+// Every dataset of an HDF5 file with its first dimension, by `h5ls -r` (which must open it);
+// empty when h5ls cannot.
+std::map<std::string, long> dataset_lengths(const fs::path& file) {
+  const fs::path listing = file.string() + ".ls";
+  std::map<std::string, long> out;
+  if (std::system(("h5ls -r " + quote(file.string()) + " >" + quote(listing.string()) + " 2>&1").c_str()) != 0)
+    return out;
+  std::istringstream in(read_text(listing));
+  std::string line;
+  std::smatch m;
+  static const std::regex dataset(R"(^(\S+)\s+Dataset \{(\d+)(/Inf)?[,}])");
+  while (std::getline(in, line))
+    if (std::regex_search(line, m, dataset)) out[m[1]] = std::stol(m[2]);
+  return out;
+}
+
+// SIGINT (Ctrl-C) and SIGHUP (a dropped terminal) stop a run as SIGTERM does: a checkpoint, a
+// summary that says so, a whole series.h5 and where to continue; the process then ends by the
+// signal, so that a shell sees 130 (129) and stops its script. SIGTERM keeps exit 4.
+TEST(CliSignals, InterruptAndHangupStopWithACheckpoint) {
+  ASSERT_NO_FATAL_FAILURE(expect_hdf5_usable());
+  TempDir dir;
+  write_text(dir / "tiny.toml", tiny_scene);
+  for (const int sig : {SIGINT, SIGHUP, SIGTERM}) {
+    SCOPED_TRACE(strsignal(sig));
+    const std::string out = std::string("out-") + std::to_string(sig);
+    const pid_t pid = start_sph(dir.path(), long_run(out), dir / (out + ".err"));
+    // The t = 0 sample and snapshot come just before the time loop; wait for a few steps more.
+    ASSERT_TRUE(wait_for_text(dir / out / "particles.xdmf", "Grid", 60)) << read_text(dir / (out + ".err"));
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    ::kill(pid, sig);
+    const std::optional<int> status = wait_for_exit(pid, 60);
+    ASSERT_TRUE(status) << "did not stop within 60 s of the signal";
+    const std::string err = read_text(dir / (out + ".err"));
+    if (sig == SIGTERM) {
+      EXPECT_TRUE(WIFEXITED(*status) && WEXITSTATUS(*status) == 4) << "status " << *status << "\n" << err;
+    } else {
+      EXPECT_TRUE(WIFSIGNALED(*status) && WTERMSIG(*status) == sig) << "status " << *status << "\n" << err;
+    }
+    const std::string reason = sig == SIGTERM ? "terminated" : "interrupted";
+    EXPECT_TRUE(contains(err, "sph: " + reason + ": stopped at step ") &&
+                contains(err, "continue with sph run --restart " + out + "/checkpoint.h5"))
+        << err;
+    ASSERT_TRUE(fs::exists(dir / out / "summary.toml")) << err;
+    const toml::table s = toml::parse_file((dir / out / "summary.toml").string());
+    EXPECT_EQ(text(s, "end_reason"), reason);
+    EXPECT_FALSE(s.contains("runout_m")) << "metrics of an unfinished run";
+    EXPECT_TRUE(fs::exists(dir / out / "checkpoint.h5"));
+    const std::map<std::string, long> lengths = dataset_lengths(dir / out / "series.h5");
+    ASSERT_TRUE(lengths.count("/time")) << "series.h5 unreadable or without time";
+    EXPECT_GE(lengths.at("/time"), 1);
+  }
+}
+
+// kill -9 cannot be caught: series.h5 must hold every sample up to the last one whole.
+TEST(CliSignals, KillNineLeavesAReadableSeries) {
+  TempDir dir;
+  write_text(dir / "tiny.toml", tiny_scene);
+  for (int attempt = 0; attempt < 3; ++attempt) {
+    SCOPED_TRACE(attempt);
+    const std::string out = "out-" + std::to_string(attempt);
+    const pid_t pid = start_sph(dir.path(), long_run(out), dir / (out + ".err"));
+    // The second snapshot (t = 0.02 s) comes after the samples at 0.01 and 0.02 s.
+    ASSERT_TRUE(wait_for_text(dir / out / "particles.xdmf", "step_000000000", 60));
+    const std::string first = read_text(dir / out / "particles.xdmf");
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    while (read_text(dir / out / "particles.xdmf") == first && std::chrono::steady_clock::now() < until)
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    std::this_thread::sleep_for(std::chrono::milliseconds(37 * attempt));  // anywhere between samples
+    ::kill(pid, SIGKILL);
+    ASSERT_TRUE(wait_for_exit(pid, 30));
+    const std::map<std::string, long> lengths = dataset_lengths(dir / out / "series.h5");
+    ASSERT_TRUE(lengths.count("/time")) << "series.h5 unreadable after kill -9:\n"
+                                        << read_text(dir / out / "series.h5.ls");
+    EXPECT_GE(lengths.at("/time"), 2);
+    for (const auto& [name, n] : lengths) EXPECT_EQ(n, lengths.at("/time")) << name;
+  }
 }

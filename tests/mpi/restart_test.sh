@@ -15,6 +15,12 @@
 #     no checkpoint.h5.tmp. Then continues serially (SPH run --restart DST/checkpoint.h5) and
 #     expects exit 0 from the step of the checkpoint. compare_runs then checks DST against an
 #     uninterrupted run.
+#
+#   restart_test.sh kill9 SCENE DST SPH [LAUNCH...]
+#     Starts LAUNCH SPH run SCENE --out DST (for far longer than the test waits), waits for its
+#     second snapshot, sends SIGKILL to the process that writes series.h5 (rank 0 when LAUNCH is
+#     mpirun), and expects h5ls to open DST/series.h5 with at least two samples in `time` and
+#     every dataset of that length.
 set -u
 fail() { echo "FAIL: $*"; exit 1; }
 
@@ -72,6 +78,36 @@ case $mode in
     [ "$(restart_step "$dst")" = "$steps" ] || fail "log.txt does not say the run went on from step $steps"
     [ "$(summary_value "$dst" end_reason)" = end_time ] || fail "the restarted run did not reach its end time"
     echo "restarted from step $steps and finished: OK"
+    ;;
+  kill9)
+    scene=$1 dst=$2 sph=$3
+    shift 3
+    rm -rf "$dst"
+    "$@" "$sph" run "$scene" --out "$dst" --quiet --set run.end_time=100 &
+    pid=$!
+    for _ in $(seq 3000); do
+      [ "$(grep -c 'Name="step_' "$dst/particles.xdmf" 2>/dev/null)" -ge 2 ] && break
+      kill -0 $pid 2>/dev/null || break
+      sleep 0.02
+    done
+    [ "$(grep -c 'Name="step_' "$dst/particles.xdmf" 2>/dev/null)" -ge 2 ] || fail "no second snapshot"
+    target=$pid
+    if [ $# -gt 0 ]; then  # rank 0 of the launcher's job
+      target=
+      for p in $(pgrep -P $pid -f "$sph run"); do
+        tr '\0' '\n' <"/proc/$p/environ" 2>/dev/null | grep -qx 'OMPI_COMM_WORLD_RANK=0' && target=$p
+      done
+      [ -n "$target" ] || fail "no rank 0 under the launcher"
+    fi
+    kill -KILL "$target"
+    wait $pid
+    listing=$(h5ls -r "$dst/series.h5" 2>&1) || fail "h5ls cannot open series.h5 after kill -9: $listing"
+    lengths=$(echo "$listing" | sed -n 's/^\([^ ]*\) *Dataset {\([0-9]*\).*/\1 \2/p')
+    n=$(echo "$lengths" | sed -n 's|^/time ||p')
+    [ -n "$n" ] && [ "$n" -ge 2 ] || fail "series.h5 has ${n:-no} samples of time, expected at least 2"
+    bad=$(echo "$lengths" | awk -v n="$n" '$2 != n')
+    [ -z "$bad" ] || fail "datasets of another length than time ($n): $bad"
+    echo "killed with SIGKILL: series.h5 holds $n whole samples in $(echo "$lengths" | wc -l) datasets: OK"
     ;;
   *) fail "unknown mode $mode" ;;
 esac
