@@ -18,7 +18,7 @@ namespace study {
 struct Tools {
   std::string sph;      // the sph executable
   std::string mpirun;   // mpirun
-  std::string source_dir;  // for git describe
+  std::string source_dir;  // for git describe (study --version)
 };
 
 struct PlannedCase {

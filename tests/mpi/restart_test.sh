@@ -85,12 +85,13 @@ case $mode in
     rm -rf "$dst"
     "$@" "$sph" run "$scene" --out "$dst" --quiet --set run.end_time=100 &
     pid=$!
+    snapshots() { grep -c 'Name="step_' "$dst/particles.xdmf" 2>/dev/null || echo 0; }
     for _ in $(seq 3000); do
-      [ "$(grep -c 'Name="step_' "$dst/particles.xdmf" 2>/dev/null)" -ge 2 ] && break
+      [ "$(snapshots)" -ge 2 ] && break
       kill -0 $pid 2>/dev/null || break
       sleep 0.02
     done
-    [ "$(grep -c 'Name="step_' "$dst/particles.xdmf" 2>/dev/null)" -ge 2 ] || fail "no second snapshot"
+    [ "$(snapshots)" -ge 2 ] || fail "no second snapshot"
     target=$pid
     if [ $# -gt 0 ]; then  # rank 0 of the launcher's job
       target=
