@@ -25,7 +25,7 @@ target_include_directories(engine_parallel PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(engine_parallel PUBLIC engine_core fmt::fmt PRIVATE MPI::MPI_CXX project_warnings)
 
 # Simulation driver: scene -> particles and boundaries, time loop, probes.
-add_library(engine_sim STATIC sim/simulation.cpp geometry/tank.cpp geometry/flume.cpp)
+add_library(engine_sim STATIC sim/simulation.cpp sim/checkpoint.cpp geometry/tank.cpp geometry/flume.cpp)
 add_library(sph::sim ALIAS engine_sim)
 target_include_directories(engine_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(engine_sim PUBLIC engine_core engine_scene engine_io engine_parallel fmt::fmt PRIVATE project_warnings)

@@ -7,13 +7,42 @@
 //                                        walls sit last, from halo_wall_begin on
 // The arrays read by the pair loops (the evaluation state) are kept apart from the
 // integrator state (step-start values and derivatives), which exists for material only.
+//
+// Every per-particle array is listed once, in Particles::for_each_field, with its kind. That
+// list drives the reordering of the material (reorder_fields), the migration of owned
+// particles between ranks (parallel/decomposition.hpp) and the checkpoint (sim/checkpoint.hpp):
+// an array added there is carried by all three.
 #include <algorithm>
 #include <cstdint>
+#include <type_traits>
 #include <vector>
 
 #include "core/types.hpp"
 
 namespace sph {
+
+enum class FieldKind {
+  evaluation,  // material and walls (and ghosts): what the pair loops read
+  identity,    // material only: the stable id, which travels even without the integrator state
+  integrator,  // material only: what the next step starts from (step-start values and rates)
+  derived,     // material only: recomputed by every step's passes, read by probes between steps
+  scratch,     // refreshed before each pass that reads it: never reordered, migrated or saved
+};
+
+struct FieldInfo {
+  const char* name;  // the checkpoint's dataset name
+  FieldKind kind;
+  // In the checkpoint (material rows): every integrator field, and the evaluation fields a
+  // restart cannot rebuild from them.
+  bool saved = false;
+};
+
+// Zero of a field's element type (Eigen's default constructor leaves the values undefined).
+template <class T>
+T zero_value() {
+  if constexpr (std::is_arithmetic_v<T>) return T(0);
+  else return T::Zero();
+}
 
 template <int D>
 struct Particles {
@@ -78,13 +107,38 @@ struct Particles {
     for (std::size_t w = 0; w < n_wall; ++w) key[n_material + w] = (next + w) << 16;
   }
 
-  // Resize the evaluation arrays to `n` (ghosts are appended or dropped at the end).
-  void resize_all(std::size_t n) {
-    x.resize(n); v.resize(n); rho.resize(n); p.resize(n); mass.resize(n);
-    sigma.resize(n, Mat<D>::Zero()); grad_rho.resize(n, Vec<D>::Zero());
-    key.resize(n);
-    if (n <= n_owned()) halo_wall_begin = static_cast<std::size_t>(-1);
+  // Every per-particle array of a particle set, in one order: f(FieldInfo, array). `Self` is
+  // the set (a Particles<D>, const or not, or a type derived from it that appends its own
+  // arrays after calling this).
+  template <class Self, class F>
+  static void for_each_field(Self& P, F&& f) {
+    using K = FieldKind;
+    f(FieldInfo{"x", K::evaluation}, P.x);
+    f(FieldInfo{"v", K::evaluation}, P.v);
+    f(FieldInfo{"rho", K::evaluation}, P.rho);
+    f(FieldInfo{"p", K::evaluation}, P.p);
+    f(FieldInfo{"mass", K::evaluation, true}, P.mass);
+    f(FieldInfo{"sigma", K::evaluation}, P.sigma);
+    f(FieldInfo{"grad_rho", K::evaluation}, P.grad_rho);
+    f(FieldInfo{"key", K::evaluation}, P.key);
+    f(FieldInfo{"id", K::identity}, P.id);
+    f(FieldInfo{"grad_v", K::derived}, P.grad_v);
+    f(FieldInfo{"kernel_sum", K::derived}, P.kernel_sum);
+    f(FieldInfo{"surface_normal", K::derived}, P.surface_normal);
+    f(FieldInfo{"strain_rate", K::derived}, P.strain_rate);
+    f(FieldInfo{"x_n", K::integrator, true}, P.x_n);
+    f(FieldInfo{"v_n", K::integrator, true}, P.v_n);
+    f(FieldInfo{"rho_n", K::integrator, true}, P.rho_n);
+    f(FieldInfo{"dv", K::integrator, true}, P.dv);
+    f(FieldInfo{"drho", K::integrator, true}, P.drho);
+    f(FieldInfo{"shift", K::derived}, P.shift);
+    f(FieldInfo{"unwrap", K::integrator, true}, P.unwrap);
+    f(FieldInfo{"volume", K::scratch}, P.volume);
+    f(FieldInfo{"sigma_rho2", K::scratch}, P.sigma_rho2);
   }
+
+  // Resize the evaluation arrays to `n` (ghosts are appended or dropped at the end).
+  void resize_all(std::size_t n) { resize_evaluation(*this, n); }
   // Derived per-particle factors that the passes read: m/rho before the first pass, and
   // sigma/rho^2 (with m/rho again, walls having new densities) before the second.
   void refresh_volume() {
@@ -99,15 +153,47 @@ struct Particles {
     for (std::size_t j = 0; j < size(); ++j) sigma_rho2[j] = sigma[j] / (rho[j] * rho[j]);
   }
 
-  void resize_material_state() {
-    const std::size_t n = n_material;
-    grad_v.resize(n, Mat<D>::Zero()); kernel_sum.resize(n, 0.0);
-    surface_normal.resize(n, Vec<D>::Zero()); strain_rate.resize(n, 0.0);
-    x_n.resize(n); v_n.resize(n); rho_n.resize(n);
-    dv.resize(n, Vec<D>::Zero()); drho.resize(n, 0.0); shift.resize(n, Vec<D>::Zero());
-    id.resize(n);
-    unwrap.resize(n, Vec<D>::Zero());
-  }
+  // The material-only arrays to n_material rows (new rows zero).
+  void resize_material_state() { resize_material(*this); }
 };
+
+template <class Set>
+void resize_evaluation(Set& P, std::size_t n) {
+  Set::for_each_field(P, [&](const FieldInfo& f, auto& a) {
+    using T = typename std::decay_t<decltype(a)>::value_type;
+    if (f.kind == FieldKind::evaluation) a.resize(n, zero_value<T>());
+  });
+  if (n <= P.n_owned()) P.halo_wall_begin = static_cast<std::size_t>(-1);
+}
+
+template <class Set>
+void resize_material(Set& P) {
+  Set::for_each_field(P, [&](const FieldInfo& f, auto& a) {
+    using T = typename std::decay_t<decltype(a)>::value_type;
+    if (f.kind != FieldKind::evaluation && f.kind != FieldKind::scratch) a.resize(P.n_material, zero_value<T>());
+  });
+}
+
+// Keeps material particles order[0..n_keep) in that order and drops the rest, in every
+// field but the scratch ones; the walls follow the material in the evaluation fields. Ghosts
+// are dropped.
+template <class Set>
+void reorder_fields(Set& P, const std::vector<std::uint32_t>& order, std::size_t n_keep) {
+  resize_evaluation(P, P.n_owned());
+  Set::for_each_field(P, [&](const FieldInfo& f, auto& a) {
+    if (f.kind == FieldKind::scratch) return;
+    using T = typename std::decay_t<decltype(a)>::value_type;
+    const bool walls = f.kind == FieldKind::evaluation;
+    std::vector<T> out;
+    out.reserve(n_keep + (walls ? P.n_wall : 0));
+    for (std::size_t k = 0; k < n_keep; ++k) out.push_back(a[order[k]]);
+    if (walls)
+      for (std::size_t w = P.n_material; w < P.n_owned(); ++w) out.push_back(a[w]);
+    a.swap(out);
+  });
+  P.n_material = n_keep;
+  P.ghost_source.clear();
+  P.ghost_transform.clear();
+}
 
 }  // namespace sph

@@ -397,24 +397,7 @@ class Solver {
  public:
   // Keeps material particles order[0..n_keep) in that order, drops the rest; walls follow.
   void reorder_material(const std::vector<std::uint32_t>& order, std::size_t n_keep) {
-    auto permute = [&](auto& a) {
-      using T = typename std::decay_t<decltype(a)>::value_type;
-      std::vector<T> out;
-      out.reserve(n_keep + (a.size() > P.n_material ? P.n_wall : 0));
-      for (std::size_t k = 0; k < n_keep; ++k) out.push_back(a[order[k]]);
-      if (a.size() > P.n_material)  // evaluation arrays: walls follow the material
-        for (std::size_t w = P.n_material; w < P.n_owned(); ++w) out.push_back(a[w]);
-      a.swap(out);
-    };
-    P.resize_all(P.n_owned());
-    permute(P.x); permute(P.v); permute(P.rho); permute(P.p); permute(P.mass);
-    permute(P.sigma); permute(P.grad_rho); permute(P.key);
-    permute(P.grad_v); permute(P.kernel_sum); permute(P.strain_rate);
-    permute(P.x_n); permute(P.v_n); permute(P.rho_n); permute(P.dv); permute(P.drho);
-    permute(P.shift); permute(P.id); permute(P.unwrap);
-    P.n_material = n_keep;
-    P.ghost_source.clear();
-    P.ghost_transform.clear();
+    reorder_fields(P, order, n_keep);
     rebuild_ = true;
     lists_stale_ = true;
   }

@@ -860,10 +860,9 @@ const std::vector<double>& Checkpoint::get(const std::string& name) const {
 }
 
 namespace {
-// 2: the state "loads" (the structure loads' partial sums over the output interval, since
-// 15 Dec 2026); a format-1 checkpoint lacks it, so it is refused here, before a restart touches
-// its run folder.
-constexpr std::int64_t checkpoint_format = 2;
+// The layout of /particles and /state (sim/checkpoint.hpp): a checkpoint of another format is
+// refused here, before a restart touches its run folder.
+constexpr std::int64_t checkpoint_format = 3;
 
 // A double dataset of the shape of `space`, written whole (serial file).
 void write_doubles(hid_t parent, const std::string& name, const Handle& space, std::span<const double> v,

@@ -25,17 +25,26 @@
 
 namespace sph::parallel {
 
-// Every per-particle array that moves with an owned particle, with its category:
-//   0  evaluation state (material and walls), 1  material identity, 2  material state.
-// Derived arrays (volume, sigma_rho2) are refreshed by the passes and do not travel.
-// A new per-particle array in Particles that must survive a step has to be listed here.
-template <int D, class F>
-void for_each_owned_field(Particles<D>& P, F&& f) {
-  f(P.x, 0); f(P.v, 0); f(P.rho, 0); f(P.p, 0); f(P.mass, 0); f(P.sigma, 0); f(P.grad_rho, 0);
-  f(P.key, 0);
-  f(P.id, 1);
-  f(P.grad_v, 2); f(P.kernel_sum, 2); f(P.surface_normal, 2); f(P.strain_rate, 2);
-  f(P.x_n, 2); f(P.v_n, 2); f(P.rho_n, 2); f(P.dv, 2); f(P.drho, 2); f(P.shift, 2); f(P.unwrap, 2);
+// What of an owned particle travels to its new rank, by the kind of the field (the list in
+// Particles::for_each_field): 0 the evaluation state (material and walls), 1 the material's
+// identity, 2 the material's state (integrator and derived fields); -1 nothing (scratch fields
+// are refreshed by the passes).
+inline int travel_category(FieldKind kind) {
+  switch (kind) {
+    case FieldKind::evaluation: return 0;
+    case FieldKind::identity: return 1;
+    case FieldKind::integrator:
+    case FieldKind::derived: return 2;
+    case FieldKind::scratch: break;
+  }
+  return -1;
+}
+
+template <class Set, class F>
+void for_each_owned_field(Set& P, F&& f) {
+  Set::for_each_field(P, [&](const FieldInfo& info, auto& a) {
+    if (const int cat = travel_category(info.kind); cat >= 0) f(a, cat);
+  });
 }
 
 struct DecompositionOptions {
@@ -51,7 +60,8 @@ class Decomposition final : public Partition<D> {
   // Every rank holds the whole scene (owned particles; the material's integrator state too
   // with `with_state`, as on a restart): cut it into boxes and keep this rank's share.
   // Collective.
-  void distribute(Particles<D>& P, bool with_state = false) {
+  template <class Set>
+  void distribute(Set& P, bool with_state = false) {
     if (P.key.size() != P.n_owned()) P.assign_keys();
     cut(P, /*stride=*/comm_.size(), /*offset=*/comm_.rank());
     redistribute(P, /*material_state=*/with_state, /*all_local=*/true);
@@ -63,7 +73,11 @@ class Decomposition final : public Partition<D> {
   bool any(bool local) override { return comm_.any(local); }
   double max(double local) override { return comm_.max(local); }
 
-  void migrate(Particles<D>& P, std::size_t step) override {
+  void migrate(Particles<D>& P, std::size_t step) override { migrate_fields(P, step); }
+
+  // migrate() for any particle set whose for_each_field extends that of Particles<D>.
+  template <class Set>
+  void migrate_fields(Set& P, std::size_t step) {
     if (comm_.size() == 1) return;
     const double before = imbalance_after_migration(P);
     bool rebalanced = false;
@@ -212,10 +226,11 @@ class Decomposition final : public Partition<D> {
 
   // Sends every owned particle to the owner of its box. With all_local, every rank holds the
   // same particles and keeps its own without communication.
-  void redistribute(Particles<D>& P, bool material_state, bool all_local) {
+  template <class Set>
+  void redistribute(Set& P, bool material_state, bool all_local) {
     const int me = comm_.rank(), R = comm_.size();
     const std::size_t nm = P.n_material, no = P.n_owned();
-    P.resize_all(no);
+    resize_evaluation(P, no);
     P.ghost_source.clear();
     P.ghost_transform.clear();
     if (material_state)

@@ -1,8 +1,8 @@
 #pragma once
 // The simulation driver: a scene in, a run folder out (summary.toml, series.h5,
-// particles.h5/.xdmf, resolved.toml, log.txt, checkpoint.h5). It owns the time loop around Solver::step,
-// the probes and the outputs. Exit codes follow DESIGN.md: 0 ok, 2 bad input, 3 unstable;
-// 4 terminated (SIGTERM: checkpoint.h5 written, README "Checkpoint and restart").
+// particles.h5/.xdmf, resolved.toml, log.txt, checkpoint.h5). It owns the time loop around
+// Solver::step, the probes (sim/probe*.hpp) and the outputs; checkpoints are sim/checkpoint.hpp.
+// Exit codes: 0 ok, 2 bad input, 3 unstable, 4 terminated (SIGTERM: checkpoint.h5 written).
 #include <csignal>
 #include <map>
 #include <string>

@@ -14,6 +14,7 @@
 #include "probes/probes.hpp"
 #include "scene/scene.hpp"
 #include "sim/setup.hpp"
+#include "../unit/tagged_particles.hpp"
 
 namespace {
 
@@ -130,6 +131,28 @@ TEST(Migration, MovedParticlesArriveOnceWithTheirState) {
   }
   d.build_halo(P, 0.08);
   expect_complete_halo(P, 0.08);
+}
+
+// A field added to the registry (Particles::for_each_field) travels with its particle.
+TEST(Migration, AFieldAddedToTheListTravelsWithItsParticle) {
+  sph::testing::TaggedParticles<3> P;
+  static_cast<Particles<3>&>(P) = cloud(6000, 500, 11);
+  P.resize_material_state();
+  P.tag.resize(P.n_material);
+  for (std::size_t i = 0; i < P.n_material; ++i) P.tag[i] = sph::testing::tag_of(P.id[i]);
+  Decomposition<3> d(*world);
+  d.distribute(P, /*with_state=*/true);
+  std::set<std::int64_t> before(P.id.begin(), P.id.begin() + P.n_material);
+  for (std::size_t i = 0; i < P.n_material; ++i) P.x[i][0] += 0.4;
+  d.migrate_fields(P, 0);
+  EXPECT_EQ(world->sum(static_cast<double>(P.n_material)), 6000.0);
+  ASSERT_EQ(P.tag.size(), P.n_material);
+  double arrived = 0;
+  for (std::size_t i = 0; i < P.n_material; ++i) {
+    ASSERT_EQ(P.tag[i], sph::testing::tag_of(P.id[i])) << "rank " << world->rank() << ", id " << P.id[i];
+    arrived += before.count(P.id[i]) == 0;
+  }
+  if (world->size() > 1) EXPECT_GT(world->sum(arrived), 0.0) << "no particle changed rank";
 }
 
 TEST(ExactSum, SameBitsInAnyOrder) {

@@ -698,7 +698,8 @@ TEST_F(IoCheckpoint, RoundTrip) {
   c.scene_name = "collapse";
   c.id = {4, 0, 7};
   c.fields = {{"x_n", 3, {1, 2, 3, 4, 5, 6, 7, 8, 9.5}}, {"rho_n", 1, {1680, 1681, -0.0}}};
-  c.state = {{"solver", {100, 0.25, 0, 0, 1e-5, 75, 1}}, {"rest_since", {}}};
+  c.state = {{"solver.step", {100}}, {"solver.v_max", {0.25}}, {"loads.pressure_sum_pa", {0, 1e-5, 75}},
+             {"rest.since_s", {}}};
   c.series = some_series(path("series.h5"));
   const std::string tmp = path("checkpoint.h5.tmp"), file = path("checkpoint.h5");
   sph::io::write_checkpoint_rows(tmp, c, 0, 3);
@@ -733,13 +734,13 @@ TEST_F(IoCheckpoint, RowsOfTheWrongSizeAndOtherFilesAreRejected) {
   }
 }
 
-// A checkpoint of another format (format 1 had no "loads" state) is refused on reading, with
-// both formats named, before a restart could touch the run folder.
+// A checkpoint of another format (format 2 stored the solver's state by position) is refused
+// on reading, with both formats named, before a restart could touch the run folder.
 TEST_F(IoCheckpoint, AnotherFormatIsRefused) {
   sph::io::Checkpoint c;
   c.id = {0};
   c.fields = {{"x_n", 1, {1.0}}};
-  c.state = {{"solver", {1}}};
+  c.state = {{"solver.step", {1}}};
   const std::string file = path("checkpoint.h5");
   sph::io::write_checkpoint_rows(file, c, 0, 1);
   sph::io::write_checkpoint_state(file, c);
@@ -749,16 +750,16 @@ TEST_F(IoCheckpoint, AnotherFormatIsRefused) {
     ASSERT_GE(f.id, 0);
     H5 a(H5Aopen(f.id, "format", H5P_DEFAULT), H5Aclose);
     ASSERT_GE(a.id, 0);
-    const std::int64_t old = 1;
+    const std::int64_t old = 2;
     ASSERT_GE(H5Awrite(a.id, H5T_NATIVE_INT64, &old), 0);
   }
   try {
     sph::io::read_checkpoint(file);
-    ADD_FAILURE() << "a format-1 checkpoint was read";
+    ADD_FAILURE() << "a format-2 checkpoint was read";
   } catch (const std::runtime_error& e) {
     const std::string m = e.what();
-    EXPECT_NE(m.find("format 1"), std::string::npos) << m;
-    EXPECT_NE(m.find("reads format 2"), std::string::npos) << m;
+    EXPECT_NE(m.find("format 2"), std::string::npos) << m;
+    EXPECT_NE(m.find("reads format 3"), std::string::npos) << m;
   }
 }
 
