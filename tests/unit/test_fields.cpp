@@ -97,7 +97,8 @@ TEST(FieldRegistry, AFieldAddedToTheListSurvivesACheckpointRoundTrip) {
     EXPECT_EQ(Q.surface_normal[i], Vec<2>::Zero()) << i;  // derived: not saved
     EXPECT_EQ(Q.key[i] >> 16, std::uint64_t(P.id[i])) << i;
   }
-  for (std::size_t w = 0; w < 3; ++w) EXPECT_EQ(Q.mass[5 + w], P.mass[5 + w]) << w;
+  // The walls are the scene's (Q's walls sat at rows 2-4, with mass 1 - row).
+  for (std::size_t w = 0; w < 3; ++w) EXPECT_EQ(Q.mass[5 + w], 1.0 - double(2 + w)) << w;
 }
 
 }  // namespace
