@@ -114,7 +114,7 @@ void write_text_file(const std::string& path, const std::string& text);
 //       particle, rows in rank order, written collectively by all ranks like snapshots;
 //   /state/NAME: small double arrays, the solver's and the probes' state;
 //   /series/PATH: series.h5 so far, with its attributes;
-//   attributes of /: format (1), scene (the resolved scene TOML), scene_name.
+//   attributes of /: format (3), scene (the resolved scene TOML), scene_name.
 struct CheckpointField {
   std::string name;
   std::size_t cols = 1;
