@@ -70,7 +70,8 @@ gtest_discover_tests(study_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "un
 add_executable(study_cli_tests study/test_study_cli.cpp)
 target_link_libraries(study_cli_tests PRIVATE study_core GTest::gtest_main project_warnings)
 target_compile_definitions(study_cli_tests PRIVATE SPH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-                           STUDY_BINARY="$<TARGET_FILE:study>" STUDY_TEST_DIR="${CMAKE_CURRENT_BINARY_DIR}/study-cli")
+                           STUDY_BINARY="$<TARGET_FILE:study>" SPH_BINARY="$<TARGET_FILE:sph>"
+                           STUDY_TEST_DIR="${CMAKE_CURRENT_BINARY_DIR}/study-cli")
 add_dependencies(study_cli_tests study sph)
 gtest_discover_tests(study_cli_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "integration;study" TIMEOUT 300)
 # study --launcher slurm against a real Slurm on localhost (skipped only if the daemons cannot start).

@@ -1006,3 +1006,26 @@ TEST(CliSignals, KillNineLeavesAReadableSeries) {
     for (const auto& [name, n] : lengths) EXPECT_EQ(n, lengths.at("/time")) << name;
   }
 }
+
+// Off a terminal (nohup, a log file, Slurm) a progress line every 10 s on stderr, and always
+// one into log.txt, also with --quiet (which silences stderr).
+TEST(CliProgress, OffTerminalALineEveryTenSecondsAndInTheLog) {
+  TempDir dir;
+  write_text(dir / "tiny.toml", tiny_scene);
+  for (const bool quiet : {false, true}) {
+    SCOPED_TRACE(quiet ? "--quiet" : "plain");
+    const std::string out = quiet ? "quiet" : "plain";
+    std::vector<std::string> args = long_run(out);
+    if (quiet) args.push_back("--quiet");
+    const pid_t pid = start_sph(dir.path(), args, dir / (out + ".err"));
+    const bool logged = wait_for_text(dir / out / "log.txt", "progress: t = ", 60);
+    ::kill(pid, SIGTERM);
+    ASSERT_TRUE(wait_for_exit(pid, 60));
+    ASSERT_TRUE(logged) << read_text(dir / out / "log.txt");
+    const std::string err = read_text(dir / (out + ".err"));
+    EXPECT_FALSE(contains(err, "\r")) << err;
+    EXPECT_EQ(std::regex_search(err, std::regex(R"(sph: t = [0-9.]+ / 100\.000 s   step [0-9]+   [0-9]+ steps/s   ETA )")),
+              !quiet)
+        << err;
+  }
+}

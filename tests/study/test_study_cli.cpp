@@ -649,6 +649,14 @@ TEST_F(StudyCli, VersionNamesTheEngineTheDatabaseRecords) {
   design("v", "[sweep]\n\"run.end_time\" = [0.1]\n");
   ASSERT_EQ(study("run v.toml --db results/results.db").code, 0);
   const std::string recorded = sql("SELECT engine_version FROM runs").rows.at(0).at(0).s;
+  // What the engine itself says it is.
+  std::string says;
+  if (FILE* p = popen("'" SPH_BINARY "' --version", "r")) {
+    char buf[256];
+    while (fgets(buf, sizeof buf, p)) says += buf;
+    pclose(p);
+  }
+  EXPECT_EQ("sph " + recorded + "\n", says);
   const Result r = study("--version");
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(r.out.find("study "), 0u) << r.out;

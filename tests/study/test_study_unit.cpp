@@ -399,16 +399,19 @@ TEST(StudyRules, Eq34ComparesOneStructureNotARowTotal) {
   EXPECT_FALSE(single_structure_peak_force({{"structure.row1.peak_force_n", 12.1}, {"front_position_m", 1.0}}));
 }
 
-// sph's SIGTERM stop (end_reason "terminated", exit 4, or exit 0 through a launcher that loses
-// the code) is a failed case, never a done one.
+// sph's stop on a signal (end_reason "terminated" after SIGTERM, "interrupted" after SIGINT or
+// SIGHUP; exit 4 or 130, or exit 0 through a launcher that loses the code) is a failed case,
+// never a done one.
 TEST(StudyOutcome, TerminatedRunIsFailed) {
   const auto dir = std::filesystem::temp_directory_path() / ("study-outcome-" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
-  std::ofstream(dir / "summary.toml") << "steps = 90\nend_reason = \"terminated\"\nmessage = \"stopped\"\n";
-  for (const int code : {4, 1, 0}) {
-    const RunOutcome o = read_outcome(dir, code, 1.0, false);
-    EXPECT_EQ(o.status, "failed") << code;
-    EXPECT_EQ(o.end_reason, "terminated") << code;
+  for (const std::string why : {"terminated", "interrupted"}) {
+    std::ofstream(dir / "summary.toml") << "steps = 90\nend_reason = \"" << why << "\"\nmessage = \"stopped\"\n";
+    for (const int code : {4, 130, 1, 0}) {
+      const RunOutcome o = read_outcome(dir, code, 1.0, false);
+      EXPECT_EQ(o.status, "failed") << why << " " << code;
+      EXPECT_EQ(o.end_reason, why) << code;
+    }
   }
   std::ofstream(dir / "summary.toml") << "steps = 90\nend_reason = \"end_time\"\n";
   EXPECT_EQ(read_outcome(dir, 0, 1.0, false).status, "done");
