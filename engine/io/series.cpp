@@ -1,8 +1,9 @@
 // series.h5: 1-D and 2-D datasets that grow by one sample (row) per output. The caller flushes
 // after each complete sample: what is on the disk is then a whole HDF5 file whose datasets all
-// end at that sample, and it stays so until the next flush (the metadata and the chunks of
-// the samples after it wait in HDF5's caches), so a process killed between two flushes leaves
-// the file as it was at the last one.
+// end at that sample. Until the next flush the file's metadata (a few kB per dataset) stays in
+// HDF5's metadata cache (2 MB), and raw data written meanwhile lands past the extents that the
+// disk's metadata records, so a process killed between two flushes leaves the file as it was
+// at the last one (tests: kill -9 of a serial and of a 2-rank run).
 #include "io/output.hpp"
 #include "io/hdf5.hpp"
 
