@@ -21,7 +21,7 @@ root=$(cd "$here/../.." && pwd)
 mode=${1:?mode quick|full}; action=${2:?digest|check|update}; sph=${3:?path to sph}; out=${4:?output folder}
 sph=$(cd "$(dirname "$sph")" && pwd)/$(basename "$sph")
 mkdir -p "$out"; out=$(cd "$out" && pwd)
-export OMP_NUM_THREADS=1
+export OMP_NUM_THREADS=1 OMP_WAIT_POLICY=PASSIVE  # passive: threads sleep instead of spinning on a busy machine
 mpirun_cmd=(mpirun --oversubscribe)
 [ "$(id -u)" = 0 ] && mpirun_cmd+=(--allow-run-as-root)
 scenes=$root/designs/scenes
