@@ -7,6 +7,8 @@
 
 #include <fmt/format.h>
 
+#include "geometry/jitter.hpp"
+
 namespace sph {
 
 namespace {
@@ -254,6 +256,7 @@ Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout) {
     }
   }
   P.n_material = P.x.size();
+  jitter_material(P, s.resolution.jitter, dx, static_cast<std::uint64_t>(s.resolution.seed));
   auto add_wall = [&](const Vec<D>& x, double mass) {
     P.x.push_back(x);
     P.v.push_back(Vec<D>::Zero());

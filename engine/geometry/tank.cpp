@@ -1,5 +1,7 @@
 #include "geometry/tank.hpp"
 
+#include "geometry/jitter.hpp"
+
 #include <cmath>
 #include <numbers>
 
@@ -99,6 +101,7 @@ Domain<D> build_tank(const Scene& s) {
     }
   }
   P.n_material = P.x.size();
+  jitter_material(P, s.resolution.jitter, dx, static_cast<std::uint64_t>(s.resolution.seed));
 
   // Faces: x low/high, (y low/high), floor. Which are particle walls, mirrors, open, periodic.
   struct Face { int axis; bool upper; WallKind kind; };

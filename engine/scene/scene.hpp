@@ -43,6 +43,8 @@ struct RunConfig {
 struct ResolutionConfig {
   double dx = 0.01;        // m, initial particle spacing
   double h_factor = 1.75;  // h = h_factor * dx
+  double jitter = 0.0;     // initial material lattice displaced by at most jitter * dx
+  int seed = 0;            // of that displacement
 
   bool operator==(const ResolutionConfig&) const = default;
 };

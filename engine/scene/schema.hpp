@@ -111,6 +111,7 @@ struct Field {
   std::span<const Choice> choices{};  // enums
   bool required = false;
   std::string_view expected{};        // replaces the generated description when set
+  bool omit_default = false;          // to_toml leaves the key out while it holds its default
 };
 
 using R = RunConfig;
@@ -147,6 +148,12 @@ inline const Field<Res> resolution_fields[] = {
      .range = positive},
     {.key = "h_factor", .member = &Res::h_factor, .note = "h = h_factor * dx",
      .range = closed(1.2, 2.5)},
+    {.key = "jitter", .member = &Res::jitter,
+     .note = "displaces each material particle of the initial lattice by at most jitter * dx "
+             "(seeded, uniform per axis); 0 = the lattice itself; in resolved.toml only when set",
+     .range = closed(0, 0.25), .omit_default = true},
+    {.key = "seed", .member = &Res::seed, .note = "seed of the jitter's displacements; in resolved.toml only when set",
+     .range = closed(0, 2147483647), .omit_default = true},
 };
 
 using M = MaterialConfig;

@@ -1,6 +1,6 @@
 // Writing a scene back: to_toml (resolved.toml, every key with its default filled in and its
-// unit and meaning as a comment), and keys_markdown (the reference of every key: unit,
-// default, allowed values, meaning), from the same schema tables that reading uses.
+// unit and meaning as a comment; keys marked omit_default only when set), and keys_markdown
+// (the reference of every key: unit, default, allowed values, meaning), from the same schema tables that reading uses.
 #include "scene/schema.hpp"
 
 #include <fmt/ranges.h>
@@ -32,9 +32,16 @@ std::string write_value(const Field<S>& f, const V& v) {
   }
 }
 
+// Every key, except those marked omit_default while they hold their default (so that a key
+// added with a default that changes nothing leaves resolved scenes, and the study's case ids
+// hashed from them, as they were).
 template <class S>
 void write_fields(std::string& out, std::span<const Field<S>> fields, const S& s) {
+  const S defaults{};
   for (const auto& f : fields) {
+    if (f.omit_default &&
+        std::visit([&](auto member) { return s.*member == defaults.*member; }, f.member))
+      continue;
     const std::string line = std::visit(
         [&](auto member) { return fmt::format("{} = {}", f.key, write_value(f, s.*member)); },
         f.member);

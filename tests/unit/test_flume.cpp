@@ -9,6 +9,7 @@
 
 #include "core/kernel.hpp"
 #include "geometry/flume.hpp"
+#include "geometry/tank.hpp"
 #include "probes/probes.hpp"
 #include "scene/scene.hpp"
 
@@ -539,6 +540,63 @@ TEST(FlumeProbes, KeyGroupsFindTheirWallsByKey) {
   EXPECT_EQ(g.find(30u << 16), 0);
   EXPECT_EQ(g.find(31u << 16), -1);
   EXPECT_EQ(g.find(40u << 16), -1);
+}
+
+// [resolution] jitter: every material particle moves by at most jitter * dx and most by more
+// than a tenth of it; walls, masses, densities and pressures stay; the same seed gives the same
+// lattice, another seed another one; jitter = 0 is the lattice itself, and to_toml writes the
+// keys only when set.
+TEST(FlumeGeometry, JitterDisplacesTheMaterialLatticeWithinItsBoundBySeed) {
+  const double dx = 0.01, jitter = 0.02;
+  auto build = [&](std::vector<std::string> set) {
+    FlumeLayout<2> f;
+    return build_flume<2>(scene(kFlume, set), f).particles;
+  };
+  const auto base = build({});
+  const auto zero = build({"resolution.jitter=0.0", "resolution.seed=5"});
+  const auto a = build({"resolution.jitter=0.02"});
+  const auto again = build({"resolution.jitter=0.02", "resolution.seed=0"});
+  const auto b = build({"resolution.jitter=0.02", "resolution.seed=1"});
+  ASSERT_GT(base.n_material, 1000u);
+  ASSERT_EQ(a.x.size(), base.x.size());
+  ASSERT_EQ(a.n_material, base.n_material);
+  double largest = 0.0;
+  std::size_t small = 0, differ = 0;
+  for (std::size_t i = 0; i < base.x.size(); ++i) {
+    EXPECT_EQ(zero.x[i], base.x[i]) << i;
+    EXPECT_EQ(again.x[i], a.x[i]) << i;
+    EXPECT_EQ(a.mass[i], base.mass[i]) << i;
+    EXPECT_EQ(a.rho[i], base.rho[i]) << i;
+    EXPECT_EQ(a.p[i], base.p[i]) << i;
+    const double d = (a.x[i] - base.x[i]).norm();
+    if (i >= base.n_material) {
+      EXPECT_EQ(d, 0.0) << "wall particle " << i;
+      continue;
+    }
+    EXPECT_LE(d, jitter * dx) << i;
+    largest = std::max(largest, d);
+    small += d < 0.1 * jitter * dx;
+    differ += (b.x[i] - a.x[i]).norm() > 0.0;
+  }
+  EXPECT_GT(largest, 0.9 * jitter * dx);
+  EXPECT_LT(small, base.n_material / 50);  // a 2D uniform square: P(|d| < 0.1 a) ~ 1.6%
+  EXPECT_EQ(differ, base.n_material);
+  // The tank's blocks are jittered the same way.
+  const std::string tank = "[run]\nend_time = 1.0\ndimension = 2\n[resolution]\ndx = 0.01\n"
+                           "[tank]\nlength = 0.2\nwidth = 0.2\nheight = 0.2\n"
+                           "[[blocks]]\nmin = [0.0, 0.0, 0.0]\nmax = [0.1, 0.2, 0.1]\n";
+  const auto t0 = build_tank<2>(scene(tank)).particles;
+  const auto t1 = build_tank<2>(scene(tank, {"resolution.jitter=0.02", "resolution.seed=3"})).particles;
+  ASSERT_EQ(t0.n_material, 100u);
+  for (std::size_t i = 0; i < t0.n_material; ++i) {
+    EXPECT_GT((t1.x[i] - t0.x[i]).norm(), 0.0) << i;
+    EXPECT_LE((t1.x[i] - t0.x[i]).norm(), jitter * dx) << i;
+  }
+  EXPECT_EQ(to_toml(scene(kFlume)).find("jitter"), std::string::npos);
+  const std::string set = to_toml(scene(kFlume, {"resolution.jitter=0.02", "resolution.seed=7"}));
+  EXPECT_NE(set.find("jitter = 0.02"), std::string::npos);
+  EXPECT_NE(set.find("seed = 7"), std::string::npos);
+  EXPECT_EQ(parse_scene(set, {}, "resolved.toml").resolution.seed, 7);
 }
 
 }  // namespace
