@@ -39,9 +39,11 @@ template <class S>
 void write_fields(std::string& out, std::span<const Field<S>> fields, const S& s) {
   const S defaults{};
   for (const auto& f : fields) {
-    if (f.omit_default &&
-        std::visit([&](auto member) { return s.*member == defaults.*member; }, f.member))
-      continue;
+    const auto at_default = [&](auto member) {  // numbers and flags only
+      if constexpr (std::is_arithmetic_v<std::remove_cvref_t<decltype(s.*member)>>) return s.*member == defaults.*member;
+      else return false;
+    };
+    if (f.omit_default && std::visit(at_default, f.member)) continue;
     const std::string line = std::visit(
         [&](auto member) { return fmt::format("{} = {}", f.key, write_value(f, s.*member)); },
         f.member);

@@ -58,10 +58,10 @@ std::vector<Axis> read_axes(const toml::table* t, const char* table, const std::
   return out;
 }
 
-int read_int(const toml::table& t, const char* k, int lo, const std::string& source) {
+int read_int(const toml::table& t, const char* k, int lo, const std::string& source, const char* table = "run") {
   const toml::node* n = t.get(k);
   const auto v = n ? n->value_exact<std::int64_t>() : std::nullopt;
-  if (!v || *v < lo) fail(source, fmt::format("run.{}", k), format_value(*n), fmt::format("an integer >= {}", lo));
+  if (!v || *v < lo) fail(source, fmt::format("{}.{}", table, k), format_value(*n), fmt::format("an integer >= {}", lo));
   return static_cast<int>(*v);
 }
 
@@ -87,7 +87,7 @@ Design parse_design(const std::string& text, const std::string& source,
     throw DesignError(fmt::format("{}: line {}, column {}: expected valid TOML ({})", source,
                                   e.source().begin.line, e.source().begin.column, e.description()));
   }
-  only_keys(root, "", {"study", "set", "sweep", "zip", "rules", "eq34", "run", "report"}, source);
+  only_keys(root, "", {"study", "set", "sweep", "zip", "rules", "eq34", "run", "report", "replicas"}, source);
 
   const toml::table* st = sub(root, "study", source);
   if (!st) fail(source, "study", "(missing)", "a [study] table with name and scene");
@@ -178,12 +178,38 @@ Design parse_design(const std::string& text, const std::string& source,
     }
   }
   if (const toml::table* t = sub(root, "report", source)) {
-    only_keys(*t, "report.", {"critical_tolerance"}, source);
-    const auto v = as_number(t->get("critical_tolerance"));
-    if (!v || !(*v > 0 && *v < 1))
-      fail(source, "report.critical_tolerance", format_value(*t->get("critical_tolerance")),
-           "a number in (0, 1): the relative run-out change counted as still falling");
-    d.critical_tolerance = *v;
+    only_keys(*t, "report.", {"critical_tolerance", "overflow_fraction"}, source);
+    if (const toml::node* n = t->get("critical_tolerance")) {
+      const auto v = as_number(n);
+      if (!v || !(*v > 0 && *v < 1))
+        fail(source, "report.critical_tolerance", format_value(*n),
+             "a number in (0, 1): the relative run-out change counted as still falling");
+      d.critical_tolerance = *v;
+    }
+    if (const toml::node* n = t->get("overflow_fraction")) {
+      const auto v = as_number(n);
+      if (!v || !(*v >= 0 && *v < 1))
+        fail(source, "report.overflow_fraction", format_value(*n),
+             "a number in [0, 1): the share of the released volume past the last row that still counts as held back");
+      d.overflow_fraction = *v;
+    }
+  }
+  if (const toml::table* t = sub(root, "replicas", source)) {
+    only_keys(*t, "replicas.", {"count", "jitter"}, source);
+    if (t->get("count")) d.replicas = read_int(*t, "count", 1, source, "replicas");
+    if (const toml::node* n = t->get("jitter")) {
+      const auto v = as_number(n);
+      if (!v || !(*v > 0 && *v <= 0.25))
+        fail(source, "replicas.jitter", format_value(*n), "a number in (0, 0.25] (a fraction of resolution.dx)");
+      d.replica_jitter = *v;
+    }
+    for (const char* key : {"resolution.jitter", "resolution.seed"}) {
+      const bool swept = std::any_of(d.sweep.begin(), d.sweep.end(), [&](const Axis& a) { return a.key == key; }) ||
+                         std::any_of(d.zip.begin(), d.zip.end(), [&](const Axis& a) { return a.key == key; });
+      if (d.set.contains(key) || swept)
+        fail(source, key, d.set.contains(key) ? format_value(*d.set.get(key)) : "(swept)",
+             "no value: [replicas] sets it for each replica");
+    }
   }
   return d;
 }

@@ -20,17 +20,41 @@
 
 namespace study {
 
-std::optional<std::size_t> critical_index(const std::vector<double>& xs, const std::vector<double>& ys, double tol) {
-  if (xs.size() != ys.size() || xs.size() < 2) return std::nullopt;
+CriticalHeight critical_height(const std::vector<double>& xs, const std::vector<double>& ys, const std::vector<double>& lo,
+                               const std::vector<double>& hi, double tol) {
+  CriticalHeight out;
+  const std::size_t n = xs.size();
+  if (ys.size() != n || lo.size() != n || hi.size() != n || n < 2) return out;
   std::optional<std::size_t> found;
-  for (std::size_t k = xs.size() - 1; k-- > 0;) {
+  for (std::size_t k = n - 1; k-- > 0;) {
     const double drop = ys[k] - ys[k + 1];
-    const bool falling = ys[k] > 0 ? drop > tol * ys[k] : false;
-    if (falling) break;
-    found = k;
+    if (!(ys[k] > 0 && drop > tol * ys[k])) {
+      found = k;
+      continue;
+    }
+    if (!(lo[k] > hi[k + 1])) {  // a fall, but the two ranges overlap: not a change
+      out.swamped = true;
+      out.step = k;
+      return out;
+    }
+    break;
   }
-  if (found && *found == xs.size() - 1) return std::nullopt;
-  return found;
+  out.index = found;
+  return out;
+}
+
+std::optional<std::size_t> critical_index(const std::vector<double>& xs, const std::vector<double>& ys, double tol) {
+  return critical_height(xs, ys, ys, ys, tol).index;
+}
+
+std::optional<PaperRatio> paper_ratio(const std::vector<double>& volume_past, double threshold,
+                                      const std::vector<double>& depth, const std::vector<double>& depth_lo,
+                                      const std::vector<double>& depth_hi, double h, double h_lo, double h_hi) {
+  if (!(h > 0 && h_lo > 0)) return std::nullopt;
+  for (std::size_t k = volume_past.size(); k-- > 0;)
+    if (volume_past[k] <= threshold && k < depth.size() && std::isfinite(depth[k]))
+      return PaperRatio{k, depth[k] / h, depth_lo[k] / h_hi, depth_hi[k] / h_lo};
+  return std::nullopt;
 }
 
 std::optional<Richardson> richardson(double h1, double f1, double h2, double f2, double h3, double f3) {
@@ -126,10 +150,24 @@ struct CaseData {
   toml::table scene;
   std::optional<double> width;
   std::vector<std::vector<double>> eq34;      // alpha, rho, v, h, w, beta, F, peak, ratio
+  std::string group, companion_id, companion_gauge;
+  // Over the replicas: m holds each metric's mean over the done replicas, lo and hi its range.
+  std::map<std::string, double> lo, hi;
+  int replicas = 1, replicas_done = 0;
   double metric(const std::string& k) const {
     const auto it = m.find(k);
     return it == m.end() ? NAN : it->second;
   }
+  double low(const std::string& k) const {
+    const auto it = lo.find(k);
+    return it == lo.end() ? metric(k) : it->second;
+  }
+  double high(const std::string& k) const {
+    const auto it = hi.find(k);
+    return it == hi.end() ? metric(k) : it->second;
+  }
+  // "18.3 (17.1–19.4)": the mean and the range where replicas differ; the value alone otherwise.
+  std::string cell(const std::string& k) const;
 };
 
 std::string num(double v) {
@@ -158,9 +196,52 @@ std::map<std::string, double> row_forces(const CaseData& c) {
   return out;
 }
 
+std::string CaseData::cell(const std::string& k) const {
+  const double v = metric(k), a = low(k), b = high(k);
+  if (replicas_done < 2 || !std::isfinite(v) || a == b) return num(v);
+  return fmt::format("{} ({}–{})", num(v), num(a), num(b));
+}
+
 // The largest load on one structure (a baffle or a dam; not a row's total), which Eq. 34 with
-// w = one structure's width predicts.
-double max_force(const CaseData& c) { return single_structure_peak_force(c.m).value_or(NAN); }
+// w = one structure's width predicts: per replica in aggregate(), its mean over them here.
+const char* max_force_key = "report.max_force_n";
+double max_force(const CaseData& c) { return c.metric(max_force_key); }
+std::string row_force_key(const std::string& row) { return "report." + row + ".peak_force_n"; }
+
+// The replicas of one case (replica 0 first) as one: replica 0's identity, scene, series and
+// Eq. 34 rows, each metric's mean over the done replicas with its range (the largest load on
+// one structure and each row's load taken per replica first), and the mean wall time. Done
+// when every replica is; a case none of whose replicas is done keeps replica 0's metrics.
+CaseData aggregate(const std::vector<CaseData>& reps) {
+  std::vector<CaseData> rs = reps;
+  for (CaseData& r : rs) {
+    if (const auto f = single_structure_peak_force(r.m)) r.m[max_force_key] = *f;
+    for (const auto& [row, f] : row_forces(r)) r.m[row_force_key(row)] = f;
+  }
+  CaseData c = rs.front();
+  c.replicas = static_cast<int>(rs.size());
+  c.replicas_done = static_cast<int>(std::count_if(rs.begin(), rs.end(), [](const CaseData& r) { return r.status == "done"; }));
+  if (c.replicas_done == 0) return c;
+  std::map<std::string, std::vector<double>> values;
+  double wall = 0;
+  for (const CaseData& r : rs)
+    if (r.status == "done") {
+      for (const auto& [k, v] : r.m) values[k].push_back(v);
+      wall += r.wall;
+    }
+  c.m.clear();
+  for (const auto& [k, v] : values) {
+    double sum = 0;
+    for (const double x : v) sum += x;
+    c.m[k] = sum / static_cast<double>(v.size());
+    c.lo[k] = *std::min_element(v.begin(), v.end());
+    c.hi[k] = *std::max_element(v.begin(), v.end());
+  }
+  c.wall = wall / c.replicas_done;
+  if (c.replicas_done == c.replicas) c.status = "done";
+  else c.status = fmt::format("{} of {} replicas done", c.replicas_done, c.replicas);
+  return c;
+}
 
 std::string table_md(const std::vector<std::string>& head, const std::vector<std::vector<std::string>>& rows) {
   std::string out = "|";
@@ -246,6 +327,9 @@ CaseData load_case(Store& store, const std::vector<Cell>& row, const std::vector
   c.end_reason = row[8].s;
   c.wall = row[9].number().value_or(NAN);
   c.series = row[10].s;
+  c.group = row[11].kind == Cell::null ? c.id : row[11].s;
+  c.companion_id = row[12].s;
+  c.companion_gauge = row[13].s;
   for (const auto& key : axes) {
     const Table v = store.query(fmt::format("SELECT \"{}\" FROM cases WHERE id = ?1", column_name(key)), {c.id});
     if (!v.rows.empty() && v.rows[0][0].kind != Cell::null) {
@@ -280,14 +364,20 @@ void load_study(Store& store, const std::filesystem::path& db, const std::string
   store.refresh_view(name);
   const Table base = store.query(
       "SELECT sc.case_id, sc.role, c.scene_text, c.structure_width_m, c.params_json, r.id, r.status, r.exit_code, "
-      "r.end_reason, r.wall_time_s, s.path FROM study_cases sc JOIN cases c ON c.id = sc.case_id "
+      "r.end_reason, r.wall_time_s, s.path, c.case_group, c.companion_id, c.companion_gauge "
+      "FROM study_cases sc JOIN cases c ON c.id = sc.case_id "
       "LEFT JOIN runs r ON r.id = (SELECT MAX(id) FROM runs WHERE case_id = sc.case_id) "
       "LEFT JOIN series s ON s.run_id = r.id WHERE sc.study = ?1 ORDER BY sc.ord",
       {name});
+  std::vector<std::string> order;  // groups in the order of their replica 0
+  std::map<std::string, std::vector<CaseData>> replicas;
   for (const auto& row : base.rows) {
-    s.cases.push_back(load_case(store, row, s.axes));
-    s.cases.back().series = store.file_of(s.cases.back().series);
+    CaseData c = load_case(store, row, s.axes);
+    c.series = store.file_of(c.series);
+    if (!replicas.count(c.group)) order.push_back(c.group);
+    replicas[c.group].push_back(std::move(c));
   }
+  for (const auto& g : order) s.cases.push_back(aggregate(replicas.at(g)));
   for (const auto& c : s.cases) (c.role == "case" ? s.main_cases : s.companions).push_back(&c);
   for (const auto& c : s.cases)
     for (const auto& [k, v] : c.m)
@@ -348,22 +438,27 @@ std::string section_cases(const StudyData& s) {
     r.push_back(num(c.metric("steps")));
     r.push_back(num(c.metric("particles") * c.metric("steps")));
     r.push_back(num(c.wall));
-    if (any_runout) r.push_back(num(c.metric("runout_m")));
-    r.push_back(num(c.metric("front_position_m")));
-    const auto forces = row_forces(c);
-    for (const auto& row : rows_seen) r.push_back(forces.count(row) ? num(forces.at(row)) : "–");
+    if (any_runout) r.push_back(c.cell("runout_m"));
+    r.push_back(c.cell("front_position_m"));
+    for (const auto& row : rows_seen) r.push_back(c.cell(row_force_key(row)));
     if (any_eq34) {
       r.push_back(c.eq34.size() >= 2 ? fmt::format("{}–{}", num(c.eq34.front()[6]), num(c.eq34.back()[6])) : "–");
       r.push_back(c.eq34.size() >= 2 ? fmt::format("{}–{}", num(c.eq34.back()[8]), num(c.eq34.front()[8])) : "–");
     }
     for (const char* k : {"energy.potential_initial_j", "energy.kinetic_peak_j", "energy.dissipated_final_j", "time_to_rest_s"})
-      r.push_back(num(c.metric(k)));
-    for (const auto& p : s.planes) r.push_back(num(c.metric("flow_plane." + p + ".peak_m3ps")));
+      r.push_back(c.cell(k));
+    for (const auto& p : s.planes) r.push_back(c.cell("flow_plane." + p + ".peak_m3ps"));
     rows.push_back(std::move(r));
   }
   std::string md = "## Cases\n\nSpeed against error: each row gives the model the run used, its particle-steps and its wall "
                    "time next to its results. Peak F of a row is the row's total (all its baffles, whole flume width); Eq. 34 "
-                   "and its ratio are for one structure (w = one baffle's width, or the flume's for a dam).\n\n" +
+                   "and its ratio are for one structure (w = one baffle's width, or the flume's for a dam)." +
+                   (s.design.replicas > 1 ? fmt::format(" Each case ran as {} replicas (the lattice jittered by {} Δx, seed = "
+                                                        "the replica, replica 0 unperturbed): a result reads mean (min–max) over "
+                                                        "the done replicas; particles, steps and wall time are means.",
+                                                        s.design.replicas, num(s.design.replica_jitter))
+                                          : std::string()) +
+                   "\n\n" +
                    table_md(head, rows) + "\n";
   for (const auto& c : s.cases)
     if (c.status == "failed") md += fmt::format("- `{}` failed: {} (exit {})\n", c.id, c.end_reason, c.exit_code);
@@ -385,31 +480,122 @@ std::string section_check_dams(const StudyData& s) {
          "the formula gives 0.984 m (0.656 m comes out with H = 0.08 m, the dam's thickness).\n";
 }
 
-// The smallest baffle height beyond which the trend metric stops falling, per group of the
-// other parameters.
+// The upstream gauge of a baffle scene: the last gauge before row 1's upstream face; and the
+// last row's flow plane: the first flow plane at or past the last row's upstream face.
+struct BaffleProbes {
+  std::string gauge, plane;
+  double row1 = NAN, last_row = NAN;
+};
+BaffleProbes baffle_probes(const toml::table& scene) {
+  BaffleProbes b;
+  const auto rows_of = [&](const char* key) {
+    const toml::node* n = scene.get(key);
+    return n && n->as_array() ? n->as_array() : nullptr;
+  };
+  const toml::array* rows = rows_of("baffles");
+  if (!rows || rows->empty()) return b;
+  for (const auto& r : *rows)
+    if (const auto d = as_number(r.as_table()->get("distance"))) {
+      b.row1 = std::isfinite(b.row1) ? std::min(b.row1, *d) : *d;
+      b.last_row = std::isfinite(b.last_row) ? std::max(b.last_row, *d) : *d;
+    }
+  double best = -INFINITY;
+  if (const toml::array* g = rows_of("gauges"))
+    for (const auto& x : *g)
+      if (const auto d = as_number(x.as_table()->get("distance")); d && *d < b.row1 && *d > best) {
+        best = *d;
+        b.gauge = x.as_table()->get("name")->value_or(std::string());
+      }
+  best = INFINITY;
+  if (const toml::array* p = rows_of("flow_planes"))
+    for (const auto& x : *p)
+      if (const auto d = as_number(x.as_table()->get("distance")); d && *d >= b.last_row - 1e-9 && *d < best) {
+        best = *d;
+        b.plane = x.as_table()->get("name")->value_or(std::string());
+      }
+  return b;
+}
+
+// Two rules for the critical baffle height, per group of the other parameters: the sweep rule
+// (the smallest H beyond which the trend metric stops falling, counting a fall only where it
+// exceeds the replicas' spread) and the paper's ratio (the upstream depth that the tallest
+// non-overflowing baffles hold back over the companion's approach depth).
 std::string section_critical_height(const StudyData& s) {
   std::string height_axis;
   for (const auto& a : s.axes)
     if (a.starts_with("baffles") && a.ends_with(".height")) height_axis = a;
   if (height_axis.empty()) return "";
-  std::string md = fmt::format("\n## Critical baffle height\n\nFrom `{}`{}.\n\n", s.ykey,
-                               s.runout_reached ? "" : " (no case put material past the toe, so the front's final distance from the gate stands for run-out)");
+  const double tol = s.design.critical_tolerance;
+  std::string md = fmt::format(
+      "\n## Critical baffle height\n\nTwo rules. **Sweep rule**: the smallest swept H beyond which `{}`{} falls by less "
+      "than {:.0f}% per step; a step that falls by more counts only where it exceeds the replicas' spread (the ranges "
+      "of the two heights do not overlap); where such a fall lies within the spread, the spread swamps the trend and "
+      "no height is named. **The paper's ratio** (Sec. 4): the largest depth at the gauge before row 1 in the tallest "
+      "case that does not overflow (the volume past the last row's flow plane at most {} of the released volume), "
+      "divided by the approach depth h of the companion without baffles at the first row (its gauge's largest depth); "
+      "its range is [depth min / h max, depth max / h min] over the replicas.\n\n",
+      s.ykey, s.runout_reached ? "" : " (no case put material past the toe, so the front's final distance from the gate stands for run-out)",
+      100 * tol, num(s.design.overflow_fraction));
   const auto groups = groups_along(s, height_axis, false);
   if (groups.empty()) md += "No finished cases yet.\n";
   for (const auto& [g, list] : groups) {
-    std::vector<double> xs, ys;
+    std::vector<double> xs, ys, lo, hi;
     for (const auto* c : list) {
       xs.push_back(c->values.at(height_axis));
       ys.push_back(c->metric(s.ykey));
+      lo.push_back(c->low(s.ykey));
+      hi.push_back(c->high(s.ykey));
     }
-    const double h = list.front()->eq34.empty() ? NAN : list.front()->eq34.front()[3];
-    const double tol = s.design.critical_tolerance;
-    const auto k = critical_index(xs, ys, tol);
-    md += fmt::format("- {}: ", g.empty() ? "all cases" : g);
-    if (k) md += fmt::format("critical H = {} m{}: {} falls by less than {:.0f}% beyond it.\n", num(xs[*k]),
-                             std::isfinite(h) ? fmt::format(" (H/h = {}, h = {} m from the companion's gauge)", num(xs[*k] / h), num(h)) : "",
-                             s.ylabel, 100 * tol);
+    // The companion's approach depth, over its replicas.
+    const CaseData* comp = nullptr;
+    for (const auto* c : s.companions)
+      if (c->id == list.front()->companion_id && c->status == "done") comp = c;
+    const std::string hkey = comp ? "gauge." + list.front()->companion_gauge + ".max_depth_m" : "";
+    const double h = comp ? comp->metric(hkey) : NAN;
+    const auto k = critical_height(xs, ys, lo, hi, tol);
+    md += fmt::format("- {}: sweep rule: ", g.empty() ? "all cases" : g);
+    if (k.index)
+      md += fmt::format("critical H = {} m{}: {} falls by less than {:.0f}% beyond it.\n", num(xs[*k.index]),
+                        std::isfinite(h) ? fmt::format(" (H/h = {}, h = {} m)", num(xs[*k.index] / h), comp->cell(hkey)) : "",
+                        s.ylabel, 100 * tol);
+    else if (k.swamped)
+      md += fmt::format("the replicas' spread swamps the trend: from H = {} to {} m, {} goes from {} to {}, a change within "
+                        "the spread; no height is named.\n",
+                        num(xs[k.step]), num(xs[k.step + 1]), s.ylabel, list[k.step]->cell(s.ykey),
+                        list[k.step + 1]->cell(s.ykey));
     else md += fmt::format("not reached: {} still falls by more than {:.0f}% at the tallest baffles.\n", s.ylabel, 100 * tol);
+
+    const BaffleProbes probes = baffle_probes(list.front()->scene);
+    const auto released = as_number(list.front()->scene.at_path("container.volume").node());
+    md += "  - the paper's ratio: ";
+    if (probes.gauge.empty() || probes.plane.empty() || !released) {
+      md += fmt::format("not available: the scene needs {}.\n",
+                        probes.gauge.empty() ? "a gauge before row 1" : probes.plane.empty() ? "a flow plane at or past the last row" : "[container] volume");
+      continue;
+    }
+    if (!std::isfinite(h)) {
+      md += "not available: no finished companion (an [eq34] table gives one).\n";
+      continue;
+    }
+    const std::string dkey = "gauge." + probes.gauge + ".max_depth_m", vkey = "flow_plane." + probes.plane + ".volume_m3";
+    std::vector<double> past, depth, depth_lo, depth_hi;
+    for (const auto* c : list) {
+      past.push_back(c->high(vkey));
+      depth.push_back(c->metric(dkey));
+      depth_lo.push_back(c->low(dkey));
+      depth_hi.push_back(c->high(dkey));
+    }
+    const double threshold = s.design.overflow_fraction * *released;
+    const auto r = paper_ratio(past, threshold, depth, depth_lo, depth_hi, h, comp->low(hkey), comp->high(hkey));
+    if (!r) {
+      md += fmt::format("every case overflows: more than {} m3 passed `{}` in each.\n", num(threshold), probes.plane);
+      continue;
+    }
+    const CaseData& c = *list[r->index];
+    md += fmt::format("H/h = {}{} at H = {} m, the tallest case that does not overflow ({} m3 past `{}`, at most {} m3): "
+                      "gauge `{}` holds back {} m, the companion's approach depth h = {} m.\n",
+                      num(r->ratio), r->lo < r->hi ? fmt::format(" ({}–{})", num(r->lo), num(r->hi)) : "", num(xs[r->index]),
+                      c.cell(vkey), probes.plane, num(threshold), probes.gauge, c.cell(dkey), comp->cell(hkey));
   }
   return md;
 }
@@ -434,9 +620,9 @@ std::string section_structures(const StudyData& s) {
         }
     const double f = max_force(c);
     cr.push_back({"`" + c.id + "`", baffles ? "baffles" : dams ? "check dams" : "none (companion)",
-                  num(c.metric("runout_m")), num(f), c.width ? num(f / *c.width) : "–",
-                  last_plane.empty() ? "–" : num(c.metric("flow_plane." + last_plane + ".volume_m3")),
-                  num(c.metric("time_to_rest_s"))});
+                  c.cell("runout_m"), c.cell(max_force_key), c.width ? num(f / *c.width) : "–",
+                  last_plane.empty() ? "–" : c.cell("flow_plane." + last_plane + ".volume_m3"),
+                  c.cell("time_to_rest_s")});
   }
   std::string md = "\n## Baffles and check dams\n\n";
   if (cr.empty()) return md + "No case of this study has structures: nothing to compare.\n";
@@ -472,14 +658,19 @@ void plot_trends(const StudyData& s, Plots& plots) {
         const double v = c->metric("flow_plane." + p + ".volume_m3");
         dat += " " + (std::isfinite(v) ? num(v) : std::string("nan"));
       }
+      // Then the replicas' range of the trend metric and of the force (error bars).
+      for (const double v : {c->low(s.ykey), c->high(s.ykey), c->low(max_force_key), c->high(max_force_key)})
+        dat += " " + (std::isfinite(v) ? num(v) : std::string("nan"));
       dat += "\n";
     }
     dat += "\n\n";
     const std::string title = g.empty() ? "cases" : g;
-    plot += fmt::format("{}'{}-trend.dat' index {} using 1:2 with linespoints title '{}'", index ? ", " : "", name, index, title);
+    const std::size_t range = 6 + s.planes.size();  // the first range column
+    plot += fmt::format("{}'{}-trend.dat' index {} using 1:2:{}:{} with yerrorlines title '{}'", index ? ", " : "", name,
+                        index, range, range + 1, title);
     force_plot += fmt::format("{}'{}-trend.dat' index {} using 1:4:5 with filledcurves fs transparent solid 0.2 title 'Eq. 34 ({})', "
-                              "'{}-trend.dat' index {} using 1:3 with linespoints title 'peak force ({})'",
-                              index ? ", " : "", name, index, title, name, index, title);
+                              "'{}-trend.dat' index {} using 1:3:{}:{} with yerrorlines title 'peak force ({})'",
+                              index ? ", " : "", name, index, title, name, index, range + 2, range + 3, title);
     int column = 6;
     for (const auto& p : s.planes)
       volume_plot += fmt::format("{}'{}-trend.dat' index {} using 1:{} with linespoints title 'past {} ({})'",

@@ -13,6 +13,33 @@ namespace study {
 // nullopt when y still falls at the last step (the sweep did not reach the critical value).
 std::optional<std::size_t> critical_index(const std::vector<double>& xs, const std::vector<double>& ys, double tol);
 
+// The same rule over replicas: y is each case's mean, [lo, hi] its replicas' range. A step
+// that falls by more than tol counts as a fall only where the ranges do not overlap
+// (lo_k > hi_{k+1}); where the first such step from the top lies within the spread, the
+// spread swamps the trend (swamped, at step k -> k + 1) and no index is named. With one
+// replica (lo = hi = y) it is critical_index.
+struct CriticalHeight {
+  std::optional<std::size_t> index;
+  bool swamped = false;
+  std::size_t step = 0;
+};
+CriticalHeight critical_height(const std::vector<double>& xs, const std::vector<double>& ys, const std::vector<double>& lo,
+                               const std::vector<double>& hi, double tol);
+
+// The paper's critical ratio H/h (Sec. 4): the largest depth at the gauge upstream of row 1 in
+// the tallest case that does not overflow (volume past the last row at most `threshold`),
+// over the approach depth h of the companion without baffles. Inputs per case in ascending
+// height: the volume past the last row (its largest over the replicas), the upstream depth's
+// mean and range; h's mean and range. nullopt when every case overflows. The ratio's range
+// is [depth_lo / h_hi, depth_hi / h_lo].
+struct PaperRatio {
+  std::size_t index = 0;  // the case
+  double ratio = 0, lo = 0, hi = 0;
+};
+std::optional<PaperRatio> paper_ratio(const std::vector<double>& volume_past, double threshold,
+                                      const std::vector<double>& depth, const std::vector<double>& depth_lo,
+                                      const std::vector<double>& depth_hi, double h, double h_lo, double h_hi);
+
 // Richardson extrapolation and the grid convergence index (Celik et al. 2008, J Fluids Eng
 // 130): f1, f2, f3 on spacings h1 < h2 < h3. Fails (nullopt) when the differences vanish
 // or the order cannot be found.

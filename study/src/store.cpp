@@ -54,6 +54,12 @@ CREATE TABLE eq34(
   depth_m REAL, width_m REAL, beta_deg REAL, force_n REAL, peak_force_n REAL, ratio REAL,
   PRIMARY KEY(case_id, alpha));
 )SQL",
+    // Replicas: each replica of a case is a case of its own scene (a jittered lattice), and
+    // case_group names the replica 0 they are samples of (NULL: the case itself).
+    R"SQL(
+ALTER TABLE cases ADD COLUMN replica INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE cases ADD COLUMN case_group TEXT;
+)SQL",
 };
 
 // RAII BEGIN IMMEDIATE ... COMMIT; rolls back when left by an exception.
@@ -183,11 +189,13 @@ void Store::record_study(const std::string& name, const std::string& description
       const std::string col = column_name(key);
       if (columns.insert(col).second) exec(fmt::format("ALTER TABLE cases ADD COLUMN \"{}\"", col));
     }
-    query("INSERT INTO cases(id, scene_text, params_json, companion_id, companion_gauge, structure_width_m) "
-          "VALUES(?1, ?2, ?3, NULLIF(?4, ''), NULLIF(?5, ''), CAST(NULLIF(?6, '') AS REAL)) "
-          "ON CONFLICT(id) DO UPDATE SET params_json = ?3",
+    query("INSERT INTO cases(id, scene_text, params_json, companion_id, companion_gauge, structure_width_m, "
+          "replica, case_group) VALUES(?1, ?2, ?3, NULLIF(?4, ''), NULLIF(?5, ''), CAST(NULLIF(?6, '') AS REAL), "
+          "CAST(?7 AS INTEGER), NULLIF(?8, '')) "
+          "ON CONFLICT(id) DO UPDATE SET params_json = ?3, replica = CAST(?7 AS INTEGER), case_group = NULLIF(?8, '')",
           {c.id, c.scene_text, c.params_json, c.companion_id, c.companion_gauge,
-           c.structure_width_m ? fmt::format("{}", *c.structure_width_m) : ""});
+           c.structure_width_m ? fmt::format("{}", *c.structure_width_m) : "", std::to_string(c.replica),
+           c.group == c.id ? "" : c.group});
     for (const auto& [key, literal] : c.typed)
       exec(fmt::format("UPDATE cases SET \"{}\" = {} WHERE id = {}", column_name(key), literal, sql_quote(c.id)));
     query("INSERT OR REPLACE INTO study_cases(study, case_id, ord, role) VALUES(?1, ?2, ?3, ?4)",
@@ -310,46 +318,68 @@ void Store::refresh_view(const std::string& study) {
   Transaction tx(*this);
   const Table st = query("SELECT axes_json FROM studies WHERE name = ?1", {study});
   if (st.rows.empty()) throw std::runtime_error(fmt::format("no study named '{}' in {}", study, path_));
-  std::set<std::string> taken{"case_id", "role", "status", "exit_code", "run_wall_s", "run_ranks",
-                              "host", "engine_version", "started_at", "stderr_tail"};
-  // One column per line, so that `.schema v_STUDY` reads as a list.
-  std::string cols = "sc.case_id AS case_id,\n  sc.role AS role";
+  std::set<std::string> taken{"case_id", "role", "replicas", "replicas_done", "status", "exit_code", "run_wall_s",
+                              "run_ranks", "host", "engine_version", "started_at", "stderr_tail"};
+  // Two levels: `per` has one row per replica (its latest run and its metrics as columns);
+  // the view one row per case, over its replicas. One column per line, so that `.schema
+  // v_STUDY` reads as a list.
+  std::string per = "sc.ord AS ord,\n    sc.role AS role,\n    COALESCE(c.case_group, c.id) AS grp,\n    "
+                    "r.status AS status,\n    r.exit_code AS exit_code,\n    r.wall_time_s AS wall_time_s,\n    "
+                    "r.ranks AS ranks,\n    r.host AS host,\n    r.engine_version AS engine_version,\n    "
+                    "r.started_at AS started_at";
+  std::string cols = "g.id AS case_id,\n  MIN(p.role) AS role";
   // Typed parameter columns: every cases column beyond the fixed ones that this study sets.
   const Table info = query("PRAGMA table_info(cases)");
   for (const auto& row : info.rows) {
     const std::string& c = row.at(1).s;
-    if (c == "id" || c == "scene_text" || c == "params_json" || c == "companion_id" ||
-        c == "companion_gauge" || c == "structure_width_m")
+    if (c == "id" || c == "scene_text" || c == "params_json" || c == "companion_id" || c == "companion_gauge" ||
+        c == "structure_width_m" || c == "replica" || c == "case_group")
       continue;
     if (st.rows[0][0].s.find(fmt::format("\"{}\"", c)) == std::string::npos) continue;
-    if (taken.insert(c).second) cols += fmt::format(",\n  c.\"{}\" AS \"{}\"", c, c);
+    if (taken.insert(c).second) cols += fmt::format(",\n  g.\"{}\" AS \"{}\"", c, c);
   }
-  cols += ",\n  r.status AS status,\n  r.exit_code AS exit_code,\n  r.wall_time_s AS run_wall_s,\n  "
-          "r.ranks AS run_ranks,\n  r.host AS host,\n  r.engine_version AS engine_version,\n  "
-          "r.started_at AS started_at";
+  // The status of a case: that of replica 0 until every replica is done.
+  cols += ",\n  COUNT(*) AS replicas,\n  SUM(p.status = 'done') AS replicas_done,\n  "
+          "CASE WHEN SUM(p.status = 'done') = COUNT(*) THEN 'done' "
+          "ELSE MAX(CASE WHEN p.grp = p.id THEN p.status END) END AS status,\n  "
+          "MAX(CASE WHEN p.grp = p.id THEN p.exit_code END) AS exit_code,\n  "
+          "AVG(CASE WHEN p.status = 'done' THEN p.wall_time_s END) AS run_wall_s,\n  "
+          "MAX(p.ranks) AS run_ranks,\n  MAX(p.host) AS host,\n  MAX(p.engine_version) AS engine_version,\n  "
+          "MIN(p.started_at) AS started_at";
+  per = "sc.case_id AS id,\n    " + per;
   const Table keys = query(
-      "SELECT DISTINCT m.key FROM metrics m JOIN runs r ON r.id = m.run_id "
-      "JOIN study_cases sc ON sc.case_id = r.case_id WHERE sc.study = ?1 ORDER BY m.key",
+      "SELECT m.key, COUNT(m.value) FROM metrics m JOIN runs r ON r.id = m.run_id "
+      "JOIN study_cases sc ON sc.case_id = r.case_id WHERE sc.study = ?1 GROUP BY m.key ORDER BY m.key",
       {study});
+  int n = 0;
   for (const auto& row : keys.rows) {
     const std::string col = column_name(row[0].s);
     if (!taken.insert(col).second) continue;
-    cols += fmt::format(",\n  MAX(CASE WHEN m.key = {} THEN COALESCE(m.value, m.text) END) AS \"{}\"",
-                        sql_quote(row[0].s), col);
+    const bool numeric = row[1].i > 0;
+    per += fmt::format(",\n    MAX(CASE WHEN m.key = {} THEN {} END) AS m{}", sql_quote(row[0].s),
+                       numeric ? "m.value" : "m.text", n);
+    const std::string done = fmt::format("CASE WHEN p.status = 'done' THEN p.m{} END", n);
+    if (numeric && taken.insert(col + "_min").second && taken.insert(col + "_max").second)
+      cols += fmt::format(",\n  AVG({0}) AS \"{1}\",\n  MIN({0}) AS \"{1}_min\",\n  MAX({0}) AS \"{1}_max\"", done, col);
+    else
+      cols += fmt::format(",\n  MIN(CASE WHEN p.grp = p.id THEN p.m{} END) AS \"{}\"", n, col);
+    ++n;
   }
   for (const char* e : {"force_n", "ratio"})
-    for (const char* which : {"MIN", "MAX"})
-      cols += fmt::format(",\n  (SELECT e.{} FROM eq34 e WHERE e.case_id = sc.case_id ORDER BY e.alpha {} LIMIT 1) "
-                          "AS eq34_{}_{}",
-                          e, std::string(which) == "MIN" ? "ASC" : "DESC", e,
-                          std::string(which) == "MIN" ? "alpha_min" : "alpha_max");
+    for (const char* which : {"MIN", "MAX"}) {
+      const std::string name = fmt::format("eq34_{}_{}", e, std::string(which) == "MIN" ? "alpha_min" : "alpha_max");
+      per += fmt::format(",\n    (SELECT e.{} FROM eq34 e WHERE e.case_id = sc.case_id ORDER BY e.alpha {} LIMIT 1) AS \"{}\"",
+                         e, std::string(which) == "MIN" ? "ASC" : "DESC", name);
+      cols += fmt::format(",\n  AVG(CASE WHEN p.status = 'done' THEN p.\"{0}\" END) AS \"{0}\"", name);
+    }
   const std::string view = "v_" + column_name(study);
   exec(fmt::format("DROP VIEW IF EXISTS \"{}\"", view));
   exec(fmt::format(
-      "CREATE VIEW \"{}\" AS SELECT\n  {}\nFROM study_cases sc JOIN cases c ON c.id = sc.case_id\n"
-      "LEFT JOIN runs r ON r.id = (SELECT MAX(id) FROM runs WHERE case_id = sc.case_id)\n"
-      "LEFT JOIN metrics m ON m.run_id = r.id\nWHERE sc.study = {} GROUP BY sc.case_id ORDER BY sc.ord",
-      view, cols, sql_quote(study)));
+      "CREATE VIEW \"{}\" AS WITH per AS (SELECT\n    {}\n  FROM study_cases sc JOIN cases c ON c.id = sc.case_id\n  "
+      "LEFT JOIN runs r ON r.id = (SELECT MAX(id) FROM runs WHERE case_id = sc.case_id)\n  "
+      "LEFT JOIN metrics m ON m.run_id = r.id\n  WHERE sc.study = {} GROUP BY sc.case_id)\nSELECT\n  {}\n"
+      "FROM per p JOIN cases g ON g.id = p.grp\nGROUP BY p.grp ORDER BY MIN(p.ord)",
+      view, per, sql_quote(study), cols));
   tx.commit();
 }
 

@@ -53,6 +53,8 @@ struct CaseRecord {
   std::string companion_id;   // empty: none
   std::string companion_gauge;
   std::optional<double> structure_width_m;
+  int replica = 0;
+  std::string group;  // the id of replica 0; empty: this case's own
 };
 
 // What a case folder holds of an engine (engine_lock.hpp): none, a live one (its lock is
@@ -75,7 +77,7 @@ class Store {
   Store(const Store&) = delete;
   Store& operator=(const Store&) = delete;
 
-  static constexpr int schema_version = 1;
+  static constexpr int schema_version = 2;
 
   void exec(const std::string& sql);
   // Runs SQL with ?1, ?2, ... bound to `args` (text), and returns the rows.
@@ -110,7 +112,8 @@ class Store {
   std::string stored_path(const std::string& file) const;
   std::string file_of(const std::string& stored) const;
 
-  // Recreates the view v_<study>: one row per case, parameters and metrics as columns.
+  // Recreates the view v_<study>: one row per case (its replicas together), parameters, and
+  // each metric's mean over the done replicas with its min and max (KEY, KEY_min, KEY_max).
   void refresh_view(const std::string& study);
 
  private:

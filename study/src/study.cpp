@@ -130,6 +130,8 @@ CaseRecord record_of(const PlannedCase& c) {
   r.companion_id = c.companion_id;
   r.companion_gauge = c.companion_gauge;
   r.structure_width_m = c.structure_width_m;
+  r.replica = c.replica;
+  r.group = c.group;
   return r;
 }
 
@@ -235,15 +237,40 @@ std::vector<PlannedCase> plan(const Design& design, const Resolver& resolve) {
         s.params.insert(s.params.begin(), std::move(p));
       }
 
+    // Replica 0 is the case's own scene (its lattice unperturbed, its id that of a design
+    // without [replicas]); replica k > 0 is the same scene with its lattice jittered by seed k.
+    std::vector<CaseSpec> replicas;
+    std::vector<int> replica_of;
+    for (const CaseSpec& s : specs)
+      for (int k = 0; k < design.replicas; ++k) {
+        replicas.push_back(s);
+        replica_of.push_back(k);
+        if (k == 0) continue;
+        toml::table* res = replicas.back().scene["resolution"].as_table();
+        if (!res) {
+          replicas.back().scene.insert("resolution", toml::table{});
+          res = replicas.back().scene["resolution"].as_table();
+        }
+        res->insert_or_assign("jitter", design.replica_jitter);
+        res->insert_or_assign("seed", static_cast<std::int64_t>(k));
+      }
+    specs = std::move(replicas);
+    std::string group, companion_group;  // the ids of replica 0 of the case and of its companion
+
     for (std::size_t i = 0; i < specs.size(); ++i) {
       const CaseSpec& s = specs[i];
-      const std::string source = fmt::format("{} (case {}: {})", d.source, i + 1, s.params_json());
+      const int replica = replica_of[i];
+      const std::string source = fmt::format("{} (case {}{}: {})", d.source, i / design.replicas + 1,
+                                             replica ? fmt::format(", replica {}", replica) : "", s.params_json());
       PlannedCase c;
       c.role = "case";
+      c.replica = replica;
       c.canonical = canonical_toml(resolve(canonical_toml(s.scene), source));
       c.id = case_id(c.canonical);
       c.params = s.params;
       c.params_json = s.params_json();
+      if (replica == 0) group = c.id;
+      c.group = group;
       if (!d.eq34_alpha.empty()) {
         std::string gauge;
         if (const auto comp = companion_scene(s.scene, gauge)) {
@@ -251,6 +278,9 @@ std::vector<PlannedCase> plan(const Design& design, const Resolver& resolve) {
           p.role = "companion";
           p.canonical = canonical_toml(resolve(canonical_toml(*comp), source + " companion"));
           p.id = case_id(p.canonical);
+          p.replica = replica;
+          if (replica == 0) companion_group = p.id;
+          p.group = companion_group;
           // The companion shares the case's non-structure parameters (not the scene: the
           // companions of several scenes are often one case).
           for (const auto& param : s.params)
@@ -379,6 +409,7 @@ std::string wrap(const std::string& text, std::size_t width, std::size_t indent)
 int print_dry_run(const Design& d, const std::vector<PlannedCase>& cases, const Shape& shape, const Tools& tools) {
   Table t;
   t.columns = {"case", "role"};
+  if (d.replicas > 1) t.columns.push_back("replica");
   for (const auto& k : d.axis_keys()) t.columns.push_back(k);
   for (const char* c : {"model", "material", "boundary", "time"}) t.columns.push_back(c);
   double material = 0, boundary = 0, particle_steps = 0, seconds = 0;
@@ -389,6 +420,7 @@ int print_dry_run(const Design& d, const std::vector<PlannedCase>& cases, const 
     const auto text = [](std::string s) { Cell x; x.kind = Cell::text; x.s = std::move(s); return x; };
     row.push_back(text(c.id));
     row.push_back(text(c.role));
+    if (d.replicas > 1) row.push_back(text(std::to_string(c.replica)));
     for (const auto& k : d.axis_keys()) {
       std::string v;
       for (const auto& p : c.params)

@@ -29,9 +29,12 @@ struct PlannedCase {
   std::string params_json;
   std::string companion_id, companion_gauge;
   std::optional<double> structure_width_m;
+  int replica = 0;         // [replicas]: 0 the scene itself, k > 0 its lattice jittered with seed k
+  std::string group;       // the id of replica 0: what the replicas are samples of
 };
 
-// Design -> resolved cases, companions first, duplicates (equal ids) dropped.
+// Design -> resolved cases (each replica its own case), companions first, duplicates (equal
+// ids) dropped.
 std::vector<PlannedCase> plan(const Design& d, const Resolver& resolve);
 
 struct RunOptions {

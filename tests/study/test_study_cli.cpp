@@ -705,3 +705,200 @@ TEST_F(StudyCli, ViewSchemaHasOneColumnPerLine) {
   std::istringstream in(schema);
   for (std::string line; std::getline(in, line);) EXPECT_LE(line.size(), 160u) << line;
 }
+
+namespace {
+
+// One dataset of a series.h5 as h5dump prints it: every number after "DATA {".
+std::vector<double> h5_dataset(const fs::path& file, const std::string& dataset) {
+  const std::string cmd = "h5dump -m '%.17g' -w 0 -d '" + dataset + "' '" + file.string() + "' 2>/dev/null";
+  std::string out;
+  if (FILE* f = popen(cmd.c_str(), "r")) {
+    char buf[4096];
+    std::size_t n;
+    while ((n = fread(buf, 1, sizeof buf, f)) > 0) out.append(buf, n);
+    pclose(f);
+  }
+  std::vector<double> v;
+  const auto at = out.find("DATA {");
+  if (at == std::string::npos) return v;
+  std::istringstream in(out.substr(at + 6, out.find('}', at) - at - 6));
+  for (std::string tok; in >> tok;) {
+    if (tok.find("):") != std::string::npos) continue;  // "(0):" index labels
+    while (!tok.empty() && tok.back() == ',') tok.pop_back();
+    if (!tok.empty()) v.push_back(std::stod(tok));
+  }
+  return v;
+}
+
+}  // namespace
+
+// [replicas]: each replica is a case and a run of its own (replica 0 the scene itself, k > 0
+// jittered with seed k); the view gives one row per case with each metric's mean, min and max
+// over the replicas; the report prints mean (min–max); adding replicas runs only the new ones,
+// and --force reruns every replica.
+TEST_F(StudyCli, ReplicasRunAggregateAndResume) {
+  const std::string sweep = "[sweep]\n\"material.friction_angle\" = [26.0, 34.0]\n\"run.end_time\" = [0.2]\n";
+  design("plain", sweep);
+  design("rep", sweep + "[replicas]\ncount = 2\njitter = 0.05\n");
+  ASSERT_EQ(study("run plain.toml --db results/plain.db -j 2").code, 0);
+  const Result r = study("run rep.toml --db results/results.db -j 2");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(count("SELECT COUNT(*) FROM runs WHERE status = 'done'"), 4);
+  // replica 0 is the case without [replicas] (same id); replica 1 its jittered sample
+  const auto cases = sql("SELECT id, replica, case_group, scene_text FROM cases ORDER BY material_friction_angle, replica");
+  ASSERT_EQ(cases.rows.size(), 4u);
+  study::Store plain((dir / "results" / "plain.db").string());
+  for (int k : {0, 2}) {
+    EXPECT_EQ(cases.rows[k][1].i, 0);
+    EXPECT_EQ(cases.rows[k][2].kind, study::Cell::null);
+    EXPECT_EQ(plain.query("SELECT COUNT(*) FROM cases WHERE id = ?1", {cases.rows[k][0].s}).rows[0][0].i, 1);
+    EXPECT_EQ(cases.rows[k][3].s.find("jitter"), std::string::npos);
+    EXPECT_EQ(cases.rows[k + 1][1].i, 1);
+    EXPECT_EQ(cases.rows[k + 1][2].s, cases.rows[k][0].s);
+    EXPECT_NE(cases.rows[k + 1][3].s.find("jitter = 0.05"), std::string::npos);
+    EXPECT_NE(cases.rows[k + 1][3].s.find("seed = 1"), std::string::npos);
+  }
+  // the view, by hand from the runs' rows
+  const auto view = sql("SELECT case_id, replicas, replicas_done, status, front_position_m, front_position_m_min, "
+                        "front_position_m_max, energy_kinetic_peak_j, energy_kinetic_peak_j_min, energy_kinetic_peak_j_max "
+                        "FROM v_rep ORDER BY material_friction_angle");
+  ASSERT_EQ(view.rows.size(), 2u);
+  bool differ = false;
+  for (std::size_t c = 0; c < 2; ++c) {
+    const auto& row = view.rows[c];
+    EXPECT_EQ(row[0].s, cases.rows[2 * c][0].s);
+    EXPECT_EQ(row[1].i, 2);
+    EXPECT_EQ(row[2].i, 2);
+    EXPECT_EQ(row[3].s, "done");
+    for (std::size_t m = 0; m < 2; ++m) {
+      const char* key = m == 0 ? "front_position_m" : "energy.kinetic_peak_j";
+      std::vector<double> v;
+      for (std::size_t k = 0; k < 2; ++k)
+        v.push_back(sql("SELECT value FROM metrics WHERE key = '" + std::string(key) + "' AND run_id = (SELECT MAX(id) FROM "
+                        "runs WHERE case_id = '" + cases.rows[2 * c + k][0].s + "')").rows.at(0).at(0).d);
+      differ = differ || v[0] != v[1];
+      EXPECT_DOUBLE_EQ(row[4 + 3 * m].d, (v[0] + v[1]) / 2) << key;
+      EXPECT_EQ(row[5 + 3 * m].d, std::min(v[0], v[1])) << key;
+      EXPECT_EQ(row[6 + 3 * m].d, std::max(v[0], v[1])) << key;
+    }
+  }
+  EXPECT_TRUE(differ) << "the jittered replicas gave the same numbers as the lattice";
+  // the report: mean (min–max)
+  ASSERT_EQ(study("report rep.toml --db results/results.db --out reports").code, 0);
+  const std::string md = slurp(dir / "reports" / "rep.md");
+  const auto& v0 = view.rows[0];
+  const std::string want = v0[5].d == v0[6].d ? fmt::format("{:.4g}", v0[4].d)
+                                              : fmt::format("{:.4g} ({:.4g}–{:.4g})", v0[4].d, v0[5].d, v0[6].d);
+  const auto at = md.find("\n| `" + v0[0].s + "` |");
+  ASSERT_NE(at, std::string::npos) << md;
+  EXPECT_NE(md.substr(at, md.find('\n', at + 1) - at).find("| " + want + " |"), std::string::npos) << want << "\n" << md;
+  EXPECT_NE(md.find("Each case ran as 2 replicas"), std::string::npos);
+  // three replicas: only the two new ones run
+  const auto before = sql("SELECT id, case_id FROM runs ORDER BY id");
+  design("rep", sweep + "[replicas]\ncount = 3\njitter = 0.05\n");
+  ASSERT_EQ(study("run rep.toml --db results/results.db -j 2").code, 0);
+  EXPECT_EQ(count("SELECT COUNT(*) FROM runs"), 6);
+  EXPECT_EQ(count("SELECT COUNT(*) FROM runs r JOIN cases c ON c.id = r.case_id WHERE c.replica = 2"), 2);
+  for (const auto& row : before.rows)
+    EXPECT_EQ(count("SELECT COUNT(*) FROM runs WHERE case_id = '" + row[1].s + "'"), 1);
+  EXPECT_EQ(count("SELECT COUNT(*) FROM v_rep WHERE replicas = 3 AND replicas_done = 3"), 2);
+  // --force reruns every replica
+  ASSERT_EQ(study("run rep.toml --db results/results.db --force -j 2").code, 0);
+  EXPECT_EQ(count("SELECT COUNT(*) FROM runs WHERE status = 'done'"), 12);
+  EXPECT_EQ(count("SELECT COUNT(*) FROM v_rep"), 2);
+}
+
+// A database of schema version 1 (no replica column) opens, migrates, and its view still has
+// one row per case with its metrics (mean = the run's value).
+TEST_F(StudyCli, ADatabaseWithoutReplicasKeepsWorking) {
+  design("old", "[sweep]\n\"run.end_time\" = [0.1]\n");
+  ASSERT_EQ(study("run old.toml --db results/results.db").code, 0);
+  const double front = sql("SELECT value FROM metrics WHERE key = 'front_position_m'").rows.at(0).at(0).d;
+  {  // back to version 1, as an older study left it
+    study::Store s(db().string());
+    s.exec("ALTER TABLE cases DROP COLUMN replica; ALTER TABLE cases DROP COLUMN case_group; PRAGMA user_version = 1");
+  }
+  ASSERT_EQ(study("run old.toml --db results/results.db").code, 0);  // nothing to run
+  EXPECT_EQ(count("SELECT COUNT(*) FROM runs"), 1);
+  EXPECT_EQ(count("PRAGMA user_version"), 2);
+  const auto v = sql("SELECT replicas, replicas_done, status, front_position_m FROM v_old").rows;
+  ASSERT_EQ(v.size(), 1u);
+  EXPECT_EQ(v[0][0].i, 1);
+  EXPECT_EQ(v[0][2].s, "done");
+  EXPECT_EQ(v[0][3].d, front);
+  ASSERT_EQ(study("report old --db results/results.db --out reports").code, 0);
+}
+
+// The paper's H/h from a tiny baffle-height study: the tallest case whose volume past the
+// last row's flow plane is at most the threshold, its upstream gauge's largest depth over the
+// companion's, each taken by hand from the runs' series.h5.
+TEST_F(StudyCli, ThePapersRatioComesFromTheTallestCaseThatHoldsTheFlow) {
+  std::ofstream(dir / "tiny-baffles.toml") << R"(
+[run]
+dimension = 3
+end_time = 0.5
+output_interval = 0.01
+snapshot_interval = 0.0
+stop_at_rest = false
+[resolution]
+dx = 0.01
+[flume]
+slope = 26.0
+length = 0.6
+width = 0.2
+runout_length = 0.2
+[container]
+length = 0.15
+volume = 0.002
+height = 0.15
+[[baffles]]
+distance = 0.25
+height = 0.02
+width = 0.02
+thickness = 0.02
+centres = [0.03333333333333333, 0.1, 0.16666666666666667]
+[[gauges]]
+name = "g1"
+distance = 0.22
+[[flow_planes]]
+name = "p1"
+distance = 0.25
+)";
+  const auto write_design = [&](double fraction) {
+    std::ofstream(dir / "bh.toml") << fmt::format("[study]\nname = \"bh\"\nscene = \"tiny-baffles.toml\"\n"
+                                                  "[sweep]\n\"baffles.height\" = [0.02, 0.06, 0.1]\n"
+                                                  "[eq34]\nalpha = [0.5, 2.5]\n[report]\noverflow_fraction = {}\n", fraction);
+  };
+  write_design(0.5);
+  const Result r = study("run bh.toml --db results/results.db -j 2");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto rows = sql("SELECT c.baffles_height, r.out_dir, m.value FROM cases c JOIN study_cases sc ON sc.case_id = c.id "
+                        "JOIN runs r ON r.case_id = c.id JOIN metrics m ON m.run_id = r.id AND m.key = 'flow_plane.p1.volume_m3' "
+                        "WHERE sc.role = 'case' ORDER BY c.baffles_height").rows;
+  ASSERT_EQ(rows.size(), 3u);
+  // a threshold between the volumes of the shortest and the tallest case (they must differ)
+  const double v_short = rows[0][2].d, v_tall = rows[2][2].d;
+  ASSERT_GT(v_short, v_tall) << "the taller baffles should let less through";
+  const double fraction = (v_short + v_tall) / 2 / 0.002;
+  write_design(fraction);
+  ASSERT_EQ(study("run bh.toml --db results/results.db").code, 0);  // records the design; nothing runs
+  EXPECT_EQ(count("SELECT COUNT(*) FROM runs"), 4);
+  ASSERT_EQ(study("report bh --db results/results.db --out reports").code, 0);
+  const std::string md = slurp(dir / "reports" / "bh.md");
+  // by hand: the tallest case under the threshold, its g1 depth, the companion's gauge depth
+  std::size_t k = rows.size();
+  while (k-- > 0 && rows[k][2].d > fraction * 0.002) {}
+  ASSERT_LT(k, rows.size());
+  const auto depth = h5_dataset(fs::path(rows[k][1].s) / "series.h5", "/gauges/g1/depth");
+  const auto comp = sql("SELECT r.out_dir, c.companion_gauge FROM cases c JOIN runs r ON r.case_id = c.companion_id "
+                        "WHERE c.baffles_height IS NOT NULL LIMIT 1").rows.at(0);
+  const auto approach = h5_dataset(fs::path(comp[0].s) / "series.h5", "/gauges/" + comp[1].s + "/depth");
+  ASSERT_GT(depth.size(), 10u);
+  ASSERT_GT(approach.size(), 10u);
+  const double d = *std::max_element(depth.begin(), depth.end()), h = *std::max_element(approach.begin(), approach.end());
+  ASSERT_GT(h, 0.0);
+  const std::string want = fmt::format("H/h = {:.4g} at H = {:.4g} m, the tallest case that does not overflow", d / h, rows[k][0].d);
+  EXPECT_NE(md.find(want), std::string::npos) << want << "\n" << md;
+  EXPECT_NE(md.find("**The paper's ratio**"), std::string::npos);
+  EXPECT_NE(md.find("**Sweep rule**"), std::string::npos);
+}

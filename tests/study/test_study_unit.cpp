@@ -277,6 +277,56 @@ TEST(StudyReport, CriticalHeight) {
   EXPECT_EQ(critical_index({1, 2, 3, 4}, {1.0, 0.99, 0.5, 0.49}, 0.05), std::optional<std::size_t>(2));
 }
 
+// Over replicas: a fall counts only where the two heights' ranges do not overlap.
+TEST(StudyReport, CriticalHeightCountsOnlyFallsBeyondTheSpread) {
+  const std::vector<double> xs{0.08, 0.12, 0.16, 0.20}, ys{1.0, 0.7, 0.6, 0.59};
+  // narrow ranges: the rule of one run (critical at the third height)
+  auto k = critical_height(xs, ys, {0.99, 0.69, 0.59, 0.58}, {1.01, 0.71, 0.61, 0.60}, 0.05);
+  EXPECT_EQ(k.index, std::optional<std::size_t>(2));
+  EXPECT_FALSE(k.swamped);
+  // the 14% fall from 0.12 to 0.16 m lies within the spread (0.7 in [0.55, 0.8], 0.6 in [0.45, 0.75])
+  k = critical_height(xs, ys, {0.99, 0.55, 0.45, 0.58}, {1.01, 0.8, 0.75, 0.60}, 0.05);
+  EXPECT_FALSE(k.index);
+  EXPECT_TRUE(k.swamped);
+  EXPECT_EQ(k.step, 1u);
+  // a fall within the spread below a resolved one does not matter: the search stops at the first fall from the top
+  k = critical_height(xs, ys, {0.5, 0.65, 0.59, 0.58}, {1.2, 0.75, 0.61, 0.60}, 0.05);
+  EXPECT_EQ(k.index, std::optional<std::size_t>(2));
+  EXPECT_FALSE(k.swamped);
+  k = critical_height(xs, {1.0, 0.7, 0.69, 0.685}, {0.9, 0.69, 0.68, 0.68}, {1.2, 0.71, 0.70, 0.69}, 0.05);
+  EXPECT_EQ(k.index, std::optional<std::size_t>(1));
+}
+
+// The paper's ratio: the tallest case under the overflow threshold, its depth over h, and the
+// range [depth_lo / h_hi, depth_hi / h_lo].
+TEST(StudyReport, PapersRatioTakesTheTallestCaseThatHoldsTheFlow) {
+  const std::vector<double> past{0.02, 0.004, 0.0, 0.003}, depth{0.1, 0.15, 0.21, 0.2}, lo{0.09, 0.14, 0.2, 0.19},
+      hi{0.11, 0.16, 0.22, 0.21};
+  auto r = paper_ratio(past, 0.001, depth, lo, hi, 0.08, 0.075, 0.085);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->index, 2u);  // the tallest (index 3) overflows
+  EXPECT_DOUBLE_EQ(r->ratio, 0.21 / 0.08);
+  EXPECT_DOUBLE_EQ(r->lo, 0.2 / 0.085);
+  EXPECT_DOUBLE_EQ(r->hi, 0.22 / 0.075);
+  r = paper_ratio(past, 0.005, depth, lo, hi, 0.08, 0.075, 0.085);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->index, 3u);
+  EXPECT_FALSE(paper_ratio({0.02, 0.01}, 0.001, {0.1, 0.2}, {0.1, 0.2}, {0.1, 0.2}, 0.08, 0.08, 0.08));
+}
+
+// [replicas] in a design: count and jitter, checked; a design that also sets the jitter's keys is refused.
+TEST(StudyDesign, Replicas) {
+  EXPECT_EQ(design("").replicas, 1);
+  EXPECT_EQ(design("[replicas]\ncount = 4\n").replicas, 4);
+  EXPECT_DOUBLE_EQ(design("[replicas]\ncount = 4\n").replica_jitter, 1e-3);
+  EXPECT_DOUBLE_EQ(design("[replicas]\njitter = 0.01\n").replica_jitter, 0.01);
+  EXPECT_NE(error_of([] { design("[replicas]\ncount = 0\n"); }).find("replicas.count = 0"), std::string::npos);
+  EXPECT_NE(error_of([] { design("[replicas]\njitter = 0.5\n"); }).find("replicas.jitter = 0.5"), std::string::npos);
+  EXPECT_NE(error_of([] { design("[replicas]\ncounts = 2\n"); }).find("counts"), std::string::npos);
+  EXPECT_NE(error_of([] { design("[set]\n\"resolution.seed\" = 3\n[replicas]\ncount = 2\n"); }).find("resolution.seed = 3"),
+            std::string::npos);
+}
+
 TEST(StudyReport, RichardsonRecoversAnExactPowerLaw) {
   const auto f = [](double h) { return 2.0 + 3.0 * h * h; };
   const auto r = richardson(0.01, f(0.01), 0.02, f(0.02), 0.04, f(0.04));
