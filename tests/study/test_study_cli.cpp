@@ -816,7 +816,8 @@ TEST_F(StudyCli, ADatabaseWithoutReplicasKeepsWorking) {
   const double front = sql("SELECT value FROM metrics WHERE key = 'front_position_m'").rows.at(0).at(0).d;
   {  // back to version 1, as an older study left it
     study::Store s(db().string());
-    s.exec("ALTER TABLE cases DROP COLUMN replica; ALTER TABLE cases DROP COLUMN case_group; PRAGMA user_version = 1");
+    s.exec("DROP VIEW v_old; ALTER TABLE cases DROP COLUMN replica; ALTER TABLE cases DROP COLUMN case_group; "
+           "PRAGMA user_version = 1");
   }
   ASSERT_EQ(study("run old.toml --db results/results.db").code, 0);  // nothing to run
   EXPECT_EQ(count("SELECT COUNT(*) FROM runs"), 1);
@@ -836,27 +837,28 @@ TEST_F(StudyCli, ThePapersRatioComesFromTheTallestCaseThatHoldsTheFlow) {
   std::ofstream(dir / "tiny-baffles.toml") << R"(
 [run]
 dimension = 3
-end_time = 0.5
+end_time = 0.45
 output_interval = 0.01
 snapshot_interval = 0.0
 stop_at_rest = false
+measure_runout = false
 [resolution]
 dx = 0.01
 [flume]
 slope = 26.0
-length = 0.6
-width = 0.2
-runout_length = 0.2
+length = 0.4
+width = 0.06
+runout_length = 0.1
 [container]
 length = 0.15
-volume = 0.002
+volume = 0.0006
 height = 0.15
 [[baffles]]
 distance = 0.25
 height = 0.02
 width = 0.02
 thickness = 0.02
-centres = [0.03333333333333333, 0.1, 0.16666666666666667]
+centres = [0.03]
 [[gauges]]
 name = "g1"
 distance = 0.22
@@ -866,7 +868,7 @@ distance = 0.25
 )";
   const auto write_design = [&](double fraction) {
     std::ofstream(dir / "bh.toml") << fmt::format("[study]\nname = \"bh\"\nscene = \"tiny-baffles.toml\"\n"
-                                                  "[sweep]\n\"baffles.height\" = [0.02, 0.06, 0.1]\n"
+                                                  "[sweep]\n\"baffles.height\" = [0.02, 0.1]\n"
                                                   "[eq34]\nalpha = [0.5, 2.5]\n[report]\noverflow_fraction = {}\n", fraction);
   };
   write_design(0.5);
@@ -875,19 +877,19 @@ distance = 0.25
   const auto rows = sql("SELECT c.baffles_height, r.out_dir, m.value FROM cases c JOIN study_cases sc ON sc.case_id = c.id "
                         "JOIN runs r ON r.case_id = c.id JOIN metrics m ON m.run_id = r.id AND m.key = 'flow_plane.p1.volume_m3' "
                         "WHERE sc.role = 'case' ORDER BY c.baffles_height").rows;
-  ASSERT_EQ(rows.size(), 3u);
-  // a threshold between the volumes of the shortest and the tallest case (they must differ)
-  const double v_short = rows[0][2].d, v_tall = rows[2][2].d;
+  ASSERT_EQ(rows.size(), 2u);
+  // a threshold between the volumes of the shorter and the taller case (they must differ)
+  const double v_short = rows[0][2].d, v_tall = rows[1][2].d;
   ASSERT_GT(v_short, v_tall) << "the taller baffles should let less through";
-  const double fraction = (v_short + v_tall) / 2 / 0.002;
+  const double fraction = (v_short + v_tall) / 2 / 0.0006;
   write_design(fraction);
   ASSERT_EQ(study("run bh.toml --db results/results.db").code, 0);  // records the design; nothing runs
-  EXPECT_EQ(count("SELECT COUNT(*) FROM runs"), 4);
+  EXPECT_EQ(count("SELECT COUNT(*) FROM runs"), 3);
   ASSERT_EQ(study("report bh --db results/results.db --out reports").code, 0);
   const std::string md = slurp(dir / "reports" / "bh.md");
   // by hand: the tallest case under the threshold, its g1 depth, the companion's gauge depth
   std::size_t k = rows.size();
-  while (k-- > 0 && rows[k][2].d > fraction * 0.002) {}
+  while (k-- > 0 && rows[k][2].d > fraction * 0.0006) {}
   ASSERT_LT(k, rows.size());
   const auto depth = h5_dataset(fs::path(rows[k][1].s) / "series.h5", "/gauges/g1/depth");
   const auto comp = sql("SELECT r.out_dir, c.companion_gauge FROM cases c JOIN runs r ON r.case_id = c.companion_id "
@@ -901,4 +903,11 @@ distance = 0.25
   EXPECT_NE(md.find(want), std::string::npos) << want << "\n" << md;
   EXPECT_NE(md.find("**The paper's ratio**"), std::string::npos);
   EXPECT_NE(md.find("**Sweep rule**"), std::string::npos);
+  // below the taller case's volume, every case overflows: no ratio is named
+  write_design(v_tall / 2 / 0.0006);
+  ASSERT_EQ(study("run bh.toml --db results/results.db").code, 0);
+  ASSERT_EQ(study("report bh --db results/results.db --out reports").code, 0);
+  const std::string none = slurp(dir / "reports" / "bh.md");
+  EXPECT_NE(none.find("every case overflows"), std::string::npos) << none;
+  EXPECT_EQ(none.find(" m, the tallest case that does not overflow"), std::string::npos) << none;
 }
