@@ -553,7 +553,8 @@ std::string section_critical_height(const StudyData& s) {
     const std::string hkey = comp ? "gauge." + list.front()->companion_gauge + ".max_depth_m" : "";
     const double h = comp ? comp->metric(hkey) : NAN;
     const auto k = critical_height(xs, ys, lo, hi, tol);
-    md += fmt::format("- {}: sweep rule: ", g.empty() ? "all cases" : g);
+    const bool spread = std::any_of(list.begin(), list.end(), [](auto* c) { return c->replicas_done > 1; });
+    md += fmt::format("- {}: sweep rule{}: ", g.empty() ? "all cases" : g, spread ? "" : " (one run per case: no spread measured)");
     if (k.index)
       md += fmt::format("critical H = {} m{}: {} falls by less than {:.0f}% beyond it.\n", num(xs[*k.index]),
                         std::isfinite(h) ? fmt::format(" (H/h = {}, h = {} m)", num(xs[*k.index] / h), comp->cell(hkey)) : "",
