@@ -358,23 +358,36 @@ Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout) {
   };
   // Footprints: the floor's virtual particles under a structure carry its load too (a fluid
   // particle in the corner pushes on them along the kernel's diagonal), so they join its
-  // range below. x0 < x < x1 and y in [y0, y1] (3D), below the floor.
-  struct Footprint { double x0, x1, y0, y1; };
+  // range below: x0 < x < x1, below the floor, and (3D) y under the piece's own part [a, b]
+  // or under its reflection across a mirror the piece reaches over. The exchange counts no
+  // images (WallReactionPass), so the floor under a far-side copy carries the image
+  // material's push on the floor under the piece, as the copy itself does for the structure;
+  // the floor between the piece and a copy is no part of either.
+  struct Footprint {
+    double x0, x1;
+    std::vector<Interval> y;
+  };
   std::vector<Footprint> footprints;
   const std::size_t floor_end = P.x.size();
+  const bool mirror_lo = mirror_walls, mirror_hi = mirror_walls || sw < W;
   auto finish_piece = [&](StructurePiece<D>& piece, const Vec<D>& lo, const Vec<D>& hi) {
     piece.wall_end = P.x.size() - walls_start;
-    Footprint fp{lo[0], hi[0], 1e300, -1e300};
-    for (std::size_t w = walls_start + piece.wall_begin; w < walls_start + piece.wall_end; ++w) {
-      fp.y0 = std::min(fp.y0, D == 3 ? P.x[w][1] : 0.0);
-      fp.y1 = std::max(fp.y1, D == 3 ? P.x[w][1] : 0.0);
+    Footprint fp{lo[0], hi[0], {}};
+    if constexpr (D == 3) {
+      const double a = lo[1], b = hi[1];
+      fp.y.push_back({a, b});
+      if (mirror_lo) fp.y.push_back({-b, -a});
+      if (mirror_hi) fp.y.push_back({2 * sw - b, 2 * sw - a});
     }
-    const double half = D == 3 ? 0.5 * dy : 0.0;
-    fp.y0 -= half;
-    fp.y1 += half;
-    footprints.push_back(fp);
+    footprints.push_back(std::move(fp));
     d.solids.push_back({lo, hi});
     layout.pieces.push_back(std::move(piece));
+  };
+  auto under = [&](const Footprint& fp, const Vec<D>& x) {
+    if (!(x[0] > fp.x0 && x[0] < fp.x1)) return false;
+    if constexpr (D == 3)
+      return std::any_of(fp.y.begin(), fp.y.end(), [&](const Interval& i) { return x[1] >= i.lo && x[1] <= i.hi; });
+    return true;
   };
 
   for (std::size_t r = 0; r < s.baffles.size(); ++r) {
@@ -401,7 +414,6 @@ Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout) {
             add_wall(point(x, y, z), mass);
             // Reflections across the mirrors the kernel reaches over: the walls (when
             // free-slip) and the strip's far side.
-            const bool mirror_lo = mirror_walls, mirror_hi = mirror_walls || sw < W;
             if (mirror_lo && y < ey && y > 1e-12) add_wall(point(x, -y, z), mass);
             if (mirror_hi && y > sw - ey && sw - y > 1e-12) add_wall(point(x, 2 * sw - y, z), mass);
           }
@@ -452,11 +464,8 @@ Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout) {
     for (std::size_t k = 0; k < n_floor; ++k) {
       const Vec<D>& x = P.x[walls_start + k];
       if (x[D - 1] >= 0.0) continue;
-      for (std::size_t q = 0; q < footprints.size(); ++q) {
-        const Footprint& fp = footprints[q];
-        const double y = D == 3 ? x[1] : 0.0;
-        if (x[0] > fp.x0 && x[0] < fp.x1 && y >= fp.y0 && y <= fp.y1) owner[k] = static_cast<int>(q);
-      }
+      for (std::size_t q = 0; q < footprints.size(); ++q)
+        if (under(footprints[q], x)) owner[k] = static_cast<int>(q);
     }
     std::vector<std::size_t> order;
     for (std::size_t k = 0; k < n_floor; ++k)

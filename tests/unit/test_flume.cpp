@@ -3,9 +3,11 @@
 #include <gtest/gtest.h>
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <string>
+#include <vector>
 
 #include "core/kernel.hpp"
 #include "geometry/flume.hpp"
@@ -416,6 +418,80 @@ TEST(FlumeGeometry, StripStructuresReportEveryBaffleOfTheWholeFlume) {
   double area = 0.0;
   for (const double a : f.pieces[0].point_area) area += a;
   EXPECT_NEAR(area, 0.01 * 0.12, 1e-15);
+}
+
+// The floor's virtual particles a piece owns (its momentum-exchange footprint): those under
+// the piece, and, across each mirror it reaches over, those under its far-side copies (the
+// exchange counts no images, so a copy's floor carries the image material's push on the floor
+// under the piece). Never the floor between the piece and a copy. Returned as the y of each
+// floor row the piece owns, each row counted once per particle along x and in depth.
+std::vector<double> footprint_rows(const Domain<3>& d, const StructurePiece<3>& piece, std::size_t* count) {
+  std::vector<double> ys;
+  *count = 0;
+  const auto& P = d.particles;
+  for (std::size_t w = P.n_material + piece.wall_begin; w < P.n_material + piece.wall_end; ++w) {
+    if (P.x[w][2] >= 0.0) continue;
+    ++*count;
+    const double y = P.x[w][1];
+    if (std::none_of(ys.begin(), ys.end(), [&](double o) { return std::abs(o - y) < 1e-9; })) ys.push_back(y);
+  }
+  std::sort(ys.begin(), ys.end());
+  return ys;
+}
+
+// Hand counts at dx = 10 mm (4 layers, floor rows at (j + 1/2) dy, 2 particles along x under a
+// 0.02 m thick baffle).
+TEST(FlumeGeometry, ExchangeFootprintIsTheFloorUnderThePieceAndUnderItsMirrorCopies) {
+  const double dy = 0.2 / 21;  // the W/3 strip: 7 rows of 9.52 mm
+  {
+    // Strip [0, W/3]: row 1's piece is the baffle at W/6, y in [0.0233, 0.0433], whole and
+    // inside, but within the 4 layers (38 mm) of both mirrors. Its own floor rows are
+    // 0.0238, 0.0333, 0.0428; its copy across y = 0 (from its row at 0.0283) stands over
+    // -0.0238, -0.0333; its copy across y = W/3 (from 0.0383) over 0.0905, 0.1000. The hull
+    // of the piece and its copies, [-0.033, 0.0998], holds 13 rows.
+    FlumeLayout<3> f;
+    const Domain<3> d = build_flume<3>(scene(kFlume + kRows), f);
+    ASSERT_EQ(f.plan.strips, 3);
+    ASSERT_EQ(f.structures[1].name, "row1.b2");
+    std::size_t n = 0;
+    const auto rows = footprint_rows(d, f.pieces[f.structures[0].piece], &n);
+    const std::vector<double> expect = {-3.5 * dy, -2.5 * dy, 2.5 * dy, 3.5 * dy, 4.5 * dy, 9.5 * dy, 10.5 * dy};
+    ASSERT_EQ(rows.size(), expect.size());
+    for (std::size_t k = 0; k < rows.size(); ++k) EXPECT_NEAR(rows[k], expect[k], 1e-9) << k;
+    EXPECT_EQ(n, 2u * 7u * 4u);
+    // Row 2's pieces are cut by a mirror: the half baffle on the wall, [0, 0.01], owns the row
+    // under it and the one under its copy (+-4.76 mm); the half baffle on the strip's edge,
+    // [0.0567, 0.0667], its row 6.5 dy and the copy's 7.5 dy.
+    const auto wall = footprint_rows(d, f.pieces[f.structures[3].piece], &n);
+    ASSERT_EQ(wall.size(), 2u);
+    EXPECT_NEAR(wall[0], -0.5 * dy, 1e-9);
+    EXPECT_NEAR(wall[1], 0.5 * dy, 1e-9);
+    EXPECT_EQ(n, 2u * 2u * 4u);
+    const auto edge = footprint_rows(d, f.pieces[f.structures[4].piece], &n);
+    ASSERT_EQ(edge.size(), 2u);
+    EXPECT_NEAR(edge[0], 6.5 * dy, 1e-9);
+    EXPECT_NEAR(edge[1], 7.5 * dy, 1e-9);
+    EXPECT_EQ(n, 2u * 2u * 4u);
+  }
+  {
+    // The full width (dy = 10 mm): row1.b1, y in [0.0233, 0.0433], stands within 4 layers of
+    // the free-slip wall at y = 0. It owns the rows 0.025 and 0.035 and their mirror images
+    // -0.025 and -0.035, not the 4 rows between them.
+    FlumeLayout<3> f;
+    const Domain<3> d = build_flume<3>(scene(kFlume + kRows, {"run.model=full"}), f);
+    ASSERT_EQ(f.plan.kind, ModelKind::full);
+    std::size_t n = 0;
+    const auto rows = footprint_rows(d, f.pieces[f.structures[0].piece], &n);
+    const std::vector<double> expect = {-0.035, -0.025, 0.025, 0.035};
+    ASSERT_EQ(rows.size(), expect.size());
+    for (std::size_t k = 0; k < rows.size(); ++k) EXPECT_NEAR(rows[k], expect[k], 1e-9) << k;
+    EXPECT_EQ(n, 2u * 4u * 4u);
+    // row1.b2, in the middle, is out of the walls' reach: its own 2 rows.
+    const auto mid = footprint_rows(d, f.pieces[f.structures[1].piece], &n);
+    ASSERT_EQ(mid.size(), 2u);
+    EXPECT_NEAR(mid[0], 0.095, 1e-9);
+    EXPECT_NEAR(mid[1], 0.105, 1e-9);
+  }
 }
 
 // A baffle cut by a mirror is measured at the points of the whole baffle: in the strip, the
