@@ -1,0 +1,201 @@
+// The dynamic load benchmark: a long block of depth h slides at speed v on a frictionless,
+// horizontal floor into a tall check dam, in plane strain. Newton's third law gives the load
+// the dam must feel: the only horizontal force on the material is the dam's, so over a window
+// [t1, t2] the mean load is F = -(P_x(t2) - P_x(t1)) / (t2 - t1), P_x the material's momentum.
+// Once the pile in front of the dam has formed and while the uniform part of the block still
+// feeds it, that is the steady load of a stream of mass flux m' = rho h v into a wall,
+// F = rho h v (v + c_b) + 1/2 rho g h^2, c_b the speed at which the pile's face runs
+// upstream: the momentum of the mass brought to rest per unit time (m' (1 + c_b / v) v) plus
+// the incoming stream's hydrostatic thrust (shallow water: a bore reflected at a wall, whose
+// pile at rest then pushes the dam with 1/2 rho g h2^2).
+//
+// The two estimators of a structure's load (the summary's peak_force_n and
+// peak_force_boundary_n) are measured against it, each as its mean over the window:
+// - the lattice: the Shepard-interpolated pressure at 10 points up the face, integrated;
+// - the exchange: the force of the material on the dam's virtual particles and the floor's
+//   under it (Eq. 8, 10), plus the contact push of the dam's faces.
+// Per unit width (N/m). Built from the flume's geometry (slope 0, a Coulomb floor with a zero
+// friction angle: a mirror without friction), with the container's material set moving.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include <fmt/format.h>
+
+#include "geometry/flume.hpp"
+#include "probes/probes.hpp"
+#include "scene/scene.hpp"
+#include "sim/setup.hpp"
+
+namespace {
+
+using namespace sph;
+
+struct Block {
+  double h = 0.05;        // m, depth
+  double length = 1.5;    // m
+  double v = 2.0;         // m/s
+  double dam_at = 0.3;    // m past the block's front
+};
+
+std::string block_scene(const Block& b, double dx, const std::string& material) {
+  const double W = 0.06;
+  return fmt::format(R"(
+[run]
+dimension = 2
+end_time = 1.0
+[resolution]
+dx = {}
+[material]
+{}
+[flume]
+slope = 0.0
+length = 1.0
+width = {}
+runout_length = 0.2
+floor = "coulomb"
+floor_friction_angle = 0.0
+[container]
+length = {}
+volume = {}
+height = 0.3
+[[check_dams]]
+distance = {}
+height = 0.5
+thickness = 0.04
+)",
+                     dx, material, W, b.length, W * b.length * b.h, b.dam_at);
+}
+
+struct Loads {
+  double momentum = 0.0;  // -dP_x/dt over the window, N/m
+  double lattice = 0.0, exchange = 0.0;  // window means, N/m
+  double stopped_rate = 0.0;  // mass brought to rest per unit time in the window, kg/(m s)
+  double stream_depth = 0.0, stream_speed = 0.0;  // the incoming stream at the window's start
+};
+
+// Runs the block to t2 and measures the loads over [t1, t2], sampled every `every` steps.
+template <class Rheology>
+Loads run_block(const Scene& s, const Block& b, Rheology rheology, double t1, double t2) {
+  FlumeLayout<2> L;
+  Domain<2> d = build_flume<2>(s, L);
+  Particles<2>& P0 = d.particles;
+  for (std::size_t i = 0; i < P0.n_material; ++i) P0.v[i] = Vec<2>(b.v, 0.0);
+  P0.assign_keys();
+  const StructurePiece<2>& piece = L.pieces.at(0);
+  const std::uint64_t key_lo = P0.key[P0.n_material + piece.wall_begin];
+  const std::uint64_t key_hi = P0.key[P0.n_material + piece.wall_end - 1] + 1;
+  auto solver = make_solver<2>(std::move(d), rheology);
+  const auto& P = solver.P;
+  auto momentum = [&] {
+    double px = 0.0;
+    for (std::size_t i = 0; i < P.n_material; ++i) px += P.mass[i] * P.v_n[i][0];
+    return px;
+  };
+  auto stopped_mass = [&] {
+    double m = 0.0;
+    for (std::size_t i = 0; i < P.n_material; ++i)
+      if (P.v_n[i][0] < 0.5 * b.v) m += P.mass[i];
+    return m;
+  };
+  Loads out;
+  const int every = std::max(1, static_cast<int>(std::lround(1e-3 / solver.dt())));
+  double p1 = 0.0, m1 = 0.0, at1 = 0.0;
+  int samples = 0;
+  while (solver.time() < t2 - 0.5 * solver.dt()) {
+    if (const auto failure = solver.step()) {
+      ADD_FAILURE() << "unstable at t = " << solver.time() << " s: " << failure->cause;
+      return out;
+    }
+    const double t = solver.time();
+    if (t < t1 - 0.5 * solver.dt()) continue;
+    if (samples == 0 && at1 == 0.0) {
+      at1 = t;
+      p1 = momentum();
+      m1 = stopped_mass();
+      // The incoming stream halfway between the block's rear and the dam: depth and speed.
+      const double x0 = b.dam_at - 0.5 * b.length + 0.2, x1 = x0 + 0.1;
+      double top = 0.0, vs = 0.0, n = 0.0;
+      for (std::size_t i = 0; i < P.n_material; ++i)
+        if (P.x_n[i][0] > x0 && P.x_n[i][0] < x1) {
+          top = std::max(top, P.x_n[i][1] + 0.5 * s.resolution.dx);
+          vs += P.v_n[i][0];
+          n += 1.0;
+        }
+      out.stream_depth = top;
+      out.stream_speed = n > 0 ? vs / n : 0.0;
+    }
+    if (solver.steps() % every) continue;
+    const std::vector<double> p = interpolate_pressure(P, solver.kernel(), piece.lattice, 0.1);
+    double f = 0.0;
+    for (std::size_t k = 0; k < p.size(); ++k) f += p[k] * piece.point_area[k];
+    const std::vector<Vec<2>> fw = solver.wall_forces();
+    double fb = solver.solid_forces().at(0)[0];
+    for (std::size_t k = 0; k < fw.size(); ++k) {
+      const std::uint64_t key = P.key[P.n_material + k];
+      if (key >= key_lo && key < key_hi) fb += fw[k][0];
+    }
+    out.lattice += f;
+    out.exchange += fb;
+    ++samples;
+  }
+  const double T = solver.time() - at1;
+  out.momentum = -(momentum() - p1) / T;
+  out.stopped_rate = (stopped_mass() - m1) / T;
+  out.lattice /= samples;
+  out.exchange /= samples;
+  return out;
+}
+
+// The shallow-water bore reflected at a wall from a stream (h, v): its speed c_b upstream.
+double bore_speed(double g, double h, double v) {
+  // 1/2 g (h2^2 - h^2) = h v (v + c_b) with c_b = h v / (h2 - h): bisection on h2.
+  auto f = [&](double h2) { return 0.5 * g * (h2 * h2 - h * h) - h * v * (v + h * v / (h2 - h)); };
+  double a = 1.0001 * h, c = 100.0 * h;
+  for (int k = 0; k < 200; ++k) {
+    const double m = 0.5 * (a + c);
+    (f(a) * f(m) <= 0.0 ? c : a) = m;
+  }
+  return h * v / (a - h);
+}
+
+void report(const char* what, double dx, const Loads& r, double rho, double g) {
+  const double cb = bore_speed(g, r.stream_depth, r.stream_speed);
+  const double mdot = rho * r.stream_depth * r.stream_speed;
+  const double theory = mdot * (r.stream_speed + cb) + 0.5 * rho * g * r.stream_depth * r.stream_depth;
+  std::printf("%s dx = %g: stream h = %.4f m, v = %.3f m/s, m' = %.1f kg/(m s); mass stopped %.1f kg/(m s) "
+              "(bore theory %.1f)\n",
+              what, dx, r.stream_depth, r.stream_speed, mdot, r.stopped_rate, rho * r.stream_depth * (r.stream_speed + cb));
+  std::printf("  load N/m: -dP/dt %.1f, bore theory %.1f, lattice %.1f (%+.1f%%), exchange %.1f (%+.1f%%)\n",
+              r.momentum, theory, r.lattice, 100.0 * (r.lattice / r.momentum - 1.0), r.exchange,
+              100.0 * (r.exchange / r.momentum - 1.0));
+}
+
+// Sand: 2 m/s (Froude number 2.9). The front's fan reaches the dam at 0.23 s, the pile's
+// face then runs upstream at ~0.55 m/s, and the fan from the block's rear (at v + sqrt(g h))
+// meets it at ~0.59 s: the window [0.30, 0.55] s sees the steady stream.
+const Block kSand{0.05, 1.5, 2.0, 0.3};
+constexpr double kSandT1 = 0.30, kSandT2 = 0.55;
+
+// The exchange carries the load the material's momentum says: measured +0.8% at dx = 10 mm
+// (-9.6% at 5 mm, docs/validation/load-benchmark.md). The lattice reads the pressure, not
+// the normal stress p - tau_xx on the face, and overshoots (+59% at 10 mm, +35% at 5 mm): it
+// is printed, not held to the load.
+TEST(LoadBenchmark, SandBlockIntoADamLoadsItWithTheMomentumItLoses) {
+  const double dx = 0.01;
+  const Scene s = parse_scene(block_scene(kSand, dx, "model = \"granular\"\nfriction_angle = 27.5"), {},
+                              "block.toml");
+  const Loads r = run_block(s, kSand, granular_rheology(s), kSandT1, kSandT2);
+  report("sand", dx, r, 1680.0, 9.81);
+  // The stream is what the block set moving: depth 0.05 m, speed 2 m/s less the floor-free
+  // spreading of its front (measured 1.86 m/s).
+  EXPECT_NEAR(r.stream_depth, kSand.h, 0.1 * kSand.h);
+  EXPECT_GT(r.stream_speed, 0.85 * kSand.v);
+  // The steady load: the momentum of the mass brought to rest plus the stream's thrust.
+  EXPECT_GT(r.momentum, 0.0);
+  EXPECT_NEAR(r.exchange, r.momentum, 0.05 * r.momentum) << "exchange";
+}
+
+}  // namespace
