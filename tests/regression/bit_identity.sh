@@ -11,7 +11,7 @@
 # The bits depend on the code the compiler makes for this CPU (-march=native): reference/<mode>/
 # FINGERPRINT records the compiler and its target. On another, `check` exits 77 (skipped) after
 # digesting, since a mismatch would say nothing about the code.
-# quick: the 2D flume at 20 mm, the small baffle scene's strip and 3 ranks, a restart (about a
+# quick: the 2D flume and check dams at 20 mm, the small baffle scene's strip and 3 ranks, a restart (about a
 #        minute of CPU in all; registered in ctest).
 # full:  the 2D flume to 0.5 s and the baffle strip to 0.2 s at 10 mm, the small baffle scene on
 #        3 ranks, a restart (about 10 minutes of CPU).
@@ -52,8 +52,10 @@ run_case() {  # run_case NAME ARGS...: runs sph in out/NAME.run, writes out/NAME
 }
 
 status=0
-rm -rf "$out"/{flume2d,strip,mpi3}.run
+rm -rf "$out"/{flume2d,dams2d,strip,mpi3}.run
 run_case flume2d "$sph" run "$scenes/flume.toml" --out "$out/flume2d.run" --quiet --threads 1 "${f_dx[@]}" --set run.end_time=$f_end || status=1
+# The 2D check dams past the impact on dam 1 (about 0.4 s): structure loads and flow planes.
+run_case dams2d "$sph" run "$scenes/flume-check-dams.toml" --out "$out/dams2d.run" --quiet --threads 1 --set resolution.dx=0.02 --set run.end_time=0.6 || status=1
 run_case strip "$sph" run "$scenes/$strip_scene" --out "$out/strip.run" --quiet --threads $strip_threads "${strip[@]}" || status=1
 run_case mpi3 "${mpirun_cmd[@]}" -np 3 "$sph" run "$scenes/flume-baffles-quick.toml" --out "$out/mpi3.run" --quiet --threads 1 "${mpi[@]}" || status=1
 # The restart: the 2D flume with a checkpoint at half time, continued from it in a copy.
@@ -71,15 +73,15 @@ ref=$here/reference/$mode
 fingerprint() { g++ --version | head -1; g++ -march=native -Q --help=target 2>/dev/null | grep -E '^ +-m(arch|tune)='; }
 case $action in
   digest) ;;
-  update) mkdir -p "$ref"; for c in flume2d strip mpi3 restart; do cp "$out/$c.txt" "$ref/$c.txt"; done
+  update) mkdir -p "$ref"; for c in flume2d dams2d strip mpi3 restart; do cp "$out/$c.txt" "$ref/$c.txt"; done
           fingerprint >"$ref/FINGERPRINT" ;;
   check)
     if [ "$(fingerprint)" != "$(cat "$ref/FINGERPRINT")" ]; then
       echo "SKIP: the reference was made by another compiler or CPU target:"; cat "$ref/FINGERPRINT"; exit 77
     fi
-    for c in flume2d strip mpi3 restart; do
+    for c in flume2d dams2d strip mpi3 restart; do
       if ! diff -u "$ref/$c.txt" "$out/$c.txt"; then echo "FAIL: $c differs from the reference"; status=1; fi
     done
-    [ $status = 0 ] && echo "bit-identical: flume2d strip mpi3 restart ($mode)" ;;
+    [ $status = 0 ] && echo "bit-identical: flume2d dams2d strip mpi3 restart ($mode)" ;;
 esac
 exit $status
