@@ -713,7 +713,8 @@ TEST(CliProgress, NoProgressLineOffTerminalOrWhenQuiet) {
   TempDir dir;
   write_text(dir / "tiny.toml", tiny_scene);
   auto args = [](double end_time, const std::string& out) {
-    return std::vector<std::string>{"run", "tiny.toml", "--out", out, "--threads", "1",
+    // --overwrite: a longer attempt replaces the one before it in the same folder.
+    return std::vector<std::string>{"run", "tiny.toml", "--out", out, "--threads", "1", "--overwrite",
                                     "--set", "run.end_time=" + std::to_string(end_time),
                                     "--set", "run.snapshot_interval=0"};
   };
