@@ -2,7 +2,7 @@
 # canonicalise scenes for case ids), never its physics; runs go through `mpirun sph`.
 add_library(study_core STATIC
   src/keys.cpp src/rules.cpp src/design.cpp src/case_id.cpp src/store.cpp src/engine_lock.cpp src/runner.cpp
-  src/study.cpp src/report.cpp src/series.cpp)
+  src/study.cpp src/report.cpp src/series.cpp src/pictures.cpp)
 add_library(study::core ALIAS study_core)
 target_include_directories(study_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_include_directories(study_core PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})

@@ -208,6 +208,10 @@ std::optional<std::vector<KeyPathPart>> parse_key_path(std::string_view key);
 // The resolved scene as TOML text: every key, defaults included (written as resolved.toml).
 std::string to_toml(const Scene& scene);
 
+// The unit of a dotted scene key from the schema ("baffles.height", "baffles[0].height" ->
+// "m"); empty for a key without one or an unknown key.
+std::string key_unit(std::string_view key);
+
 // The reference of every scene key as Markdown (docs/user/scenes.md): per table, each key's
 // unit, default, allowed values and meaning, from the schema that reading uses.
 std::string keys_markdown();

@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <map>
+#include <numbers>
 #include <set>
 #include <sstream>
 
@@ -14,6 +15,7 @@
 #include "design.hpp"
 #include "error.hpp"
 #include "keys.hpp"
+#include "pictures.hpp"
 #include "rules.hpp"
 #include "series.hpp"
 #include "store.hpp"
@@ -153,6 +155,7 @@ struct CaseData {
   std::string group, companion_id, companion_gauge;
   // Over the replicas: m holds each metric's mean over the done replicas, lo and hi its range.
   std::map<std::string, double> lo, hi;
+  std::map<std::string, double> own;  // replica 0's metrics: the run whose files (series, particles) the report reads
   int replicas = 1, replicas_done = 0;
   double metric(const std::string& k) const {
     const auto it = m.find(k);
@@ -219,6 +222,7 @@ CaseData aggregate(const std::vector<CaseData>& reps) {
     for (const auto& [row, f] : row_forces(r)) r.m[row_force_key(row)] = f;
   }
   CaseData c = rs.front();
+  c.own = c.m;
   c.replicas = static_cast<int>(rs.size());
   c.replicas_done = static_cast<int>(std::count_if(rs.begin(), rs.end(), [](const CaseData& r) { return r.status == "done"; }));
   if (c.replicas_done == 0) return c;
@@ -264,7 +268,16 @@ bool run_gnuplot(const std::filesystem::path& dir, const std::string& script_nam
   return ok;
 }
 
-const char* png_terminal = "set terminal png size 800,500 font ',10' noenhanced\n";
+// Every line plot: the terminal, a grid, and the legend outside the axes, right of them in a box
+// (it covers neither the data nor the axes' labels).
+const char* png_terminal = "set terminal png size 900,500 font ',10' noenhanced\nset grid\nset key outside right top vertical box\n";
+
+// An axis of the design with its unit, from the scene schema ("baffles.height (m)"); a rule's
+// spacing is in m.
+std::string axis_label(const std::string& key) {
+  const std::string unit = key.starts_with("rules.") ? "m" : sph::key_unit(key);
+  return unit.empty() ? key : fmt::format("{} ({})", key, unit);
+}
 
 // Metrics compared across resolutions: physical results, not bookkeeping.
 bool is_result(const std::string& k) {
@@ -659,9 +672,12 @@ void plot_trends(const StudyData& s, Plots& plots) {
         const double v = c->metric("flow_plane." + p + ".volume_m3");
         dat += " " + (std::isfinite(v) ? num(v) : std::string("nan"));
       }
-      // Then the replicas' range of the trend metric and of the force (error bars).
-      for (const double v : {c->low(s.ykey), c->high(s.ykey), c->low(max_force_key), c->high(max_force_key)})
-        dat += " " + (std::isfinite(v) ? num(v) : std::string("nan"));
+      // Then the replicas' range of the trend metric, of the force and of each volume (error bars).
+      std::vector<double> ranges{c->low(s.ykey), c->high(s.ykey), c->low(max_force_key), c->high(max_force_key)};
+      for (const auto& p : s.planes)
+        for (const double v : {c->low("flow_plane." + p + ".volume_m3"), c->high("flow_plane." + p + ".volume_m3")})
+          ranges.push_back(v);
+      for (const double v : ranges) dat += " " + (std::isfinite(v) ? num(v) : std::string("nan"));
       dat += "\n";
     }
     dat += "\n\n";
@@ -672,22 +688,27 @@ void plot_trends(const StudyData& s, Plots& plots) {
     force_plot += fmt::format("{}'{}-trend.dat' index {} using 1:4:5 with filledcurves fs transparent solid 0.2 title 'Eq. 34 ({})', "
                               "'{}-trend.dat' index {} using 1:3:{}:{} with yerrorlines title 'peak force ({})'",
                               index ? ", " : "", name, index, title, name, index, range + 2, range + 3, title);
-    int column = 6;
-    for (const auto& p : s.planes)
-      volume_plot += fmt::format("{}'{}-trend.dat' index {} using 1:{} with linespoints title 'past {} ({})'",
-                                 volume_plot.empty() ? "" : ", ", name, index, column++, p, title);
+    std::size_t column = 6, spread = range + 4;
+    for (const auto& p : s.planes) {
+      volume_plot += fmt::format("{}'{}-trend.dat' index {} using 1:{}:{}:{} with yerrorlines title 'past {} ({})'",
+                                 volume_plot.empty() ? "" : ", ", name, index, column++, spread, spread + 1, p, title);
+      spread += 2;
+    }
     ++index;
   }
   write_text(plots.dir / (name + "-trend.dat"), dat);
+  // Error bars: the replicas' range (none with one run per case).
+  const std::string spread = s.design.replicas > 1 ? fmt::format(", mean and range of {} replicas", s.design.replicas) : "";
   std::string gp = png_terminal;
-  gp += fmt::format("set output '{}-trend.png'\nset xlabel '{}'\nset ylabel '{}'\nset grid\nset key outside bottom center\n"
-                    "set title '{}: {} against {}'\nplot {}\n", name, trend_axis, s.ykey, name, s.ykey, trend_axis, plot);
+  gp += fmt::format("set output '{}-trend.png'\nset xlabel '{}'\nset ylabel '{} (m){}'\n"
+                    "set title '{}: {} against {}'\nplot {}\n", name, axis_label(trend_axis), s.ylabel, spread, name, s.ykey,
+                    trend_axis, plot);
   if (forces)
-    gp += fmt::format("set output '{}-force.png'\nset ylabel 'peak force on one baffle or dam (N)'\nset title '{}: peak force on one structure and the Eq. 34 band'\nplot {}\n",
-                      name, name, force_plot);
+    gp += fmt::format("set output '{}-force.png'\nset ylabel 'peak force on one baffle or dam (N){}'\nset title '{}: peak force on one structure and the Eq. 34 band'\nplot {}\n",
+                      name, spread, name, force_plot);
   if (!volume_plot.empty())
-    gp += fmt::format("set output '{}-volume.png'\nset ylabel 'volume past the plane at the end (m3)'\n"
-                      "set title '{}: volume past each flow plane'\nplot {}\n", name, name, volume_plot);
+    gp += fmt::format("set output '{}-volume.png'\nset ylabel 'volume past the plane at the end (m3){}'\n"
+                      "set title '{}: volume past each flow plane'\nplot {}\n", name, spread, name, volume_plot);
   write_text(plots.dir / (name + "-trend.gp"), gp);
   if (!run_gnuplot(plots.dir, name + "-trend.gp")) return;
   plots.images.push_back(fmt::format("{} against {}](plots/{}-trend.png)", s.ykey, trend_axis, name));
@@ -711,7 +732,7 @@ void plot_case_series(const StudyData& s, Plots& plots) {
     const std::string stem = fmt::format("{}-energy-{}", name, c.id);
     write_text(plots.dir / (stem + ".dat"), dat);
     std::string gp = png_terminal;
-    gp += fmt::format("set output '{0}.png'\nset xlabel 'time (s)'\nset ylabel 'energy (J)'\nset grid\n"
+    gp += fmt::format("set output '{0}.png'\nset xlabel 'time (s)'\nset ylabel 'energy (J)'\n"
                       "set title 'case {1}: energies'\nplot '{0}.dat' using 1:2 with lines title 'E_K', "
                       "'{0}.dat' using 1:3 with lines title 'E_P', '{0}.dat' using 1:4 with lines title 'E_D'\n", stem, c.id);
     const auto planes_here = list_group(c.series, "flow_planes");
@@ -794,7 +815,7 @@ std::string section_convergence(const StudyData& s, Plots& plots) {
     write_text(plots.dir / (name + "-error.gp"),
                std::string(png_terminal) +
                    fmt::format("set output '{}-error.png'\nset logscale xy\nset xlabel 'wall time (s)'\nset ylabel "
-                               "'relative error against the Richardson value'\nset grid\nset key outside bottom center\n"
+                               "'relative error against the Richardson value (-)'\n"
                                "set title '{}: error against wall time'\nplot {}\n", name, name, err_plot));
     if (run_gnuplot(plots.dir, name + "-error.gp")) plots.images.push_back(fmt::format("error against wall time](plots/{}-error.png)", name));
   }
@@ -836,9 +857,9 @@ std::string section_pressure(const StudyData& s, Plots& plots) {
   }
   std::string md;
   if (index > 0 || !unloaded.empty()) {
-    md += "\n## Pressure on row 1 at peak force\n\nThe pressure lattice on the upstream face of row 1's first baffle "
+    md += fmt::format("\n## Pressure on row 1 at peak force\n\nThe pressure lattice on the upstream face of row 1's first baffle "
           "(or of the first check dam), averaged across the face at each height, at the sample of that structure's "
-          "largest force (series.h5).\n\n";
+          "largest force (series.h5{}).\n\n", s.design.replicas > 1 ? " of replica 0: a profile is one run's, no spread" : "");
     if (index > 0)
       md += table_md({"case", "parameters", "structure", "time of peak force (s)", "force (N)", "largest pressure (kPa)",
                       "at height (m)", "top lattice point (m)"}, pr);
@@ -849,11 +870,311 @@ std::string section_pressure(const StudyData& s, Plots& plots) {
     write_text(plots.dir / (name + "-pressure.gp"),
                std::string(png_terminal) +
                    fmt::format("set output '{}-pressure.png'\nset xlabel 'pressure (kPa)'\nset ylabel 'height above the bed (m)'\n"
-                               "set grid\nset key outside bottom center\nset title '{}: pressure on row 1 at peak force'\nplot {}\n",
+                               "set title '{}: pressure on row 1 at peak force'\nplot {}\n",
                                name, name, plot));
     if (run_gnuplot(plots.dir, name + "-pressure.gp"))
       plots.images.push_back(fmt::format("pressure profile on row 1 at peak force](plots/{}-pressure.png)", name));
   }
+  return md;
+}
+
+// Pictures of the flow from each case's particles.h5 (replica 0).
+//
+// The structures of a flume scene as boxes over the unfolded floor: along it from the upstream
+// face, across it (a dam spans the width), up to the height.
+struct Box {
+  double x0 = 0, x1 = 0, y0 = 0, y1 = 0, height = 0;
+};
+std::vector<Box> structure_boxes(const toml::table& scene) {
+  std::vector<Box> out;
+  const double width = as_number(scene.at_path("flume.width").node()).value_or(0.0);
+  const auto rows = [&](const char* key) {
+    const toml::node* n = scene.get(key);
+    return n && n->as_array() ? n->as_array() : nullptr;
+  };
+  const auto get = [](const toml::table& t, const char* k) { return as_number(t.get(k)).value_or(0.0); };
+  if (const toml::array* b = rows("baffles"))
+    for (const auto& r : *b) {
+      const toml::table& t = *r.as_table();
+      const double x = get(t, "distance"), w = get(t, "width");
+      if (const toml::array* centres = t.get("centres") ? t.get("centres")->as_array() : nullptr)
+        for (const auto& y : *centres) {
+          const double yc = as_number(&y).value_or(0.0);
+          out.push_back({x, x + get(t, "thickness"), yc - w / 2, yc + w / 2, get(t, "height")});
+        }
+    }
+  if (const toml::array* d = rows("check_dams"))
+    for (const auto& r : *d) {
+      const toml::table& t = *r.as_table();
+      out.push_back({get(t, "distance"), get(t, "distance") + get(t, "thickness"), 0.0, width, get(t, "height")});
+    }
+  return out;
+}
+
+// What a case's pictures need: its particles.h5, the model it ran and the mass of one particle.
+struct CaseView {
+  const CaseData* c = nullptr;
+  std::string particles, title;
+  std::vector<SnapshotIndex> snapshots;
+  bool plane_strain = false;
+  int strips = 1;
+  double width = 0, dx = 0, mass = 0, toe = NAN;
+  Floor floor;
+  std::vector<Box> boxes;
+};
+
+std::optional<CaseView> case_view(const CaseData& c, const std::vector<std::string>& axes) {
+  if (c.status != "done" || c.series.empty()) return std::nullopt;
+  CaseView v;
+  v.c = &c;
+  v.particles = (std::filesystem::path(c.series).parent_path() / "particles.h5").string();
+  v.snapshots = list_snapshots(v.particles);
+  const auto own = [&](const char* k) {
+    const auto it = c.own.find(k);
+    return it == c.own.end() ? NAN : it->second;
+  };
+  const auto kind = c.text.find("model.kind");
+  if (v.snapshots.empty() || kind == c.text.end()) return std::nullopt;
+  const bool flume = c.scene.get("flume") != nullptr;
+  v.width = as_number(c.scene.at_path(flume ? "flume.width" : "tank.width").node()).value_or(0.0);
+  v.dx = as_number(c.scene.at_path("resolution.dx").node()).value_or(0.0);
+  v.plane_strain = kind->second == "2d";
+  const double fraction = own("model.width_fraction");
+  if (kind->second == "strip") v.strips = static_cast<int>(std::lround(1.0 / fraction));
+  if (flume) {
+    v.toe = as_number(c.scene.at_path("flume.length").node()).value_or(NAN);
+    v.floor = Floor{v.toe, as_number(c.scene.at_path("flume.slope").node()).value_or(0.0) * std::numbers::pi / 180.0};
+    v.boxes = structure_boxes(c.scene);
+  }
+  // Every particle has the same mass; the summary's initial mass is the whole flume's (the
+  // simulated part scaled by the width it stands for: W / strip width, or W in plane strain).
+  const double scale = v.plane_strain ? (flume ? v.width : 1.0) : 1.0 / fraction;
+  v.mass = own("mass_initial_kg") / scale / own("particles");
+  if (!(v.mass > 0) || !(v.dx > 0) || (!v.plane_strain && !(v.width > 0))) return std::nullopt;
+  const std::string params = label(c, axes, "", false);
+  v.title = c.role == "companion" ? fmt::format("{} (companion, no structures)", c.id)
+                                  : params.empty() ? c.id : fmt::format("{} ({})", c.id, params);
+  return v;
+}
+
+// Along the unfolded floor: the particles' extent.
+std::array<double, 2> extent(const ParticleSnapshot& p, const Floor& floor) {
+  std::array<double, 2> e{INFINITY, -INFINITY};
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const double a = floor.unfold(p.pos[3 * i], p.pos[3 * i + 2])[0];
+    e = {std::min(e[0], a), std::max(e[1], a)};
+  }
+  return e;
+}
+
+// The structures (grey), the gate and the toe (dashed) as gnuplot objects; `plan`: over (x, y),
+// else over (x, z) from the floor to each structure's height.
+std::string draw_structures(const CaseView& v, bool plan, double x0, double x1) {
+  std::string gp;
+  for (const Box& b : v.boxes)
+    gp += fmt::format("set object rect from {:.6g},{:.6g} to {:.6g},{:.6g} fc rgb '#505050' fs solid 1.0 border lc rgb 'black' front\n",
+                      b.x0, plan ? b.y0 : 0.0, b.x1, plan ? b.y1 : b.height);
+  for (const auto& [x, name] : {std::pair{0.0, "gate"}, std::pair{v.toe, "toe"}})
+    if (x > x0 && x < x1)
+      gp += fmt::format("set arrow from {0:.6g}, graph 0 to {0:.6g}, graph 1 nohead dt 2 lc rgb 'gray30' front\n"
+                        "set label '{1}' at {0:.6g}, graph 1 offset 0.3,-1 tc rgb 'gray30' front\n", x, name);
+  return gp;
+}
+
+// Text inside a single-quoted gnuplot string ('' is a quote).
+std::string gnuplot_quoted(const std::string& s) {
+  std::string out;
+  for (const char c : s) out += c == '\'' ? std::string("''") : std::string(1, c);
+  return out;
+}
+
+const char* viridis = "set palette defined (0 '#440154', 1 '#3b528b', 2 '#21918c', 3 '#5ec962', 4 '#fde725')\n";
+const char* along_label = "set xlabel 'distance along the floor from the gate (m)'\n";
+
+// The last snapshot's deposit over [x0, x1] as gnuplot data: "x y thickness" per cell (rows
+// of constant y; an empty cell NaN, not drawn) or, in plane strain, "x thickness".
+std::string deposit_dat(const CaseView& v, const Deposit& d) {
+  std::string dat = fmt::format("# case {} deposit thickness (m), cells {:.6g} m along the floor\n", v.c->id, d.cell);
+  const double dy = v.plane_strain ? 0.0 : v.width / static_cast<double>(d.ny);
+  for (std::size_t iy = 0; iy < d.ny; ++iy) {
+    for (std::size_t ix = 0; ix < d.nx; ++ix) {
+      const double x = d.x0 + (ix + 0.5) * d.cell, h = d.at(ix, iy);
+      if (v.plane_strain) dat += fmt::format("{:.6g} {:.6g}\n", x, h);
+      else dat += h > 0 ? fmt::format("{:.6g} {:.6g} {:.6g}\n", x, (iy + 0.5) * dy, h) : fmt::format("{:.6g} {:.6g} NaN\n", x, (iy + 0.5) * dy);
+    }
+    dat += "\n";
+  }
+  return dat;
+}
+
+// A plan view's axes, colour scale and structures (the deposit's picture and one panel of the page of all).
+std::string plan_axes(const CaseView& v, double x0, double x1, double top) {
+  std::string gp = fmt::format("set xrange [{:.6g}:{:.6g}]\nset yrange [0:{:.6g}]\nset cbrange [0:{:.6g}]\n", x0, x1, v.width, top);
+  gp += std::string(viridis) + "set cblabel 'deposit thickness (m)'\nset ylabel 'y across (m)'\n";
+  return gp + draw_structures(v, true, x0, x1);
+}
+
+std::string model_note(const CaseView& v) {
+  if (v.plane_strain) return "plane strain: uniform across the width";
+  if (v.strips > 1) return fmt::format("mirror strip of 1/{} of the width, reflected to the full width", v.strips);
+  return "full width";
+}
+
+std::string section_pictures(const StudyData& s, Plots& plots) {
+  const std::string& name = s.name;
+  std::vector<CaseView> views;
+  for (const auto& c : s.cases)
+    if (auto v = case_view(c, s.axes)) views.push_back(std::move(*v));
+  if (views.empty()) return "";
+  // One range along the floor and one colour scale for every deposit: the particles at the end
+  // and the structures, a cell beyond.
+  std::vector<ParticleSnapshot> last;
+  double lo = INFINITY, hi = -INFINITY, cell = 0;
+  for (const auto& v : views) {
+    auto p = read_snapshot(v.particles, v.snapshots.back().group);
+    last.push_back(p ? std::move(*p) : ParticleSnapshot{});
+    const auto e = extent(last.back(), v.floor);
+    lo = std::min(lo, e[0]);
+    hi = std::max(hi, e[1]);
+    for (const Box& b : v.boxes) {
+      lo = std::min(lo, b.x0);
+      hi = std::max(hi, b.x1);
+    }
+    cell = std::max(cell, 2 * v.dx);
+  }
+  lo = cell * std::floor(lo / cell - 1);
+  hi = cell * std::ceil(hi / cell + 1);
+  std::vector<Deposit> deposits;
+  double top = 0;
+  for (std::size_t k = 0; k < views.size(); ++k) {
+    const CaseView& v = views[k];
+    deposits.push_back(deposit(last[k], v.floor, v.mass, 2 * v.dx, lo, hi, v.plane_strain, v.width, v.strips));
+    for (const double h : deposits.back().thickness) top = std::max(top, h);
+  }
+  if (!(top > 0)) top = 1e-3;
+  std::string md = fmt::format(
+      "\n## Deposits and side views\n\nFrom each case's particles.h5 (replica 0). **Deposit**: the last snapshot's "
+      "thickness, the volumes m/ρ of the particles in each cell of 2 Δx over the cell's area (a thickness of "
+      "material, not the top height), in plan over the floor unfolded: the distance along the floor from the gate "
+      "(the slope, then the run-out region past the toe) and y across; the width is stretched. Structures grey, "
+      "gate and toe dashed; one colour scale (0–{} m) in every case. A plane-strain case is a profile along the floor. "
+      "**Side view**: the snapshot nearest to the time of row 1's largest load (series.h5; the first check dam "
+      "where there are no baffles, the largest kinetic energy without structures), every particle at its distance "
+      "along the floor and height above it, coloured by speed; the height is stretched.\n",
+      num(top));
+  std::vector<std::string> plan_cases;
+  for (std::size_t k = 0; k < views.size(); ++k) {
+    const CaseView& v = views[k];
+    const Deposit& d = deposits[k];
+    const std::string stem = fmt::format("{}-deposit-{}", name, v.c->id);
+    write_text(plots.dir / (stem + ".dat"), deposit_dat(v, d));
+    std::string gp = fmt::format("set terminal png size 1000,{} font ',10' noenhanced\nset output '{}.png'\n",
+                                 v.plane_strain ? 400 : 330, stem);
+    gp += fmt::format("set title 'case {}: deposit at t = {} s ({})'\n", gnuplot_quoted(v.title), num(last[k].time), model_note(v)) + along_label;
+    if (v.plane_strain) {
+      double h_max = top;
+      for (const Box& b : v.boxes) h_max = std::max(h_max, b.height);
+      gp += fmt::format("set xrange [{:.6g}:{:.6g}]\nset yrange [0:{:.6g}]\nset ylabel 'deposit thickness (m)'\nset grid\n", lo, hi, 1.15 * h_max) + draw_structures(v, false, lo, hi);
+      gp += fmt::format("plot '{0}.dat' using 1:2 with filledcurves y1=0 fc rgb '#21918c' fs solid 0.6 notitle, "
+                        "'{0}.dat' using 1:2 with lines lc rgb '#440154' notitle\n", stem);
+    } else {
+      gp += plan_axes(v, lo, hi, top) + fmt::format("plot '{}.dat' using 1:2:3 with image notitle\n", stem);
+      plan_cases.push_back(stem);
+    }
+    write_text(plots.dir / (stem + ".gp"), gp);
+    md += fmt::format("\n### Case {}\n\n", v.title);
+    if (run_gnuplot(plots.dir, stem + ".gp"))
+      md += fmt::format("![deposit of case {}: {}, {} m3 binned](plots/{}.png)\n", v.c->id, model_note(v),
+                        num(v.plane_strain ? d.volume() * v.width : d.volume()), stem);
+
+    // The side view: the snapshot nearest to row 1's peak load.
+    const auto peak = row1_peak(v.c->series);
+    double at = NAN;
+    std::string why;
+    if (peak) {
+      at = peak->time;
+      why = fmt::format("nearest the peak load on {} at {} s", peak->structure, num(at));
+    } else if (const auto t = read_series(v.c->series, "time"), ek = read_series(v.c->series, "kinetic_energy");
+               t && ek && !ek->empty() && ek->size() == t->size()) {
+      at = (*t)[static_cast<std::size_t>(std::max_element(ek->begin(), ek->end()) - ek->begin())];
+      why = fmt::format("nearest the peak kinetic energy at {} s", num(at));
+    }
+    const auto which = std::isfinite(at) ? nearest_snapshot(v.snapshots, at) : std::nullopt;
+    const auto p = which ? read_snapshot(v.particles, which->group) : std::nullopt;
+    if (!p || p->size() == 0) continue;
+    // Slowest first, so that the fast front is drawn on top; at most 200000 points.
+    std::vector<std::array<double, 3>> pts;
+    const std::size_t stride = (p->size() + 199999) / 200000;
+    for (std::size_t i = 0; i < p->size(); i += stride) {
+      const auto u = v.floor.unfold(p->pos[3 * i], p->pos[3 * i + 2]);
+      pts.push_back({u[0], u[1], std::hypot(p->vel[3 * i], p->vel[3 * i + 1], p->vel[3 * i + 2])});
+    }
+    std::stable_sort(pts.begin(), pts.end(), [](const auto& a, const auto& b) { return a[2] < b[2]; });
+    double x0 = INFINITY, x1 = -INFINITY, z1 = 0, v1 = 0;
+    for (const auto& q : pts) {
+      x0 = std::min(x0, q[0]);
+      x1 = std::max(x1, q[0]);
+      z1 = std::max(z1, q[1]);
+      v1 = std::max(v1, q[2]);
+    }
+    for (const Box& b : v.boxes) {
+      x0 = std::min(x0, b.x0);
+      x1 = std::max(x1, b.x1);
+      z1 = std::max(z1, b.height);
+    }
+    const double pad = 2 * v.dx;
+    std::string dat = fmt::format("# case {} t = {} s: distance along the floor (m), height above it (m), speed (m/s){}\n",
+                                  v.c->id, p->time, stride > 1 ? fmt::format(", every {}th particle", stride) : "");
+    for (const auto& q : pts) dat += fmt::format("{:.6g} {:.6g} {:.6g}\n", q[0], q[1], q[2]);
+    const std::string side = fmt::format("{}-side-{}", name, v.c->id);
+    write_text(plots.dir / (side + ".dat"), dat);
+    std::string sg = fmt::format("set terminal png size 1000,400 font ',10' noenhanced\nset output '{}.png'\n", side);
+    sg += fmt::format("set title 'case {}: t = {} s ({})'\n", gnuplot_quoted(v.title), num(p->time), why) + along_label;
+    sg += fmt::format("set ylabel 'height above the floor (m)'\nset cblabel 'speed |v| (m/s)'\nset xrange [{:.6g}:{:.6g}]\n"
+                      "set yrange [0:{:.6g}]\nset cbrange [0:{:.6g}]\n", x0 - pad, x1 + pad, 1.1 * z1 + pad, v1 > 0 ? v1 : 1.0);
+    sg += std::string(viridis) + draw_structures(v, false, x0 - pad, x1 + pad);
+    sg += fmt::format("plot '{}.dat' using 1:2:3 with points pt 7 ps 0.4 lc palette notitle\n", side);
+    write_text(plots.dir / (side + ".gp"), sg);
+    if (run_gnuplot(plots.dir, side + ".gp"))
+      md += fmt::format("![side view of case {} at t = {} s, {}](plots/{}.png)\n", v.c->id, num(p->time), why, side);
+  }
+
+  // A baffle study: every deposit on one page, one colour scale.
+  const bool baffle_study = std::any_of(s.axes.begin(), s.axes.end(), [](const std::string& a) {
+    return (a.starts_with("baffles") && (a.ends_with(".height") || a.ends_with(".distance"))) || a == "rules.row_spacing";
+  });
+  if (!baffle_study || views.empty()) return md;
+  const std::size_t n = views.size();
+  const double panel = 150, head = 40, foot = 50, page = head + foot + panel * static_cast<double>(n);
+  std::string gp = fmt::format("set terminal png size 1000,{} font ',10' noenhanced\nset output '{}-deposits.png'\n"
+                               "set multiplot title '{}: the deposits at the end, one colour scale'\n", page, name, name);
+  gp += "set lmargin at screen 0.08\nset rmargin at screen 0.86\nunset xlabel\nset format x ''\n";
+  gp += fmt::format("set colorbox user origin screen 0.9,{:.4f} size screen 0.02,{:.4f}\n", foot / page, panel * n / page - 0.02);
+  for (std::size_t k = 0; k < n; ++k) {
+    const CaseView& v = views[k];
+    const double y_top = 1 - (head + panel * k) / page, y_bottom = 1 - (head + panel * (k + 1)) / page;
+    gp += "unset object\nunset arrow\nunset label\n";
+    gp += fmt::format("set tmargin at screen {:.4f}\nset bmargin at screen {:.4f}\n", y_top - 20 / page, y_bottom + 6 / page);
+    if (k + 1 == n) gp += std::string("set format x '%g'\n") + along_label;
+    gp += fmt::format("set title 'case {} ({})' offset 0,-0.6\n", gnuplot_quoted(v.title), model_note(v));
+    if (v.plane_strain) {  // uniform across the width: its profile drawn over the width
+      std::string dat;
+      const Deposit& d = deposits[k];
+      for (const double y : {0.0, v.width}) {
+        for (std::size_t ix = 0; ix < d.nx; ++ix)
+          dat += fmt::format("{:.6g} {:.6g} {}\n", d.x0 + (ix + 0.5) * d.cell, y, d.at(ix, 0) > 0 ? num(d.at(ix, 0)) : "NaN");
+        dat += "\n";
+      }
+      write_text(plots.dir / fmt::format("{}-deposit-{}-plan.dat", name, v.c->id), dat);
+    }
+    gp += plan_axes(v, lo, hi, top);
+    gp += k == 0 ? "" : "unset colorbox\n";
+    gp += fmt::format("plot '{}-deposit-{}{}.dat' using 1:2:3 with image notitle\n", name, v.c->id, v.plane_strain ? "-plan" : "");
+  }
+  gp += "unset multiplot\n";
+  write_text(plots.dir / (name + "-deposits.gp"), gp);
+  if (run_gnuplot(plots.dir, name + "-deposits.gp"))
+    md += fmt::format("\n### All deposits\n\n![the deposits of all cases on one colour scale](plots/{}-deposits.png)\n", name);
   return md;
 }
 
@@ -887,6 +1208,7 @@ int cmd_report(const std::filesystem::path& db, const std::string& design_arg, c
   plot_case_series(s, plots);
   md += section_convergence(s, plots);
   md += section_pressure(s, plots);
+  md += section_pictures(s, plots);
   md += section_plots(plots);
 
   write_text(out_dir / (name + ".md"), md);
