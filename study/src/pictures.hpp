@@ -38,11 +38,12 @@ struct Floor {
   std::array<double, 2> unfold(double x, double z) const;
 };
 
-// The deposit's thickness on a grid of square cells over the unfolded floor: the volumes
-// m / rho of the particles in a cell over the cell's area (m the mass of one particle as
-// simulated; in 2D per unit width, and a cell is its length). A mirror strip of the width
-// (`strips` > 1, the strip [0, width / strips]) is reflected about the planes
-// y = k width / strips to the full width first. 2D: one row (ny = 1), `width` unused.
+// The deposit's thickness on a grid over the unfolded floor, cells `cell` long from x0 to x1
+// and width / ny wide (ny = round(width / cell)): the volumes m / rho of the particles in a
+// cell over the cell's area (m the mass of one particle as simulated; in plane strain per unit
+// width, and a cell's area is its length). A mirror strip of the width (`strips` > 1, the
+// strip [0, width / strips]) is reflected about the planes y = k width / strips to the full
+// width first. Plane strain: one row (ny = 1), `width` unused.
 struct Deposit {
   double x0 = 0, cell = 0;  // m: the first cell's lower x edge, the cell's side
   std::size_t nx = 0, ny = 0;

@@ -1,5 +1,6 @@
 // study's pure parts: design expansion, the rules (Van Dine, row spacing), Eq. 34, case ids,
-// bad designs, Eq. 34 companions, the critical height, Richardson/GCI and the pressure profile. Flume scenes are
+// bad designs, Eq. 34 companions, the critical height, Richardson/GCI, the pressure profile and
+// the pictures (snapshots read back, the floor unfolded, the deposit binned). Flume scenes are
 // built here as TOML tables: the rules act on tables, whether or not sph can run them yet.
 #include <gtest/gtest.h>
 
@@ -19,6 +20,7 @@
 #include "io/output.hpp"
 #include "error.hpp"
 #include "keys.hpp"
+#include "pictures.hpp"
 #include "report.hpp"
 #include "rules.hpp"
 #include "study.hpp"
@@ -466,4 +468,126 @@ TEST(StudyOutcome, TerminatedRunIsFailed) {
   std::ofstream(dir / "summary.toml") << "steps = 90\nend_reason = \"end_time\"\n";
   EXPECT_EQ(read_outcome(dir, 0, 1.0, false).status, "done");
   std::filesystem::remove_all(dir);
+}
+
+// The floor unfolded: a point on the slope keeps (x, z); one on the run-out floor a past the
+// toe and n above it is at L + a along the floor and n above it.
+TEST(StudyPictures, FloorUnfoldsTheRunoutRegion) {
+  const double slope = 26.0 * M_PI / 180.0, L = 1.5;
+  const Floor f{L, slope};
+  const auto on_slope = f.unfold(0.7, 0.03);
+  EXPECT_DOUBLE_EQ(on_slope[0], 0.7);
+  EXPECT_DOUBLE_EQ(on_slope[1], 0.03);
+  const double a = 0.4, n = 0.05, c = std::cos(slope), s = std::sin(slope);
+  const auto past = f.unfold(L + a * c - n * s, a * s + n * c);
+  EXPECT_NEAR(past[0], L + a, 1e-12);
+  EXPECT_NEAR(past[1], n, 1e-12);
+  const auto tank = Floor{}.unfold(3.0, 0.2);  // a tank: no toe
+  EXPECT_EQ(tank[0], 3.0);
+  EXPECT_EQ(tank[1], 0.2);
+}
+
+namespace {
+
+// A layer of particles on a lattice of spacing d: x in [x0, x0 + nx d), y in [0, ny d),
+// z in [0, nz d), each of density rho.
+ParticleSnapshot layer(double x0, double d, int nx, int ny, int nz, double rho) {
+  ParticleSnapshot p;
+  for (int i = 0; i < nx; ++i)
+    for (int j = 0; j < ny; ++j)
+      for (int k = 0; k < nz; ++k) {
+        p.pos.insert(p.pos.end(), {x0 + (i + 0.5) * d, (j + 0.5) * d, (k + 0.5) * d});
+        p.vel.insert(p.vel.end(), {0.0, 0.0, 0.0});
+        p.rho.push_back(rho);
+      }
+  return p;
+}
+
+}  // namespace
+
+// A uniform layer 4 particles deep of spacing 5 mm, each of mass rho0 d^3: 20 mm thick where
+// it lies, nothing elsewhere; compressed to 2 rho0, half as thick (the volume is m / rho).
+TEST(StudyPictures, DepositIsTheParticleVolumesOverTheCellArea) {
+  const double d = 0.005, rho0 = 1680.0, m = rho0 * d * d * d;
+  const ParticleSnapshot p = layer(0.2, d, 8, 12, 4, rho0);  // x in [0.2, 0.24), y in [0, 0.06)
+  const Deposit dep = deposit(p, Floor{1.0, 0.4}, m, 2 * d, 0.1, 0.3, false, 0.06, 1);
+  ASSERT_EQ(dep.nx, 20u);
+  ASSERT_EQ(dep.ny, 6u);
+  for (std::size_t iy = 0; iy < dep.ny; ++iy)
+    for (std::size_t ix = 0; ix < dep.nx; ++ix) {
+      const bool in = ix >= 10 && ix < 14;
+      EXPECT_NEAR(dep.at(ix, iy), in ? 4 * d : 0.0, 1e-12) << ix << " " << iy;
+    }
+  EXPECT_NEAR(dep.volume(), 8 * 12 * 4 * d * d * d, 1e-15);
+  const Deposit dense = deposit(layer(0.2, d, 8, 12, 4, 2 * rho0), Floor{1.0, 0.4}, m, 2 * d, 0.1, 0.3, false, 0.06, 1);
+  EXPECT_NEAR(dense.at(11, 2), 2 * d, 1e-12);
+  // plane strain: mass per unit width rho0 d^2, one row, the same thickness
+  ParticleSnapshot flat = layer(0.2, d, 8, 1, 4, rho0);
+  for (std::size_t i = 0; i < flat.size(); ++i) flat.pos[3 * i + 1] = 0.0;
+  const Deposit profile = deposit(flat, Floor{}, rho0 * d * d, 2 * d, 0.1, 0.3, true, 0.0, 1);
+  ASSERT_EQ(profile.ny, 1u);
+  EXPECT_NEAR(profile.at(12, 0), 4 * d, 1e-12);
+  EXPECT_NEAR(profile.at(9, 0), 0.0, 1e-15);
+}
+
+// A strip of 1/3 of a 0.3 m width with material 20 mm deep in its lower half only, y in [0, 0.05):
+// reflected about y = 0.1 and 0.2 it lies in [0, 0.05), (0.15, 0.25] and nowhere else.
+TEST(StudyPictures, AMirrorStripIsReflectedToTheFullWidth) {
+  const double d = 0.01, m = 1000.0 * d * d * d;
+  const ParticleSnapshot p = layer(0.0, d, 5, 5, 2, 1000.0);  // x in [0, 0.05): one cell along
+  const Deposit dep = deposit(p, Floor{}, m, 0.05, 0.0, 0.05, false, 0.3, 3);
+  ASSERT_EQ(dep.ny, 6u);
+  const double expected[] = {2 * d, 0, 0, 2 * d, 2 * d, 0};
+  for (std::size_t iy = 0; iy < 6; ++iy) EXPECT_NEAR(dep.at(0, iy), expected[iy], 1e-12) << iy;
+  EXPECT_NEAR(dep.volume(), 3 * 5 * 5 * 2 * d * d * d, 1e-15);  // three copies of the strip
+}
+
+// particles.h5 as the engine's own writer makes it, read back: the snapshots in time order,
+// the nearest one to a time, and its fields.
+TEST(StudyPictures, SnapshotsReadBackFromTheEnginesFile) {
+  const std::string dir = testing::TempDir() + "snapshots";
+  std::filesystem::remove_all(dir);
+  {
+    sph::io::SnapshotWriter w(dir);
+    for (int k = 0; k < 3; ++k) {
+      const std::vector<double> x{0.1 * k, 0.0, 0.02, 0.3, 0.05, 0.01}, v{1.0 + k, 0, 0, 0, 2, 0}, rho{1680, 1700};
+      const std::vector<double> p{0, 0}, g{0, 0};
+      w.write(0.05 * k, 100 * k, {x, v, rho, p, g});
+    }
+  }
+  const std::string file = dir + "/particles.h5";
+  const auto list = list_snapshots(file);
+  ASSERT_EQ(list.size(), 3u);
+  EXPECT_EQ(list[2].group, "step_000000200");
+  EXPECT_DOUBLE_EQ(list[1].time, 0.05);
+  EXPECT_EQ(nearest_snapshot(list, 0.08)->group, "step_000000200");
+  EXPECT_EQ(nearest_snapshot(list, 0.07)->group, "step_000000100");
+  EXPECT_FALSE(nearest_snapshot({}, 0.1));
+  const auto s = read_snapshot(file, list[1].group);
+  ASSERT_TRUE(s);
+  ASSERT_EQ(s->size(), 2u);
+  EXPECT_DOUBLE_EQ(s->pos[0], 0.1);
+  EXPECT_DOUBLE_EQ(s->pos[5], 0.01);
+  EXPECT_DOUBLE_EQ(s->vel[0], 2.0);
+  EXPECT_DOUBLE_EQ(s->rho[1], 1700.0);
+  EXPECT_FALSE(read_snapshot(file, "step_000000300"));
+  EXPECT_TRUE(list_snapshots(testing::TempDir() + "missing.h5").empty());
+}
+
+// Row 1's peak load from series.h5: the row's total, else the first dam; none without load.
+TEST(StudyPictures, Row1PeakIsTheRowsLargestLoad) {
+  const auto peak = row1_peak(write_lattice_series("peak.h5"));
+  ASSERT_TRUE(peak);
+  EXPECT_EQ(peak->structure, "row1");
+  EXPECT_DOUBLE_EQ(peak->time, 0.02);
+  EXPECT_DOUBLE_EQ(peak->force, 50.0);
+  const std::string file = testing::TempDir() + "unloaded.h5";
+  {
+    sph::io::SeriesWriter w(file);
+    for (const double t : {0.0, 0.01}) {
+      w.append("time", t);
+      w.append("structures/dam1/force", 0.0);
+    }
+  }
+  EXPECT_FALSE(row1_peak(file));
 }
