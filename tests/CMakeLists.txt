@@ -1,4 +1,5 @@
 find_package(GTest REQUIRED)
+find_package(ZLIB REQUIRED)  # the report test decodes the PNGs it checks (zlib1g-dev comes with libhdf5-dev)
 include(GoogleTest)
 
 # Unit tests of the numerical core and of the scene/I-O layers.
@@ -68,7 +69,7 @@ add_executable(study_unit_tests study/test_study_unit.cpp)
 target_link_libraries(study_unit_tests PRIVATE study_core engine_io GTest::gtest_main project_warnings)
 gtest_discover_tests(study_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "unit;study")
 add_executable(study_cli_tests study/test_study_cli.cpp)
-target_link_libraries(study_cli_tests PRIVATE study_core GTest::gtest_main project_warnings)
+target_link_libraries(study_cli_tests PRIVATE study_core ZLIB::ZLIB GTest::gtest_main project_warnings)
 target_compile_definitions(study_cli_tests PRIVATE SPH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                            STUDY_BINARY="$<TARGET_FILE:study>" SPH_BINARY="$<TARGET_FILE:sph>"
                            STUDY_TEST_DIR="${CMAKE_CURRENT_BINARY_DIR}/study-cli")

@@ -900,7 +900,8 @@ std::vector<Box> structure_boxes(const toml::table& scene) {
       if (const toml::array* centres = t.get("centres") ? t.get("centres")->as_array() : nullptr)
         for (const auto& y : *centres) {
           const double yc = as_number(&y).value_or(0.0);
-          out.push_back({x, x + get(t, "thickness"), yc - w / 2, yc + w / 2, get(t, "height")});
+          // a baffle on a side wall is half inside the flume
+          out.push_back({x, x + get(t, "thickness"), std::max(0.0, yc - w / 2), std::min(width, yc + w / 2), get(t, "height")});
         }
     }
   if (const toml::array* d = rows("check_dams"))
@@ -968,12 +969,13 @@ std::array<double, 2> extent(const ParticleSnapshot& p, const Floor& floor) {
 }
 
 // The structures (grey), the gate and the toe (dashed) as gnuplot objects; `plan`: over (x, y),
-// else over (x, z) from the floor to each structure's height.
+// else over (x, z) from the floor to each structure's height, behind the particles (those
+// between the baffles of a row stay visible).
 std::string draw_structures(const CaseView& v, bool plan, double x0, double x1) {
   std::string gp;
   for (const Box& b : v.boxes)
-    gp += fmt::format("set object rect from {:.6g},{:.6g} to {:.6g},{:.6g} fc rgb '#505050' fs solid 1.0 border lc rgb 'black' front\n",
-                      b.x0, plan ? b.y0 : 0.0, b.x1, plan ? b.y1 : b.height);
+    gp += fmt::format("set object rect from {:.6g},{:.6g} to {:.6g},{:.6g} fc rgb '#505050' fs solid 1.0 border lc rgb 'black' {}\n",
+                      b.x0, plan ? b.y0 : 0.0, b.x1, plan ? b.y1 : b.height, plan ? "front" : "back");
   for (const auto& [x, name] : {std::pair{0.0, "gate"}, std::pair{v.toe, "toe"}})
     if (x > x0 && x < x1)
       gp += fmt::format("set arrow from {0:.6g}, graph 0 to {0:.6g}, graph 1 nohead dt 2 lc rgb 'gray30' front\n"
@@ -1133,7 +1135,10 @@ std::string section_pictures(const StudyData& s, Plots& plots) {
     sg += fmt::format("set ylabel 'height above the floor (m)'\nset cblabel 'speed |v| (m/s)'\nset xrange [{:.6g}:{:.6g}]\n"
                       "set yrange [0:{:.6g}]\nset cbrange [0:{:.6g}]\n", x0 - pad, x1 + pad, 1.1 * z1 + pad, v1 > 0 ? v1 : 1.0);
     sg += std::string(viridis) + draw_structures(v, false, x0 - pad, x1 + pad);
-    sg += fmt::format("plot '{}.dat' using 1:2:3 with points pt 7 ps 0.4 lc palette notitle\n", side);
+    // Points about 0.6 dx across (a point of size 1 is about 8 pixels; the axes span about 780).
+    const double pixels_per_dx = 780.0 * v.dx / (x1 - x0 + 2 * pad);
+    sg += fmt::format("plot '{}.dat' using 1:2:3 with points pt 7 ps {:.2f} lc palette notitle\n", side,
+                      std::clamp(0.6 * pixels_per_dx / 8.0, 0.15, 1.2));
     write_text(plots.dir / (side + ".gp"), sg);
     if (run_gnuplot(plots.dir, side + ".gp"))
       md += fmt::format("![side view of case {} at t = {} s, {}](plots/{}.png)\n", v.c->id, num(p->time), why, side);

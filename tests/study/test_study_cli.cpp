@@ -1,7 +1,8 @@
 // The study binary against real sph runs of tiny column-collapse scenes (Δx = 20 mm, 50
 // particles, a fraction of a second each): resume, --force, a failing case, a timeout,
 // Ctrl-C, two concurrent processes on one database, query formats, report bytes, bad input;
-// every shipped design dry-runs; a tiny flume study's report (pressure profile, plots); several scenes.
+// every shipped design dry-runs; a tiny flume study's report (pressure profile, plots); a tiny
+// baffle study's pictures of the flow; several scenes.
 #include <gtest/gtest.h>
 #include <fcntl.h>
 #include <signal.h>
@@ -9,6 +10,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -17,9 +19,11 @@
 #include <sstream>
 #include <string>
 #include <thread>
+#include <set>
 #include <vector>
 
 #include <fmt/format.h>
+#include <zlib.h>
 
 #include "engine_lock.hpp"
 #include "store.hpp"
@@ -838,16 +842,16 @@ TEST_F(StudyCli, ADatabaseWithoutReplicasKeepsWorking) {
   ASSERT_EQ(study("report old --db results/results.db --out reports").code, 0);
 }
 
-// The paper's H/h from a tiny baffle-height study: the tallest case whose volume past the
-// last row's flow plane is at most the threshold, its upstream gauge's largest depth over the
-// companion's, each taken by hand from the runs' series.h5.
-TEST_F(StudyCli, ThePapersRatioComesFromTheTallestCaseThatHoldsTheFlow) {
-  std::ofstream(dir / "tiny-baffles.toml") << R"(
+// A tiny 3D flume (dx = 10 mm, a few hundred particles): one row of baffles 0.02 m wide and
+// tall at 0.25 m, `width` wide with `volume` m3 released, gauge g1 before the row and flow
+// plane p1 at its face.
+std::string tiny_baffles(double width, double volume, const std::string& centres, double end_time, double snapshots) {
+  return fmt::format(R"(
 [run]
 dimension = 3
-end_time = 0.45
+end_time = {}
 output_interval = 0.01
-snapshot_interval = 0.0
+snapshot_interval = {}
 stop_at_rest = false
 measure_runout = false
 [resolution]
@@ -855,25 +859,32 @@ dx = 0.01
 [flume]
 slope = 26.0
 length = 0.4
-width = 0.06
+width = {}
 runout_length = 0.1
 [container]
 length = 0.15
-volume = 0.0006
+volume = {}
 height = 0.15
 [[baffles]]
 distance = 0.25
 height = 0.02
 width = 0.02
 thickness = 0.02
-centres = [0.03]
+centres = [{}]
 [[gauges]]
 name = "g1"
 distance = 0.22
 [[flow_planes]]
 name = "p1"
 distance = 0.25
-)";
+)", end_time, snapshots, width, volume, centres);
+}
+
+// The paper's H/h from a tiny baffle-height study: the tallest case whose volume past the
+// last row's flow plane is at most the threshold, its upstream gauge's largest depth over the
+// companion's, each taken by hand from the runs' series.h5.
+TEST_F(StudyCli, ThePapersRatioComesFromTheTallestCaseThatHoldsTheFlow) {
+  std::ofstream(dir / "tiny-baffles.toml") << tiny_baffles(0.06, 0.0006, "0.03", 0.45, 0.0);
   const auto write_design = [&](double fraction) {
     std::ofstream(dir / "bh.toml") << fmt::format("[study]\nname = \"bh\"\nscene = \"tiny-baffles.toml\"\n"
                                                   "[sweep]\n\"baffles.height\" = [0.02, 0.1]\n"
@@ -918,4 +929,125 @@ distance = 0.25
   const std::string none = slurp(dir / "reports" / "bh.md");
   EXPECT_NE(none.find("every case overflows"), std::string::npos) << none;
   EXPECT_EQ(none.find(" m, the tallest case that does not overflow"), std::string::npos) << none;
+}
+
+namespace {
+
+// The distinct colours (RGB) of the pixels left of `fraction` of a PNG's width, as gnuplot's png
+// terminal writes it (8 bits per channel, not interlaced; grey, RGB or a palette, with alpha
+// or not): the image decoded (zlib, then each row's filter undone). Empty when the file is not
+// such a PNG.
+using Rgb = std::array<unsigned char, 3>;
+std::set<Rgb> png_colours(const fs::path& file, double fraction = 1.0) {
+  const std::string d = slurp(file);
+  std::set<Rgb> colours;
+  if (d.size() < 8 || d.compare(0, 8, "\x89PNG\r\n\x1a\n") != 0) return colours;
+  const auto byte = [&](std::size_t k) { return static_cast<unsigned>(static_cast<unsigned char>(d[k])); };
+  const auto u32 = [&](std::size_t k) { return byte(k) << 24 | byte(k + 1) << 16 | byte(k + 2) << 8 | byte(k + 3); };
+  std::size_t w = 0, h = 0, channels = 0;
+  unsigned type = 0, depth = 0, interlace = 1;
+  std::string idat, palette;
+  for (std::size_t i = 8; i + 12 <= d.size();) {
+    const std::size_t n = u32(i);
+    const std::string tag = d.substr(i + 4, 4);
+    if (tag == "IHDR") {
+      w = u32(i + 8);
+      h = u32(i + 12);
+      depth = byte(i + 16);
+      type = byte(i + 17);
+      interlace = byte(i + 20);
+    } else if (tag == "PLTE") palette = d.substr(i + 8, n);
+    else if (tag == "IDAT") idat += d.substr(i + 8, n);
+    i += 12 + n;
+  }
+  channels = type == 0 || type == 3 ? 1 : type == 2 ? 3 : type == 4 ? 2 : type == 6 ? 4 : 0;
+  if (depth != 8 || channels == 0 || interlace != 0 || w == 0 || h == 0) return colours;
+  const std::size_t stride = w * channels;
+  std::vector<unsigned char> raw((stride + 1) * h);
+  uLongf size = raw.size();
+  if (uncompress(raw.data(), &size, reinterpret_cast<const Bytef*>(idat.data()), idat.size()) != Z_OK || size != raw.size())
+    return colours;
+  std::vector<unsigned char> prev(stride, 0), row(stride);
+  for (std::size_t y = 0; y < h; ++y) {
+    const unsigned filter = raw[y * (stride + 1)];
+    const unsigned char* in = &raw[y * (stride + 1) + 1];
+    if (filter > 4) return {};
+    for (std::size_t x = 0; x < stride; ++x) {
+      const int a = x >= channels ? row[x - channels] : 0, b = prev[x], c = x >= channels ? prev[x - channels] : 0;
+      const int p = a + b - c, pa = std::abs(p - a), pb = std::abs(p - b), pc = std::abs(p - c);
+      const int paeth = pa <= pb && pa <= pc ? a : pb <= pc ? b : c;
+      const int predictor = filter == 0 ? 0 : filter == 1 ? a : filter == 2 ? b : filter == 3 ? (a + b) / 2 : paeth;
+      row[x] = static_cast<unsigned char>(in[x] + predictor);
+    }
+    for (std::size_t x = 0; x < fraction * static_cast<double>(w); ++x) {
+      const unsigned char* px = &row[x * channels];
+      if (type == 3 && 3u * px[0] + 2 < palette.size())
+        colours.insert({static_cast<unsigned char>(palette[3 * px[0]]), static_cast<unsigned char>(palette[3 * px[0] + 1]),
+                        static_cast<unsigned char>(palette[3 * px[0] + 2])});
+      else if (type == 2 || type == 6) colours.insert({px[0], px[1], px[2]});
+      else if (type == 0 || type == 4) colours.insert({px[0], px[0], px[0]});
+    }
+    prev = row;
+  }
+  return colours;
+}
+
+// Colours that are not grey: the colour map's, not the axes', the text's or the structures'.
+std::size_t chromatic(const std::set<Rgb>& colours) {
+  return static_cast<std::size_t>(std::count_if(colours.begin(), colours.end(), [](const Rgb& c) { return c[0] != c[1] || c[1] != c[2]; }));
+}
+
+}  // namespace
+
+// The pictures of a real (tiny) baffle study: two baffle heights on a 3D flume whose two
+// baffles make it a mirror strip, and the companion without them (plane strain). Per case a
+// deposit and a side view, and the page of all deposits: each a PNG with colour left of its
+// colour bar (the data drawn in a colour map, not a blank frame), linked from the report; the
+// deposit binned holds the volume released.
+TEST_F(StudyCli, BaffleReportHasPicturesOfTheFlow) {
+  std::ofstream(dir / "strip.toml") << tiny_baffles(0.12, 0.0012, "0.03, 0.09", 0.35, 0.05);
+  std::ofstream(dir / "pics.toml") << "[study]\nname = \"pics\"\nscene = \"strip.toml\"\n"
+                                      "[sweep]\n\"baffles.height\" = [0.02, 0.08]\n[eq34]\nalpha = [0.5, 2.5]\n";
+  const Result r = study("run pics.toml --db results/results.db -j 2");
+  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_EQ(study("report pics --db results/results.db --out reports").code, 0);
+  const std::string md = slurp(dir / "reports" / "pics.md");
+  ASSERT_NE(md.find("## Deposits and side views"), std::string::npos) << md;
+  const auto cases = sql("SELECT sc.case_id, sc.role, m.text FROM study_cases sc JOIN runs r ON r.case_id = sc.case_id "
+                         "JOIN metrics m ON m.run_id = r.id AND m.key = 'model.kind' WHERE sc.study = 'pics' ORDER BY sc.ord").rows;
+  ASSERT_EQ(cases.size(), 3u);
+  std::vector<std::string> pictures{"pics-deposits.png"};
+  for (const auto& c : cases) {
+    EXPECT_EQ(c[2].s, c[1].s == "companion" ? "2d" : "strip") << c[0].s;
+    for (const char* kind : {"deposit", "side"}) pictures.push_back(fmt::format("pics-{}-{}.png", kind, c[0].s));
+  }
+  for (const auto& p : pictures) {
+    const fs::path file = dir / "reports" / "plots" / p;
+    ASSERT_TRUE(fs::exists(file)) << p;
+    EXPECT_GT(fs::file_size(file), 5000u) << p;
+    // the drawing, left of the colour bar (at 0.86 of the width and beyond): several of the
+    // colour map's shades, or the plane-strain profile's fill and outline
+    const bool profile = p.find("deposit-" + cases[0][0].s) != std::string::npos;
+    EXPECT_GE(chromatic(png_colours(file, 0.8)), profile ? 2u : 5u) << p;
+    EXPECT_NE(md.find("(plots/" + p + ")"), std::string::npos) << p << "\n" << md;
+  }
+  // the strip reflected to the full width, and the volume released (0.0012 m3) binned within
+  // the lattice's fit to the container and the compression (a few per cent)
+  const auto id = cases[1][0].s;
+  const double fraction = sql("SELECT m.value FROM metrics m JOIN runs r ON r.id = m.run_id WHERE r.case_id = '" + id +
+                              "' AND m.key = 'model.width_fraction'").rows.at(0).at(0).d;
+  ASSERT_LT(fraction, 1.0);
+  const std::string line = md.substr(md.find("![deposit of case " + id));
+  const std::string strip = fmt::format("![deposit of case {}: mirror strip of 1/{} of the width, reflected to the full width, ", id,
+                                        std::lround(1 / fraction));
+  ASSERT_EQ(line.find(strip), 0u) << line;
+  const double binned = std::stod(line.substr(strip.size()));
+  EXPECT_NEAR(binned, 0.0012, 0.05 * 0.0012) << line;
+  // the side view at the snapshot nearest row 1's peak load (snapshots every 0.05 s)
+  const auto peak = sql("SELECT m.value FROM metrics m JOIN runs r ON r.id = m.run_id WHERE r.case_id = '" + id +
+                        "' AND m.key = 'structure.row1.peak_force_time_s'").rows.at(0).at(0).d;
+  const std::string side = md.substr(md.find("![side view of case " + id));
+  const double shown = std::stod(side.substr(side.find("at t = ") + 7));
+  EXPECT_LE(std::abs(shown - peak), 0.025 + 1e-9) << side;
+  EXPECT_NE(side.find(fmt::format("nearest the peak load on row1 at {:.4g} s", peak)), std::string::npos) << side;
 }
