@@ -591,3 +591,15 @@ TEST(StudyPictures, Row1PeakIsTheRowsLargestLoad) {
   }
   EXPECT_FALSE(row1_peak(file));
 }
+
+// The unit of a design axis from the scene schema, as the report's axis labels print it.
+TEST(StudyPictures, KeyUnitsComeFromTheSceneSchema) {
+  EXPECT_EQ(sph::key_unit("baffles.height"), "m");
+  EXPECT_EQ(sph::key_unit("baffles[1].distance"), "m");
+  EXPECT_EQ(sph::key_unit("material.friction_angle"), "deg");
+  EXPECT_EQ(sph::key_unit("material.density"), "kg/m3");
+  EXPECT_EQ(sph::key_unit("run.end_time"), "s");
+  EXPECT_EQ(sph::key_unit("resolution.h_factor"), "");  // dimensionless
+  EXPECT_EQ(sph::key_unit("material.nothing"), "");
+  EXPECT_EQ(sph::key_unit("scene"), "");
+}
