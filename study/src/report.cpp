@@ -270,7 +270,14 @@ bool run_gnuplot(const std::filesystem::path& dir, const std::string& script_nam
 
 // Every line plot: the terminal, a grid, and the legend outside the axes, right of them in a box
 // (it covers neither the data nor the axes' labels).
-const char* png_terminal = "set terminal png size 900,500 font ',10' noenhanced\nset grid\nset key outside right top vertical box\n";
+const char* png_terminal = "set terminal png size 900,500 font ',10' noenhanced\nset grid\nset key outside right top vertical box samplen 2\n";
+
+// Text inside a single-quoted gnuplot string ('' is a quote).
+std::string gnuplot_quoted(const std::string& s) {
+  std::string out;
+  for (const char c : s) out += c == '\'' ? std::string("''") : std::string(1, c);
+  return out;
+}
 
 // An axis of the design with its unit, from the scene schema ("baffles.height (m)"); a rule's
 // spacing is in m.
@@ -849,8 +856,9 @@ std::string section_pressure(const StudyData& s, Plots& plots) {
       if (prof->pressure[k] > prof->pressure[top]) top = k;
     }
     dat += "\n\n";
-    plot += fmt::format("{}'{}-pressure.dat' index {} using 1:2 with linespoints title '{} {} (t = {} s)'", index ? ", " : "",
-                        name, index, c.id, params, num(prof->time));
+    // The legend names the parameters (the table beside it the case), short enough not to squeeze the axes.
+    plot += fmt::format("{}'{}-pressure.dat' index {} using 1:2 with linespoints title '{} (t = {} s)'", index ? ", " : "",
+                        name, index, gnuplot_quoted(params.empty() ? c.id : params), num(prof->time));
     pr.push_back({"`" + c.id + "`", params.empty() ? c.role : params, "`" + structure + "`", num(prof->time), num(prof->force),
                   num(prof->pressure[top] / 1000.0), num(prof->height[top]), num(prof->height.back())});
     ++index;
@@ -983,12 +991,6 @@ std::string draw_structures(const CaseView& v, bool plan, double x0, double x1) 
   return gp;
 }
 
-// Text inside a single-quoted gnuplot string ('' is a quote).
-std::string gnuplot_quoted(const std::string& s) {
-  std::string out;
-  for (const char c : s) out += c == '\'' ? std::string("''") : std::string(1, c);
-  return out;
-}
 
 const char* viridis = "set palette defined (0 '#440154', 1 '#3b528b', 2 '#21918c', 3 '#5ec962', 4 '#fde725')\n";
 const char* along_label = "set xlabel 'distance along the floor from the gate (m)'\n";
