@@ -212,4 +212,7 @@ std::string to_toml(const Scene& scene);
 // unit, default, allowed values and meaning, from the schema that reading uses.
 std::string keys_markdown();
 
+// Levenshtein distance between two words, for "did you mean" hints.
+std::size_t edit_distance(std::string_view a, std::string_view b);
+
 }  // namespace sph

@@ -150,8 +150,9 @@ bool is_bare_key(std::string_view s) {
 // ------------------------------------------------------------------------------------------
 // Hints for unknown keys.
 
-namespace {
+}  // namespace sph::scene_detail
 
+namespace sph {
 std::size_t edit_distance(std::string_view a, std::string_view b) {
   std::vector<std::size_t> row(b.size() + 1);
   for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
@@ -166,6 +167,10 @@ std::size_t edit_distance(std::string_view a, std::string_view b) {
   }
   return row[b.size()];
 }
+}  // namespace sph
+
+namespace sph::scene_detail {
+namespace {
 
 std::string hint(std::string_view key, std::span<const std::string_view> known) {
   std::string_view best;

@@ -679,8 +679,8 @@ int run_local(const Design& d, const RunOptions& o, const Tools& tools, const Sh
   if (o.kill_stale) stop_stale_engines(d.name, cases, book);
   std::vector<std::int64_t> run_ids(cases.size(), 0);
   std::vector<bool> waiting(cases.size(), false);  // the task waits for an adopted engine
-  std::vector<std::size_t> todo(cases.size()), again;
-  for (std::size_t i = 0; i < cases.size(); ++i) todo[i] = i;
+  std::vector<std::size_t> pending(cases.size()), requeued;
+  for (std::size_t i = 0; i < cases.size(); ++i) pending[i] = i;
   std::size_t n_failed = 0, n_busy = 0;
   const bool tty = isatty(STDERR_FILENO);
   const std::string cr = tty ? "\r\033[K" : "";
@@ -695,7 +695,7 @@ int run_local(const Design& d, const RunOptions& o, const Tools& tools, const Sh
   };
   PoolHooks hooks;
   hooks.start = [&](std::size_t task, Launch& l) {
-    const std::size_t i = todo[task];
+    const std::size_t i = pending[task];
     const PlannedCase& c = cases[i];
     const auto dir = book.dir(c);
     waiting[i] = false;
@@ -732,7 +732,7 @@ int run_local(const Design& d, const RunOptions& o, const Tools& tools, const Sh
     }
   };
   hooks.finish = [&](std::size_t task, const ProcResult& r) {
-    const std::size_t i = todo[task];
+    const std::size_t i = pending[task];
     const auto dir = book.dir(cases[i]);
     if (waiting[i]) {
       if (r.interrupted) return;  // the run stays with its engine, for the next study to adopt
@@ -747,7 +747,7 @@ int run_local(const Design& d, const RunOptions& o, const Tools& tools, const Sh
       }
       note(fmt::format("case {}: recorded the run of the engine it waited for ({})", cases[i].id, out.status));
       record(i, out, e ? e->exit_code : 128 + SIGKILL);
-      if (out.status == "interrupted") again.push_back(i);
+      if (out.status == "interrupted") requeued.push_back(i);
       return;
     }
     RunOutcome out = read_outcome(dir, r.exit_code, r.wall_s, r.timed_out);
@@ -761,12 +761,12 @@ int run_local(const Design& d, const RunOptions& o, const Tools& tools, const Sh
     if (tty) std::cerr << fmt::format("\r\033[Kstudy {}: {}", d.name, line) << std::flush;
     else std::cerr << fmt::format("study {}: {}\n", d.name, line);
   };
-  bool completed = run_pool(todo.size(), shape.jobs, hooks);
+  bool completed = run_pool(pending.size(), shape.jobs, hooks);
   // An adopted engine that was stopped goes on from its checkpoint in a second pass.
-  if (completed && !again.empty()) {
-    todo = std::move(again);
-    again.clear();
-    completed = run_pool(todo.size(), shape.jobs, hooks);
+  if (completed && !requeued.empty()) {
+    pending = std::move(requeued);
+    requeued.clear();
+    completed = run_pool(pending.size(), shape.jobs, hooks);
   }
   if (tty) std::cerr << "\n";
   update_eq34(store, d.name, d.eq34_alpha, d.eq34_beta);
