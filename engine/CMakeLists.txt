@@ -13,7 +13,7 @@ target_link_libraries(engine_scene PUBLIC tomlplusplus::tomlplusplus fmt::fmt PR
 
 # I/O layer: the only code that touches HDF5.
 add_library(engine_io STATIC io/hdf5.cpp io/series.cpp io/snapshots.cpp io/summary.cpp
-                             io/checkpoint.cpp)
+                             io/checkpoint.cpp io/boundary.cpp io/view_script.cpp)
 add_library(sph::io ALIAS engine_io)
 target_include_directories(engine_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_include_directories(engine_io PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})

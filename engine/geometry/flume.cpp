@@ -540,6 +540,32 @@ Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout) {
   return d;
 }
 
+template <int D>
+BoundaryParts boundary_parts(const Scene& s, const FlumeLayout<D>* layout, const Particles<D>& P) {
+  BoundaryParts out{{"floor", "walls"}, std::vector<int>(P.n_wall, 0)};
+  const auto at = [&](std::size_t w) -> const Vec<D>& { return P.x[P.n_material + w]; };
+  if (!layout) {
+    for (std::size_t w = 0; w < P.n_wall; ++w) out.part[w] = at(w)[D - 1] < 0.0 ? 0 : 1;
+    return out;
+  }
+  // The side walls are virtual particles only when no-slip (build_flume's `keep`).
+  const double sw = layout->plan.width;
+  const bool side_walls = D == 3 && s.flume.walls == WallKind::no_slip;
+  for (std::size_t w = 0; w < P.n_wall; ++w)
+    if (side_walls && (at(w)[1] < 0.0 || at(w)[1] > sw)) out.part[w] = 1;
+  for (std::size_t q = 0; q < layout->pieces.size(); ++q) {
+    std::string name;
+    for (const StructureReport& st : layout->structures)
+      if (st.piece == q) name += (name.empty() ? "" : "+") + st.name;
+    out.names.push_back(name.empty() ? fmt::format("piece{}", q + 1) : name);
+    const StructurePiece<D>& piece = layout->pieces[q];
+    for (std::size_t w = piece.wall_begin; w < piece.wall_end; ++w) out.part[w] = static_cast<int>(2 + q);
+  }
+  return out;
+}
+
+template BoundaryParts boundary_parts<2>(const Scene&, const FlumeLayout<2>*, const Particles<2>&);
+template BoundaryParts boundary_parts<3>(const Scene&, const FlumeLayout<3>*, const Particles<3>&);
 template Domain<2> build_flume<2>(const Scene&, FlumeLayout<2>&);
 template Domain<3> build_flume<3>(const Scene&, FlumeLayout<3>&);
 

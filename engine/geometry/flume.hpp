@@ -101,4 +101,17 @@ struct FlumeLayout {
 template <int D>
 Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout);
 
+// The boundary's parts, for output: each virtual particle's index into `names`. 0 "floor": the
+// virtual particles below the bed; 1 "walls": the no-slip side walls (3D, outside the
+// simulated width); 2 + q: structure piece q with the floor under it, named by the structures
+// of the whole flume it stands for ("row1.b2", or "row1.b1+row1.b3" for a strip's piece that
+// stands for a baffle and its mirror copy). A tank (no layout): "floor" below z = 0, "walls"
+// else. `P` is the scene as built, before it is distributed.
+struct BoundaryParts {
+  std::vector<std::string> names;
+  std::vector<int> part;  // per virtual particle, in the order of P's walls
+};
+template <int D>
+BoundaryParts boundary_parts(const Scene& s, const FlumeLayout<D>* layout, const Particles<D>& P);
+
 }  // namespace sph

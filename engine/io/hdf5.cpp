@@ -81,22 +81,6 @@ Handle simple_space(std::initializer_list<hsize_t> dims, const Where& where) {
                  "H5Screate_simple");
 }
 
-// Writes a dataset of doubles with the given shape (contiguous, not extendible).
-void write_fixed(hid_t parent, const std::string& name, std::initializer_list<hsize_t> dims,
-                 const double* data, hid_t dxpl, const Where& where) {
-  Handle space = simple_space(dims, where);
-  Handle dset = checked(H5Dcreate2(parent, name.c_str(), H5T_IEEE_F64LE, space.get(),
-                                   H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
-                        H5Dclose, where, "H5Dcreate2");
-  hsize_t count = 1;
-  for (hsize_t d : dims) count *= d;
-  if (count > 0) {
-    check(H5Dwrite(dset.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, dxpl, data), where,
-          "H5Dwrite");
-  }
-  dset.close(where, "H5Dclose");
-}
-
 // Creates or replaces an attribute: `count` values in a 1-D dataspace, or one scalar.
 void write_attribute(hid_t object, const std::string& name, hid_t file_type, hid_t mem_type,
                      const void* data, hsize_t count, bool scalar, const Where& where) {

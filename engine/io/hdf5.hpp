@@ -79,11 +79,9 @@ Handle intermediate_groups(const Where& where);
 
 Handle simple_space(std::initializer_list<hsize_t> dims, const Where& where);
 
-// Writes a dataset of doubles with the given shape (contiguous, not extendible).
-void write_fixed(hid_t parent, const std::string& name, std::initializer_list<hsize_t> dims,
-                 const double* data, hid_t dxpl, const Where& where);
-
-// Rows [offset, offset + n) of a (total x cols) dataset, written collectively by every rank.
+// Rows [offset, offset + n) of a (total x cols) dataset (1-D when cols = 1): written
+// collectively by every rank with a collective transfer list, or all of it (offset 0, n = total)
+// by one process with H5P_DEFAULT.
 void write_rows(hid_t parent, const std::string& name, hid_t file_type, hid_t mem_type, const void* data,
                 hsize_t total, hsize_t cols, hsize_t offset, hsize_t n, hid_t dxpl, const Where& where);
 

@@ -58,22 +58,23 @@ class SeriesWriter {
 // grids in a temporal collection, which ParaView opens. The XDMF file is rewritten (atomically)
 // after every snapshot so that it is valid even if the run stops early; it appears with the
 // first snapshot. particles.h5 also holds /connectivity (0..N-1), which the grids' topologies
-// point into. Fields of the wrong size, a repeated or negative step, or a non-finite time
-// throw std::invalid_argument.
+// point into. Besides the fields handed in, each snapshot holds `speed` = |velocity| (derived
+// here) and `id` (int64), which particle each row is. Fields of the wrong size, a repeated or
+// negative step, or a non-finite time throw std::invalid_argument.
 struct ParticleFields {
   std::span<const double> position;     // n x 3, interleaved (x, y, z)
   std::span<const double> velocity;     // n x 3
   std::span<const double> density;      // n
   std::span<const double> pressure;     // n
   std::span<const double> strain_rate;  // n, |gamma_dot| = sqrt(1/2 gamma:gamma)
+  std::span<const std::int64_t> id;     // n
 };
 
 //
 // Parallel runs open the file collectively (parallel HDF5, MPI-IO driver): every rank of the
 // communicator constructs the writer with `mpi_comm` (a pointer to the MPI_Comm, from the
 // parallel layer) and calls write_collective with its own particles, rows
-// [offset, offset + n) of `total`; an `id` dataset (int64) says which particle each row is.
-// Rank 0 writes the XDMF file.
+// [offset, offset + n) of `total`. Rank 0 writes the XDMF file.
 //
 // A restarted run passes the step of its checkpoint as `continue_after`: an existing
 // particles.h5 is then kept with its snapshots up to that step (later ones are deleted); one
@@ -87,13 +88,42 @@ class SnapshotWriter {
   SnapshotWriter& operator=(const SnapshotWriter&) = delete;
 
   void write(double time, std::int64_t step, const ParticleFields& fields);
-  void write_collective(double time, std::int64_t step, const ParticleFields& fields,
-                        std::span<const std::int64_t> ids, std::uint64_t offset, std::uint64_t total);
+  void write_collective(double time, std::int64_t step, const ParticleFields& fields, std::uint64_t offset,
+                        std::uint64_t total);
 
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+// boundary.h5 + boundary.xdmf: the fixed virtual particles of the floors, walls and
+// structures, written once by one process (they never move). Datasets /position (n x 3, the
+// frame of particles.h5), /structure (int32, an index into `names`) and /connectivity
+// (0..n-1, for the Polyvertex topology); attributes of /structure: count and name_0,
+// name_1, ... (the mapping); of /: global_rotation_y_deg, the rotation about y that takes the
+// stored frame to the global one (x horizontal, z up). Sizes that do not match, or an index
+// outside the names, throw std::invalid_argument.
+struct BoundaryParticles {
+  std::vector<double> position;         // n x 3
+  std::vector<std::int32_t> structure;  // n
+  std::vector<std::string> names;
+  double global_rotation_y_deg = 0.0;
+};
+void write_boundary(const std::string& dir, const BoundaryParticles& b);
+
+// view.py beside particles.xdmf: a ParaView script (pvpython view.py, or Run Script in the GUI's
+// Python shell) that shows the flow coloured by speed and the boundary coloured by structure,
+// rotated into the global frame and, for a strip, reflected across its mirror planes to the
+// whole width. The run's numbers are written into it.
+struct ViewSettings {
+  std::string scene;
+  std::string model;              // "2d", "strip", "full" (summary model.kind), "tank"
+  int strips = 1;                 // strip: the simulated width is 1/strips of the whole
+  double strip_width = 0.0;       // m, the simulated width (strip)
+  double rotation_y_deg = 0.0;    // stored frame -> global frame
+  std::vector<std::string> names; // boundary.h5's structure index -> name
+};
+void write_view_script(const std::string& dir, const ViewSettings& v);
 
 // summary.toml: one bare dotted key per line, in insertion order
 // (gauge.g1.max_depth_m = 0.081). Strings are quoted; doubles are written in their shortest

@@ -43,6 +43,8 @@ struct SnapshotWriter::Impl {
   std::set<std::int64_t> steps;
 
   void grow_connectivity(hsize_t n);
+  void write(double time, std::int64_t step, const ParticleFields& fields, std::uint64_t offset,
+             std::uint64_t total);
   std::string xdmf() const;
   void reopen(hid_t fapl, std::int64_t after);
 };
@@ -93,13 +95,13 @@ std::string SnapshotWriter::Impl::xdmf() const {
   out += "  <Domain>\n";
   out += "    <Grid Name=\"particles\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
   const auto data_item = [&](const std::string& group, std::string_view field, std::size_t n,
-                             int components) {
+                             int components, std::string_view type = "Float") {
     const std::string dims =
         components == 1 ? fmt::format("{}", n) : fmt::format("{} {}", n, components);
     return fmt::format(
-        "          <DataItem Dimensions=\"{}\" NumberType=\"Float\" Precision=\"8\" "
+        "          <DataItem Dimensions=\"{}\" NumberType=\"{}\" Precision=\"8\" "
         "Format=\"HDF\">{}:/{}/{}</DataItem>\n",
-        dims, h5_name, group, field);
+        dims, type, h5_name, group, field);
   };
   for (const Snapshot& s : snapshots) {
     out += fmt::format("      <Grid Name=\"{}\" GridType=\"Uniform\">\n", s.group);
@@ -125,12 +127,12 @@ std::string SnapshotWriter::Impl::xdmf() const {
     out += data_item(s.group, "position", s.n, 3);
     out += "        </Geometry>\n";
     const std::pair<std::string_view, int> fields[] = {
-        {"velocity", 3}, {"density", 1}, {"pressure", 1}, {"strain_rate", 1}};
+        {"velocity", 3}, {"density", 1}, {"pressure", 1}, {"strain_rate", 1}, {"speed", 1}, {"id", 1}};
     for (const auto& [field, components] : fields) {
       out += fmt::format(
           "        <Attribute Name=\"{}\" AttributeType=\"{}\" Center=\"Node\">\n", field,
           components == 3 ? "Vector" : "Scalar");
-      out += data_item(s.group, field, s.n, components);
+      out += data_item(s.group, field, s.n, components, field == "id" ? "Int" : "Float");
       out += "        </Attribute>\n";
     }
     out += "      </Grid>\n";
@@ -214,30 +216,66 @@ SnapshotWriter::~SnapshotWriter() {
   impl_->file.reset();
 }
 
+void SnapshotWriter::write(double time, std::int64_t step, const ParticleFields& fields) {
+  if (impl_->parallel) throw std::logic_error("SnapshotWriter::write on a parallel file: use write_collective");
+  const std::size_t n = fields.position.size() / 3;
+  impl_->write(time, step, fields, 0, n);
+}
+
 void SnapshotWriter::write_collective(double time, std::int64_t step, const ParticleFields& fields,
-                                      std::span<const std::int64_t> ids, std::uint64_t offset,
-                                      std::uint64_t total) {
-  if (!impl_->parallel) {
-    throw std::logic_error("SnapshotWriter::write_collective on a serial file");
-  }
-  const std::string& path = impl_->h5_path;
-  const std::size_t n = ids.size();
-  if (fields.position.size() != 3 * n || fields.velocity.size() != 3 * n || fields.density.size() != n ||
-      fields.pressure.size() != n || fields.strain_rate.size() != n || offset + n > total) {
-    throw std::invalid_argument(fmt::format("collective snapshot in '{}': fields do not match {} ids", path, n));
-  }
+                                      std::uint64_t offset, std::uint64_t total) {
+  if (!impl_->parallel) throw std::logic_error("SnapshotWriter::write_collective on a serial file");
+  impl_->write(time, step, fields, offset, total);
+}
+
+// This process's rows [offset, offset + n) of every dataset of the snapshot (all of them when
+// serial). In a parallel file the metadata calls are collective: every rank makes them with the
+// same arguments.
+void SnapshotWriter::Impl::write(double time, std::int64_t step, const ParticleFields& fields, std::uint64_t offset,
+                                 std::uint64_t total) {
+  const std::string& path = h5_path;
+  if (step < 0) throw std::invalid_argument(fmt::format("snapshot in '{}': negative step {}", path, step));
   const std::string group = fmt::format("step_{:09d}", step);
-  if (step < 0 || !std::isfinite(time) || impl_->steps.contains(step)) {
-    throw std::invalid_argument(fmt::format("collective snapshot '{}' in '{}': bad or repeated step or time", group, path));
+  if (!std::isfinite(time)) {
+    throw std::invalid_argument(
+        fmt::format("snapshot '{}' in '{}': time is not finite ({})", group, path, time));
   }
+  if (steps.contains(step)) {
+    throw std::invalid_argument(fmt::format("snapshot '{}' in '{}': step written twice", group, path));
+  }
+  if (fields.position.size() % 3 != 0) {
+    throw std::invalid_argument(fmt::format("snapshot '{}' in '{}': position has {} values, not a multiple of 3",
+                                            group, path, fields.position.size()));
+  }
+  const std::size_t n = fields.position.size() / 3;
+  const std::pair<std::string_view, std::size_t> sizes[] = {
+      {"velocity", fields.velocity.size()}, {"density", fields.density.size()},
+      {"pressure", fields.pressure.size()}, {"strain_rate", fields.strain_rate.size()},
+      {"id", fields.id.size()}};
+  for (const auto& [field, size] : sizes) {
+    const std::size_t expected = field == "velocity" ? 3 * n : n;
+    if (size != expected) {
+      throw std::invalid_argument(fmt::format("snapshot '{}' in '{}': {} has {} values, expected {} for {} particles",
+                                              group, path, field, size, expected, n));
+    }
+  }
+  if (offset + n > total) {
+    throw std::invalid_argument(fmt::format("snapshot '{}' in '{}': rows [{}, {}) past the total {}", group, path,
+                                            offset, offset + n, total));
+  }
+  std::vector<double> speed(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double* v = &fields.velocity[3 * i];
+    speed[i] = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+  }
+
   const std::string object = "/" + group;
   const Where where{path, object};
-  // Metadata calls are collective: every rank makes them with the same arguments.
-  Handle g = checked(H5Gcreate2(impl_->file.get(), group.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
-                     H5Gclose, where, "H5Gcreate2");
-  const hid_t dxpl = impl_->collective_dxpl.get();
+  Handle g = checked(H5Gcreate2(file.get(), group.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose,
+                     where, "H5Gcreate2");
+  const hid_t xfer = parallel ? collective_dxpl.get() : dxpl;
   const auto field = [&](const char* name, hsize_t cols, std::span<const double> values) {
-    write_rows(g.get(), name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, values.data(), total, cols, offset, n, dxpl,
+    write_rows(g.get(), name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, values.data(), total, cols, offset, n, xfer,
                Where{path, object + "/" + name});
   };
   field("position", 3, fields.position);
@@ -245,75 +283,18 @@ void SnapshotWriter::write_collective(double time, std::int64_t step, const Part
   field("density", 1, fields.density);
   field("pressure", 1, fields.pressure);
   field("strain_rate", 1, fields.strain_rate);
-  write_rows(g.get(), "id", H5T_STD_I64LE, H5T_NATIVE_INT64, ids.data(), total, 1, offset, n, dxpl,
+  field("speed", 1, speed);
+  write_rows(g.get(), "id", H5T_STD_I64LE, H5T_NATIVE_INT64, fields.id.data(), total, 1, offset, n, xfer,
              Where{path, object + "/id"});
-  impl_->grow_connectivity(total);
-  write_attribute(g.get(), "time", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, &time, 1, true, where);
-  write_attribute(g.get(), "step", H5T_STD_I64LE, H5T_NATIVE_INT64, &step, 1, true, where);
-  g.close(where, "H5Gclose");
-  check(H5Fflush(impl_->file.get(), H5F_SCOPE_GLOBAL), where, "H5Fflush");
-  impl_->snapshots.push_back({time, group, static_cast<std::size_t>(total)});
-  impl_->steps.insert(step);
-  if (impl_->rank == 0) write_text_file(impl_->xdmf_path, impl_->xdmf());
-}
-
-void SnapshotWriter::write(double time, std::int64_t step, const ParticleFields& fields) {
-  const std::string& path = impl_->h5_path;
-  if (step < 0) {
-    throw std::invalid_argument(fmt::format("snapshot in '{}': negative step {}", path, step));
-  }
-  const std::string group = fmt::format("step_{:09d}", step);
-  if (!std::isfinite(time)) {
-    throw std::invalid_argument(
-        fmt::format("snapshot '{}' in '{}': time is not finite ({})", group, path, time));
-  }
-  if (impl_->steps.contains(step)) {
-    throw std::invalid_argument(
-        fmt::format("snapshot '{}' in '{}': step written twice", group, path));
-  }
-  if (fields.position.size() % 3 != 0) {
-    throw std::invalid_argument(fmt::format(
-        "snapshot '{}' in '{}': position has {} values, not a multiple of 3", group, path,
-        fields.position.size()));
-  }
-  const std::size_t n = fields.position.size() / 3;
-  const std::pair<std::string_view, std::span<const double>> sizes[] = {
-      {"velocity", fields.velocity}, {"density", fields.density}, {"pressure", fields.pressure},
-      {"strain_rate", fields.strain_rate}};
-  for (const auto& [field, values] : sizes) {
-    const std::size_t expected = field == "velocity" ? 3 * n : n;
-    if (values.size() != expected) {
-      throw std::invalid_argument(
-          fmt::format("snapshot '{}' in '{}': {} has {} values, expected {} for {} particles",
-                      group, path, field, values.size(), expected, n));
-    }
-  }
-
-  const std::string object = "/" + group;
-  const Where where{path, object};
-  Handle g = checked(H5Gcreate2(impl_->file.get(), group.c_str(), H5P_DEFAULT, H5P_DEFAULT,
-                                H5P_DEFAULT),
-                     H5Gclose, where, "H5Gcreate2");
-  const auto field = [&](const char* name, std::initializer_list<hsize_t> dims,
-                         std::span<const double> values) {
-    const std::string full = object + "/" + name;
-    write_fixed(g.get(), name, dims, values.data(), impl_->dxpl, Where{path, full});
-  };
-  field("position", {n, 3}, fields.position);
-  field("velocity", {n, 3}, fields.velocity);
-  field("density", {n}, fields.density);
-  field("pressure", {n}, fields.pressure);
-  field("strain_rate", {n}, fields.strain_rate);
-  impl_->grow_connectivity(n);
+  grow_connectivity(total);
   write_attribute(g.get(), "time", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, &time, 1, true, where);
   write_attribute(g.get(), "step", H5T_STD_I64LE, H5T_NATIVE_INT64, &step, 1, true, where);
   g.close(where, "H5Gclose");
   // The h5 file must hold the data before the XDMF file points to it.
-  check(H5Fflush(impl_->file.get(), H5F_SCOPE_GLOBAL), where, "H5Fflush");
-
-  impl_->snapshots.push_back({time, group, n});
-  impl_->steps.insert(step);
-  write_text_file(impl_->xdmf_path, impl_->xdmf());
+  check(H5Fflush(file.get(), H5F_SCOPE_GLOBAL), where, "H5Fflush");
+  snapshots.push_back({time, group, static_cast<std::size_t>(total)});
+  steps.insert(step);
+  if (rank == 0) write_text_file(xdmf_path, xdmf());
 }
 
 }  // namespace sph::io

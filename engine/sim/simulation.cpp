@@ -69,6 +69,39 @@ int run_dimension(const Scene& s) {
   return s.run.dimension;
 }
 
+// The virtual particles in 3D (x, y, z), as particles.h5 holds the material, each with its
+// part of the boundary.
+template <int D>
+io::BoundaryParticles boundary_output(const Scene& s, const std::optional<FlumeLayout<D>>& flume,
+                                      const Particles<D>& P) {
+  BoundaryParts parts = boundary_parts<D>(s, flume ? &*flume : nullptr, P);
+  io::BoundaryParticles out;
+  out.names = std::move(parts.names);
+  out.global_rotation_y_deg = s.gravity.angle;
+  for (std::size_t w = 0; w < P.n_wall; ++w) {
+    const Vec<D>& x = P.x[P.n_material + w];
+    out.position.insert(out.position.end(), {x[0], D == 3 ? x[1] : 0.0, x[D - 1]});
+    out.structure.push_back(static_cast<std::int32_t>(parts.part[w]));
+  }
+  return out;
+}
+
+// What view.py needs to know of the run: the model, the mirror planes, the frame.
+template <int D>
+io::ViewSettings view_settings(const Scene& s, const std::optional<FlumeLayout<D>>& flume,
+                               const std::vector<std::string>& names) {
+  io::ViewSettings v;
+  v.scene = s.name;
+  v.model = flume ? flume->plan.name() : "tank";
+  if (flume && flume->plan.kind == ModelKind::strip) {
+    v.strips = flume->plan.strips;
+    v.strip_width = flume->plan.width;
+  }
+  v.rotation_y_deg = s.gravity.angle;
+  v.names = names;
+  return v;
+}
+
 // A schedule of samples, snapshots or checkpoints: each comes at the first step on or after
 // each multiple of its interval (never, for an interval of 0).
 struct Cadence {
@@ -120,12 +153,12 @@ struct RunFolder {
     if (!snapshots) return;
     if (comm.size() == 1) {
       const parallel::SnapshotData g = parallel::gather_snapshot<D>(comm, solver.P, solver.eos());
-      snapshots->write(solver.time(), solver.steps(), {g.pos, g.vel, g.rho, g.p, g.gam});
+      snapshots->write(solver.time(), solver.steps(), {g.pos, g.vel, g.rho, g.p, g.gam, g.id});
       return;
     }
     const parallel::SnapshotData l = parallel::local_snapshot<D>(solver.P, solver.eos());
     const auto [offset, total] = parallel::rows_of_rank(comm, l.id.size());
-    snapshots->write_collective(solver.time(), solver.steps(), {l.pos, l.vel, l.rho, l.p, l.gam}, l.id, offset,
+    snapshots->write_collective(solver.time(), solver.steps(), {l.pos, l.vel, l.rho, l.p, l.gam, l.id}, offset,
                                 total);
   }
 };
@@ -148,6 +181,10 @@ class Run {
     // Every rank builds the scene and keeps its ORB share.
     if (dom.particles.key.size() != dom.particles.n_owned()) dom.particles.assign_keys();
     KeyGroups piece_walls = flume ? structure_walls(*flume, dom.particles) : KeyGroups{};
+    // boundary.h5 and view.py: from the whole scene, which every rank holds before it is
+    // distributed, by rank 0 on a fresh run (a restart keeps those of its first run).
+    std::optional<io::BoundaryParticles> boundary;
+    if (!restart && !o.out_dir.empty() && comm_.rank() == 0) boundary = boundary_output(s, flume, dom.particles);
     if (restart) load_material(dom.particles, *restart);
     decomposition_.distribute(dom.particles, /*with_state=*/restart != nullptr);
     // Threads: as asked, or all the cores but for small scenes, where the fork-join cost of the
@@ -170,6 +207,10 @@ class Run {
       throw InputError(fmt::format("{}: run.end_time = {}: expected more than the checkpoint's t = {} s", s.name,
                                    s.run.end_time, step0 * solver.dt()));
     folder_ = std::make_unique<RunFolder>(s, o, comm_, step0);
+    if (boundary) {
+      io::write_boundary(o.out_dir, *boundary);
+      io::write_view_script(o.out_dir, view_settings(s, flume, boundary->names));
+    }
     say(fmt::format("scene {}: {}D, {} material and {} boundary particles, h = {} m, dt = {} s, "
                     "{} ranks x {} threads", s.name, D, n_material0_, n_wall_, params.h, solver.dt(),
                     comm_.size(), threads_));

@@ -421,6 +421,41 @@ TEST(FlumeGeometry, StripStructuresReportEveryBaffleOfTheWholeFlume) {
   EXPECT_NEAR(area, 0.01 * 0.12, 1e-15);
 }
 
+// Every virtual particle belongs to one part: the floor below the bed, a structure piece named by
+// the baffles it stands for, and (no-slip walls only) the side walls outside the width.
+TEST(FlumeGeometry, BoundaryPartsNameTheFloorTheWallsAndEachPiecesBaffles) {
+  const Scene s = scene(kFlume + kRows);  // dx = 10 mm: the W/3 strip
+  FlumeLayout<3> f;
+  const Domain<3> d = build_flume<3>(s, f);
+  ASSERT_EQ(f.plan.strips, 3);
+  const BoundaryParts parts = boundary_parts<3>(s, &f, d.particles);
+  ASSERT_EQ(parts.part.size(), d.particles.n_wall);
+  EXPECT_EQ(parts.names, (std::vector<std::string>{"floor", "walls", "row1.b1+row1.b2+row1.b3", "row2.b1+row2.b3",
+                                                  "row2.b2+row2.b4", "row3.b1+row3.b2+row3.b3"}));
+  std::vector<std::size_t> count(parts.names.size());
+  for (std::size_t w = 0; w < parts.part.size(); ++w) {
+    ++count.at(parts.part[w]);
+    const Vec<3>& x = d.particles.x[d.particles.n_material + w];
+    if (parts.part[w] == 0) EXPECT_TRUE(f.distance(x) < 5.0 ? x[2] < 0.0 : true) << w;  // below the slope's bed
+  }
+  EXPECT_EQ(count[1], 0u);  // free-slip walls are mirrors
+  for (std::size_t q = 0; q < f.pieces.size(); ++q)
+    EXPECT_EQ(count[2 + q], f.pieces[q].wall_end - f.pieces[q].wall_begin) << q;
+
+  const Scene ns = scene(kFlume, {"flume.walls=\"no-slip\""});
+  FlumeLayout<3> nf;
+  const Domain<3> nd = build_flume<3>(ns, nf);
+  const BoundaryParts np = boundary_parts<3>(ns, &nf, nd.particles);
+  EXPECT_EQ(np.names, (std::vector<std::string>{"floor", "walls"}));
+  std::size_t walls = 0;
+  for (std::size_t w = 0; w < np.part.size(); ++w) {
+    const double y = nd.particles.x[nd.particles.n_material + w][1];
+    EXPECT_EQ(np.part[w], y < 0.0 || y > 0.2 ? 1 : 0) << w;
+    walls += np.part[w] == 1;
+  }
+  EXPECT_GT(walls, 0u);
+}
+
 // The floor's virtual particles a piece owns (its momentum-exchange footprint): those under
 // the piece, and, across each mirror it reaches over, those under its far-side copies (the
 // exchange counts no images, so a copy's floor carries the image material's push on the floor

@@ -298,6 +298,7 @@ TEST_F(IoSeries, UnwritablePathThrows) {
 
 struct Particles {
   std::vector<double> position, velocity, density, pressure, strain_rate;
+  std::vector<std::int64_t> id;
   explicit Particles(std::size_t n, double seed) {
     for (std::size_t i = 0; i < n; ++i) {
       const double x = seed + static_cast<double>(i);
@@ -306,9 +307,10 @@ struct Particles {
       density.push_back(1500 + x);
       pressure.push_back(x * x / 11);
       strain_rate.push_back(1.0 / (1.0 + x));
+      id.push_back(static_cast<std::int64_t>(3 * i + 1));
     }
   }
-  ParticleFields fields() const { return {position, velocity, density, pressure, strain_rate}; }
+  ParticleFields fields() const { return {position, velocity, density, pressure, strain_rate, id}; }
 };
 
 // Checks that tags nest properly (a small well-formedness check, no XML library needed).
@@ -401,6 +403,15 @@ TEST_F(IoSnapshot, DatasetsAndAttributes) {
     EXPECT_EQ(d.dims, std::vector<hsize_t>{5}) << name;
     EXPECT_EQ(d.values, expected) << name;
   }
+  // speed = |velocity|, to the last bit of the square root of the sum of squares.
+  const Dataset speed = read_dataset(h5, "/step_000000123/speed");
+  ASSERT_EQ(speed.dims, std::vector<hsize_t>{5});
+  for (std::size_t i = 0; i < 5; ++i) {
+    const double* v = &b.velocity[3 * i];
+    EXPECT_EQ(speed.values[i], std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])) << i;
+  }
+  EXPECT_DOUBLE_EQ(speed.values[2], std::hypot(12.0 / 7, 13.0));  // x = 12: v = (12/7, 0, -13)
+  EXPECT_EQ(read_int64_dataset(h5, "/step_000000123/id"), b.id);
   EXPECT_EQ(read_dataset(h5, "/step_000000000/position").values, a.position);
   EXPECT_EQ(read_attribute(h5, "/step_000000123", "time"), std::vector<double>{0.125});
   EXPECT_EQ(read_int_attribute(h5, "/step_000000123", "step"), 123);
@@ -429,14 +440,15 @@ TEST_F(IoSnapshot, XdmfIsATemporalCollectionOfPolyvertexGrids) {
   EXPECT_EQ(count(xml, "<Geometry GeometryType=\"XYZ\">"), 3u);
   EXPECT_EQ(count(xml, "<Attribute Name=\"velocity\" AttributeType=\"Vector\" Center=\"Node\">"),
             3u);
-  for (const char* s : {"density", "pressure", "strain_rate"}) {
+  for (const char* s : {"density", "pressure", "strain_rate", "speed", "id"}) {
     EXPECT_EQ(count(xml, std::string("<Attribute Name=\"") + s +
                              "\" AttributeType=\"Scalar\" Center=\"Node\">"),
               3u)
         << s;
   }
   EXPECT_EQ(count(xml, "Dimensions=\"7 3\""), 2u);  // geometry and velocity of step 50
-  EXPECT_EQ(count(xml, "Dimensions=\"7\" NumberType=\"Float\""), 3u);  // its scalars
+  EXPECT_EQ(count(xml, "Dimensions=\"7\" NumberType=\"Float\""), 4u);  // its scalars
+  EXPECT_EQ(count(xml, "Dimensions=\"7\" NumberType=\"Int\" Precision=\"8\" Format=\"HDF\">particles.h5:/step_000000050/id"), 1u);
 
   // Each topology takes the first n entries of /connectivity = 0..6 (7: the largest n).
   EXPECT_EQ(connectivity_slabs(xml), (std::vector<std::size_t>{4, 7, 2}));
@@ -444,7 +456,7 @@ TEST_F(IoSnapshot, XdmfIsATemporalCollectionOfPolyvertexGrids) {
 
   // Every reference is relative and names a dataset of exactly the stated shape.
   const auto refs = references(xml);
-  ASSERT_EQ(refs.size(), 18u) << xml;  // 5 fields and the connectivity, per snapshot
+  ASSERT_EQ(refs.size(), 24u) << xml;  // 7 fields and the connectivity, per snapshot
   EXPECT_EQ(std::count_if(refs.begin(), refs.end(),
                           [](const Reference& r) {
                             return r.type == "Int" && r.object == "/connectivity" && r.dims == "7";
@@ -478,7 +490,7 @@ TEST_F(IoSnapshot, WithNoParticlesIsValid) {
   EXPECT_TRUE(well_formed(xml)) << xml;
   EXPECT_NE(xml.find("NumberOfElements=\"0\""), std::string::npos);
   EXPECT_EQ(count(xml, "Dimensions=\"0 3\""), 2u);
-  EXPECT_EQ(references(xml).size(), 5u);  // no connectivity slab for an empty topology
+  EXPECT_EQ(references(xml).size(), 7u);  // no connectivity slab for an empty topology
   EXPECT_TRUE(connectivity_slabs(xml).empty());
   EXPECT_TRUE(read_int64_dataset(path("particles.h5"), "/connectivity").empty());
 }
@@ -532,6 +544,75 @@ TEST_F(IoSnapshot, UnwritableDirThrows) {
   const std::string msg = error_of([&] { SnapshotWriter w(bad); });
   EXPECT_NE(msg.find(bad), std::string::npos) << msg;
   EXPECT_THROW(SnapshotWriter{bad}, std::runtime_error);
+}
+
+// ---------------------------------------------------------------------------------------------
+// boundary.h5 + boundary.xdmf
+
+std::string read_string_attribute(const std::string& file, const std::string& object, const std::string& name) {
+  H5 f(H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
+  H5 o(H5Oopen(f.id, object.c_str(), H5P_DEFAULT), H5Oclose);
+  H5 a(H5Aopen(o.id, name.c_str(), H5P_DEFAULT), H5Aclose);
+  EXPECT_GE(a.id, 0) << object << " @" << name;
+  if (a.id < 0) return {};
+  H5 type(H5Aget_type(a.id), H5Tclose);
+  std::string out(H5Tget_size(type.id), '\0');
+  H5Aread(a.id, type.id, out.data());
+  while (!out.empty() && out.back() == '\0') out.pop_back();
+  return out;
+}
+
+TEST_F(IoSnapshot, BoundaryHoldsPositionsStructuresAndTheirNames) {
+  sph::io::BoundaryParticles b;
+  b.position = {0.0, 0.1, -0.005, 0.5, 0.1, 0.01, 0.51, 0.2, 0.02};
+  b.structure = {0, 2, 2};
+  b.names = {"floor", "walls", "row1.b1+row1.b3"};
+  b.global_rotation_y_deg = 26.0;
+  sph::io::write_boundary(dir_.string(), b);
+  const std::string h5 = path("boundary.h5");
+  const Dataset pos = read_dataset(h5, "/position");
+  EXPECT_EQ(pos.dims, (std::vector<hsize_t>{3, 3}));
+  EXPECT_EQ(pos.values, b.position);
+  EXPECT_EQ(read_int64_dataset(h5, "/structure"), (std::vector<std::int64_t>{0, 2, 2}));
+  EXPECT_EQ(read_int64_dataset(h5, "/connectivity"), iota(3));
+  EXPECT_EQ(read_int_attribute(h5, "/structure", "count"), 3);
+  for (std::size_t k = 0; k < 3; ++k)
+    EXPECT_EQ(read_string_attribute(h5, "/structure", "name_" + std::to_string(k)), b.names[k]) << k;
+  EXPECT_EQ(read_attribute(h5, "/", "global_rotation_y_deg"), std::vector<double>{26.0});
+  const std::string xml = read_text(path("boundary.xdmf"));
+  EXPECT_TRUE(well_formed(xml)) << xml;
+  EXPECT_NE(xml.find("<Topology TopologyType=\"Polyvertex\" NumberOfElements=\"3\""), std::string::npos);
+  EXPECT_NE(xml.find("<Attribute Name=\"structure\" AttributeType=\"Scalar\" Center=\"Node\">"),
+            std::string::npos);
+  EXPECT_NE(xml.find("boundary.h5:/position"), std::string::npos);
+  EXPECT_NE(xml.find("2 row1.b1+row1.b3"), std::string::npos);  // the mapping, for a reader of the file
+}
+
+TEST_F(IoSnapshot, BoundaryRejectsAnIndexWithoutAName) {
+  sph::io::BoundaryParticles b;
+  b.position = {0.0, 0.0, 0.0};
+  b.structure = {2};
+  b.names = {"floor", "walls"};
+  EXPECT_THROW(sph::io::write_boundary(dir_.string(), b), std::invalid_argument);
+  b.structure = {0, 0};
+  EXPECT_THROW(sph::io::write_boundary(dir_.string(), b), std::invalid_argument);  // 2 indices, 1 position
+}
+
+TEST_F(IoSnapshot, ViewScriptHoldsTheRunsNumbers) {
+  sph::io::ViewSettings v;
+  v.scene = "flume-baffles-quick";
+  v.model = "strip";
+  v.strips = 3;
+  v.strip_width = 0.2 / 3;
+  v.rotation_y_deg = 26.0;
+  v.names = {"floor", "walls", "row1.b1+row1.b2+row1.b3"};
+  sph::io::write_view_script(dir_.string(), v);
+  const std::string py = read_text(path("view.py"));
+  for (const char* line : {"SCENE = \"flume-baffles-quick\"", "MODEL = \"strip\"", "STRIPS = 3",
+                           "STRIP_WIDTH = 0.06666666666666667", "ROTATION_Y_DEG = 26",
+                           "STRUCTURES = [\"floor\", \"walls\", \"row1.b1+row1.b2+row1.b3\"]",
+                           "t.Transform.Rotate = [0.0, ROTATION_Y_DEG, 0.0]", "Reflect(Input="})
+    EXPECT_NE(py.find(line), std::string::npos) << line;
 }
 
 // ---------------------------------------------------------------------------------------------
