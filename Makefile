@@ -5,7 +5,8 @@
 
 PACKAGES := cmake g++ make pkg-config libopenmpi-dev openmpi-bin libeigen3-dev \
             libhdf5-openmpi-dev libsqlite3-dev libcli11-dev libfmt-dev libgtest-dev \
-            libtomlplusplus-dev gnuplot-nox hdf5-tools sqlite3 slurm-wlm munge bc
+            libtomlplusplus-dev gnuplot-nox hdf5-tools sqlite3 slurm-wlm munge bc \
+            paraview python3-paraview xvfb xauth
 BUILD ?= build
 JOBS ?= $(shell nproc)
 DEMO_DESIGN ?= quick

@@ -38,6 +38,14 @@ add_test(NAME Regression.OutputsAreBitIdenticalToTheReference
 set_tests_properties(Regression.OutputsAreBitIdenticalToTheReference PROPERTIES LABELS "integration;mpi"
                      SKIP_RETURN_CODE 77 TIMEOUT 900 PROCESSORS 2)
 
+# The run folder in ParaView: a short run of the quick baffle strip, its view.py loaded by pvbatch
+# under Xvfb, a picture saved and checked (skipped only when pvbatch or xvfb-run is missing).
+add_test(NAME ParaView.ViewScriptShowsFlowAndStructures
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/paraview_test.sh $<TARGET_FILE:sph> ${PROJECT_SOURCE_DIR}
+                 ${CMAKE_CURRENT_BINARY_DIR}/paraview)
+set_tests_properties(ParaView.ViewScriptShowsFlowAndStructures PROPERTIES LABELS integration SKIP_RETURN_CODE 77
+                     TIMEOUT 300)
+
 # MPI launch harness. Open MPI refuses to run as root without --allow-run-as-root, and more
 # ranks than cores need --oversubscribe; tests (and later the MPI suite) get both from here.
 execute_process(COMMAND id -u OUTPUT_VARIABLE SPH_UID OUTPUT_STRIP_TRAILING_WHITESPACE)

@@ -29,8 +29,9 @@ extern "C" void on_stop_signal(int sig) { stop_requested = sig; }
 
 // The files a run writes into its folder: a new run into a folder that holds them replaces
 // another run's results, which needs --overwrite.
-constexpr const char* run_files[] = {"summary.toml", "series.h5",       "particles.h5",       "particles.xdmf",
-                                     "checkpoint.h5", "checkpoint.h5.tmp", "resolved.toml", "log.txt"};
+constexpr const char* run_files[] = {"summary.toml",  "series.h5",         "particles.h5",  "particles.xdmf",
+                                     "boundary.h5",   "boundary.xdmf",     "view.py",       "checkpoint.h5",
+                                     "checkpoint.h5.tmp", "resolved.toml", "log.txt"};
 
 std::vector<std::string> run_files_in(const std::string& dir) {
   std::vector<std::string> found;

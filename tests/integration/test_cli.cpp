@@ -790,7 +790,10 @@ TEST(CliRestart, BadRestartsExitTwoAndLeaveTheRunFolder) {
     EXPECT_TRUE(contains(r.err, named)) << r.err;
     EXPECT_EQ(read_text(dir / "out/summary.toml"), summary);  // the run folder is as it was
   }
-  // A longer end time continues the run past its first end.
+  // A longer end time continues the run past its first end; boundary.h5 and view.py are the
+  // first run's (a restart writes neither).
+  const std::string boundary = read_text(dir / "out/boundary.h5"), view = read_text(dir / "out/view.py");
+  EXPECT_FALSE(boundary.empty() || view.empty());
   const Result longer = sph(dir.path(), {"run", "--restart", "out/checkpoint.h5", "--threads", "1", "--quiet",
                                          "--set", "run.end_time=0.07"});
   ASSERT_EQ(longer.code, 0) << describe(longer);
@@ -799,6 +802,8 @@ TEST(CliRestart, BadRestartsExitTwoAndLeaveTheRunFolder) {
       << text;
   EXPECT_TRUE(contains(text, "restarts = 1")) << text;
   EXPECT_TRUE(contains(text, "end_reason = \"end_time\"")) << text;
+  EXPECT_EQ(read_text(dir / "out/boundary.h5"), boundary);
+  EXPECT_EQ(read_text(dir / "out/view.py"), view);
 }
 
 // ==========================================================================================
