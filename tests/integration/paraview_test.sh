@@ -13,18 +13,14 @@ OMP_NUM_THREADS=1 "$sph" run "$src/designs/scenes/flume-baffles-quick.toml" --ou
 for f in particles.xdmf boundary.xdmf view.py; do
   [ -s "$out/run/$f" ] || { echo "FAIL: the run folder has no $f"; exit 1; }
 done
-# A 24-bit screen: GLX has no visual at xvfb-run's default depth of 8. On this machine the
-# render window's X connection is refused now and then, about every other time on a loaded
-# machine and with or without access control ("bad X server connection", pvbatch aborts before
-# any check): such an attempt is repeated, up to 8 times. pvbatch's own exit status decides:
-# xvfb-run's is sometimes its failure to clean up its temporary folder.
-for attempt in 1 2 3 4 5 6 7 8; do
-  rm -f "$out/status"
-  xvfb-run -a -s "-screen 0 1280x1024x24" sh -c 'pvbatch "$@"; echo $? >"$0"' "$out/status" \
-    "$src/tests/integration/paraview_view.py" "$out/run" "$out/view.png" >"$out/pvbatch.log" 2>&1
-  grep -q "bad X server connection" "$out/pvbatch.log" || break
-  echo "attempt $attempt: the X server refused pvbatch's connection"
-done
+# -noreset: pvbatch's first X connection (its OpenGL check) closes before its render window
+# opens the second, and an X server resets when its last client leaves; a connection during
+# the reset is refused ("bad X server connection", pvbatch aborts), about every other time on
+# a loaded machine. pvbatch's own exit status decides: xvfb-run's is sometimes its failure to
+# clean up its temporary folder.
+rm -f "$out/status"
+xvfb-run -a -s -noreset sh -c 'pvbatch "$@"; echo $? >"$0"' "$out/status" \
+  "$src/tests/integration/paraview_view.py" "$out/run" "$out/view.png" >"$out/pvbatch.log" 2>&1
 status=$(cat "$out/status" 2>/dev/null || echo "none (xvfb-run failed)")
 grep -E '^(ok|FAIL) ' "$out/pvbatch.log"
 [ "$status" = 0 ] && grep -q '^every check holds' "$out/pvbatch.log" ||
