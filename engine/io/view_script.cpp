@@ -135,8 +135,9 @@ def main(argv):
         Interact(view)
 
 
+# pvpython and pvbatch run this as __main__; in the GUI (Run Script) paraview.fromGUI is set.
 if __name__ == "__main__" or paraview.fromGUI:
-    main(sys.argv[1:])
+    main(sys.argv[1:] if hasattr(sys, "argv") else [])
 )PY";
 
 }  // namespace
