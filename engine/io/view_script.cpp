@@ -92,8 +92,9 @@ def show(p, view=None, time=None):
         lut.Annotations = [v for k, name in enumerate(STRUCTURES) for v in (str(k), name)]
         lut.IndexedColors = [c for k in range(len(STRUCTURES))
                              for c in _STRUCTURE_COLOURS[k if k < 2 else 2 + (k - 2) % 6]]
-        b.SetScalarBarVisibility(view, len(STRUCTURES) > 2)
-        _legend(GetScalarBar(lut, view), "structure", [0.89, 0.05])
+        bar = GetScalarBar(lut, view)
+        _legend(bar, "structure", [0.89, 0.05])
+        bar.Visibility = 1 if len(STRUCTURES) > 2 else 0  # a legend of structures, not of the floor alone
     f = Show(p["flow"], view)
     f.SetRepresentationType("Points")
     f.PointSize = 3
@@ -117,6 +118,7 @@ def show(p, view=None, time=None):
 
 def _legend(bar, title, position):
     bar.Title = title
+    bar.ComponentTitle = ""
     bar.WindowLocation = "Any Location"
     bar.Position = position
     bar.ScalarBarLength = 0.4
