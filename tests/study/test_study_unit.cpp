@@ -552,7 +552,8 @@ TEST(StudyPictures, SnapshotsReadBackFromTheEnginesFile) {
     for (int k = 0; k < 3; ++k) {
       const std::vector<double> x{0.1 * k, 0.0, 0.02, 0.3, 0.05, 0.01}, v{1.0 + k, 0, 0, 0, 2, 0}, rho{1680, 1700};
       const std::vector<double> p{0, 0}, g{0, 0};
-      w.write(0.05 * k, 100 * k, {x, v, rho, p, g});
+      const std::vector<std::int64_t> id{0, 1};
+      w.write(0.05 * k, 100 * k, {x, v, rho, p, g, id});
     }
   }
   const std::string file = dir + "/particles.h5";
