@@ -116,7 +116,7 @@ int run_main(int argc, char** argv, int& reraise) {
     bool known = false;
     for (const CLI::App* sub : app.get_subcommands({})) {
       known = known || sub->get_name() == given;
-      if (const std::size_t d = edit_distance(given, sub->get_name()); d < best) {
+      if (const std::size_t d = sph::edit_distance(given, sub->get_name()); d < best) {
         best = d;
         nearest = sub->get_name();
       }
