@@ -11,9 +11,16 @@
 
 namespace sph {
 
-// A particle belongs to the continuum when its kernel sum W~ (Eq. 33) is at least this:
-// scattered grains do not move the front, the run-out or a gauge.
+// A particle belongs to the continuum when its kernel sum W~ (Eq. 33) over the material alone
+// (and its images: not the walls' virtual particles) is at least this: scattered grains do not
+// move the front, the run-out or a gauge. With the walls' share (about 0.29 next to a floor)
+// a monolayer of grains on the floor would count.
 inline constexpr double continuum_kernel_sum = 0.5;
+
+template <int D>
+bool in_continuum(const Particles<D>& P, std::size_t i) {
+  return P.material_kernel_sum[i] >= continuum_kernel_sum;
+}
 
 template <int D>
 struct Energies {
@@ -55,7 +62,7 @@ template <int D, class Along>
 double front_position(const Particles<D>& P, double dx, Along&& along) {
   double front = -1e300;
   for (std::size_t i = 0; i < P.n_material; ++i)
-    if (P.kernel_sum[i] >= continuum_kernel_sum) front = std::max(front, along(P.x_n[i]));
+    if (in_continuum(P, i)) front = std::max(front, along(P.x_n[i]));
   return front > -1e299 ? front + 0.5 * dx : 0.0;
 }
 
@@ -166,7 +173,7 @@ template <int D>
 double gauge_depth(const Particles<D>& P, const GaugeLine<D>& g, double dx) {
   double top = 0.0;
   for (std::size_t i = 0; i < P.n_material; ++i) {
-    if (P.kernel_sum[i] < continuum_kernel_sum || !g.covers(P.x_n[i], dx)) continue;
+    if (!in_continuum(P, i) || !g.covers(P.x_n[i], dx)) continue;
     top = std::max(top, (P.x_n[i] - g.origin).dot(g.normal) + 0.5 * dx);
   }
   return top;

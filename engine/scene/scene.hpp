@@ -31,11 +31,13 @@ struct RunConfig {
   double end_time = 1.0;          // s
   double output_interval = 0.01;  // s, series.h5 sampling
   double load_interval = 0.001;   // s, structure loads measured this often; a sample is their mean; 0 = at the sample
+  double load_window = 0.01;      // s, the impact load is the largest trailing mean of the loads over this
   double snapshot_interval = 0.1; // s, particles.h5 snapshots; 0 = none but the last
   double checkpoint_interval = 0.0;  // s of simulated time between checkpoint.h5 writes; 0 = only on SIGTERM
   bool stop_at_rest = false;
   double rest_fraction = 0.01;    // E_K below this fraction of its peak ...
   double rest_hold = 0.2;         // ... for this long, s
+  double runout_quantile = 0.01;  // run-out: the distance past which this fraction of the volume lies
 
   bool operator==(const RunConfig&) const = default;
 };

@@ -129,6 +129,9 @@ inline const Field<R> run_fields[] = {
     {.key = "load_interval", .member = &R::load_interval, .unit = "s",
      .note = "structure loads measured this often; a sample is their mean since the last; 0 = the load at the sample",
      .range = non_negative},
+    {.key = "load_window", .member = &R::load_window, .unit = "s",
+     .note = "the impact load is the largest trailing mean of the load measurements over this",
+     .range = non_negative},
     {.key = "snapshot_interval", .member = &R::snapshot_interval, .unit = "s",
      .note = "particles.h5 snapshots; 0 = only the last", .range = non_negative},
     {.key = "checkpoint_interval", .member = &R::checkpoint_interval, .unit = "s",
@@ -139,6 +142,9 @@ inline const Field<R> run_fields[] = {
      .note = "at rest: E_K below this fraction of its peak ...", .range = open(0, 1)},
     {.key = "rest_hold", .member = &R::rest_hold, .unit = "s", .note = "... for this long",
      .range = positive},
+    {.key = "runout_quantile", .member = &R::runout_quantile,
+     .note = "run-out: the distance past the toe beyond which this fraction of the volume lies",
+     .range = open(0, 1)},
 };
 
 using Res = ResolutionConfig;

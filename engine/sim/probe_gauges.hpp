@@ -65,7 +65,7 @@ class GaugeProbe final : public Probe {
       // Mean velocity along the floor of the material at the gauge (0 when dry).
       double vc[2] = {0.0, 0.0};
       for (std::size_t i = 0; i < P.n_material; ++i)
-        if (P.kernel_sum[i] >= continuum_kernel_sum && line.covers(P.x_n[i], dx)) {
+        if (in_continuum(P, i) && line.covers(P.x_n[i], dx)) {
           vc[0] += P.v_n[i].dot(line.along);
           ++vc[1];
         }

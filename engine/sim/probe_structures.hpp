@@ -8,6 +8,8 @@
 // run.load_interval and at the sample itself (0: at the sample alone). A load taken at one step
 // would catch the ringing at random.
 #include <algorithm>
+#include <deque>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -16,6 +18,13 @@
 
 namespace sph {
 
+// The design loads come from the momentum exchange: the pressure lattice misses the deviatoric
+// normal stress, which a granular impact carries (docs/validation/load-benchmark.md). Every
+// regular load measurement (each run.load_interval, on the step count: the same steps whatever
+// the output interval) feeds a trailing mean over run.load_window, whose largest value is the
+// impact load; the impulse integrates the same measurements (trapezoids); the static load is
+// their mean over the last run.rest_hold of the run. The lattice stays for the pressure profile.
+//
 // A structure piece's walls by key (the ORB spreads them over the ranks): from the scene's
 // particles, before they are distributed.
 template <int D>
@@ -34,16 +43,27 @@ class StructureProbe final : public Probe {
  public:
   StructureProbe(const RunContext<D, Solver>& run, KeyGroups walls) : run_(run), walls_(std::move(walls)) {
     const auto& L = *run_.flume;
-    for (const auto& st : L.structures) tracks_.push_back({st.name});
-    for (const auto& row : L.rows) tracks_.push_back({row.name});
+    for (const auto& st : L.structures) tracks_.emplace_back().name = st.name;
+    for (const auto& row : L.rows) tracks_.emplace_back().name = row.name;
     // All lattices' points, piece after piece: one interpolation per measurement.
     for (const auto& piece : L.pieces) points_.insert(points_.end(), piece.lattice.begin(), piece.lattice.end());
     pressure_sum_.assign(points_.size(), 0.0);
     force_sum_.assign(L.pieces.size(), 0.0);
     // Measured every this many steps (by the step count: a restart keeps the schedule).
+    const auto& cfg = run_.scene.run;
     const double dt = run_.solver.dt();
-    load_steps_ = run_.scene.run.load_interval > 0
-                      ? std::max<std::int64_t>(1, std::llround(run_.scene.run.load_interval / dt)) : 0;
+    load_steps_ = cfg.load_interval > 0 ? std::max<std::int64_t>(1, std::llround(cfg.load_interval / dt)) : 0;
+    // The spacing of the regular measurements: the load interval, or the samples' without one.
+    const double spacing = load_steps_ ? load_steps_ * dt : cfg.output_interval;
+    window_n_ = std::max<std::size_t>(1, std::llround(cfg.load_window / spacing));
+    hold_n_ = std::max<std::size_t>(1, std::llround(cfg.rest_hold / spacing));
+    // Each track's upstream face: the smallest distance along the flume of its lattice points.
+    for (const auto& st : L.structures) face_.push_back(face_distance(L.pieces[st.piece]));
+    for (const auto& row : L.rows) {
+      double f = 1e300;
+      for (const std::size_t k : row.structures) f = std::min(f, face_[k]);
+      face_.push_back(f);
+    }
   }
 
   void restore(const StateReader& r) override {
@@ -53,6 +73,14 @@ class StructureProbe final : public Probe {
       T.peak_force_boundary = r.number(at + ".peak_force_boundary_n");
       T.peak_time = r.number(at + ".peak_force_time_s");
       T.peak_pressure = r.number(at + ".peak_pressure_pa");
+      T.impact = r.number(at + ".impact_force_n");
+      T.impact_time = r.number(at + ".impact_time_s");
+      T.impulse = r.number(at + ".impulse_ns");
+      T.last_time = r.number(at + ".last_load_time_s");
+      const std::vector<double>& f = r.checkpoint().get(at + ".recent_force_n");
+      const std::vector<double>& t = r.array(at + ".recent_time_s", f.size());
+      T.recent_force.assign(f.begin(), f.end());
+      T.recent_time.assign(t.begin(), t.end());
     }
     measurements_ = r.number("loads.measurements");
     pressure_sum_ = r.array("loads.pressure_sum_pa", pressure_sum_.size());
@@ -66,6 +94,12 @@ class StructureProbe final : public Probe {
       w.put(at + ".peak_force_boundary_n", T.peak_force_boundary);
       w.put(at + ".peak_force_time_s", T.peak_time);
       w.put(at + ".peak_pressure_pa", T.peak_pressure);
+      w.put(at + ".impact_force_n", T.impact);
+      w.put(at + ".impact_time_s", T.impact_time);
+      w.put(at + ".impulse_ns", T.impulse);
+      w.put(at + ".last_load_time_s", T.last_time);
+      w.put_array(at + ".recent_force_n", {T.recent_force.begin(), T.recent_force.end()});
+      w.put_array(at + ".recent_time_s", {T.recent_time.begin(), T.recent_time.end()});
     }
     // The sums of this output interval's measurements so far.
     w.put("loads.measurements", measurements_);
@@ -95,6 +129,9 @@ class StructureProbe final : public Probe {
     measurements_ += 1.0;
     for (std::size_t k = 0; k < pressure.size(); ++k) pressure_sum_[k] += pressure[k];
     for (std::size_t q = 0; q < force_b.size(); ++q) force_sum_[q] += force_b[q];
+    // A regular measurement (not one made only because a sample falls here) feeds the windows.
+    const std::int64_t step = solver.steps();
+    if (load_steps_ == 0 || step % load_steps_ == 0) window(solver.time(), force_b);
   }
 
   // The sample at t: this interval's mean loads (the lattice force is linear in the pressures:
@@ -137,11 +174,23 @@ class StructureProbe final : public Probe {
   }
 
   void summarise(Summary& s) override {
-    for (const Track& T : tracks_) {
-      s.put("structure." + T.name + ".peak_force_n", T.peak_force);
-      s.put("structure." + T.name + ".peak_force_boundary_n", T.peak_force_boundary);
-      s.put("structure." + T.name + ".peak_force_time_s", T.peak_time);
-      s.put("structure." + T.name + ".peak_pressure_pa", T.peak_pressure);
+    for (std::size_t k = 0; k < tracks_.size(); ++k) {
+      const Track& T = tracks_[k];
+      const std::string at = "structure." + T.name;
+      // The static load: the mean of the last rest_hold's measurements.
+      const std::size_t n = std::min(hold_n_, T.recent_force.size());
+      double held = 0.0;
+      for (std::size_t j = T.recent_force.size() - n; j < T.recent_force.size(); ++j) held += T.recent_force[j] / n;
+      s.put(at + ".peak_force_n", std::max(T.impact, held));
+      s.put(at + ".impact_force_n", T.impact);
+      s.put(at + ".impact_time_s", T.impact_time);
+      if (const auto arrival = arrival_time(face_[k])) s.put(at + ".impact_after_arrival_s", T.impact_time - *arrival);
+      s.put(at + ".impulse_ns", T.impulse);
+      s.put(at + ".static_force_n", held);
+      s.put(at + ".peak_force_boundary_n", T.peak_force_boundary);
+      s.put(at + ".lattice_peak_force_n", T.peak_force);
+      s.put(at + ".lattice_peak_force_time_s", T.peak_time);
+      s.put(at + ".peak_pressure_pa", T.peak_pressure);
     }
   }
 
@@ -150,7 +199,59 @@ class StructureProbe final : public Probe {
   struct Track {
     std::string name;
     double peak_force = 0.0, peak_force_boundary = 0.0, peak_time = 0.0, peak_pressure = 0.0;
+    // The exchange load's regular measurements: the largest trailing mean over the window and
+    // the middle of that window, the integral so far and the last measurement's time, and the
+    // last max(window, hold) measurements.
+    double impact = 0.0, impact_time = 0.0, impulse = 0.0, last_time = -1.0;
+    std::deque<double> recent_force, recent_time;
   };
+
+  // One regular measurement of the pieces' exchange loads at time t into each track.
+  void window(double t, const std::vector<double>& force_b) {
+    const auto& L = *run_.flume;
+    const std::size_t ns = L.structures.size();
+    for (std::size_t k = 0; k < tracks_.size(); ++k) {
+      double f = 0.0;
+      if (k < ns) f = L.structures[k].scale * force_b[L.structures[k].piece];
+      else
+        for (const std::size_t j : L.rows[k - ns].structures) f += L.structures[j].scale * force_b[L.structures[j].piece];
+      Track& T = tracks_[k];
+      if (T.last_time >= 0.0 && !T.recent_force.empty()) T.impulse += 0.5 * (f + T.recent_force.back()) * (t - T.last_time);
+      T.last_time = t;
+      T.recent_force.push_back(f);
+      T.recent_time.push_back(t);
+      if (T.recent_force.size() > std::max(window_n_, hold_n_)) {
+        T.recent_force.pop_front();
+        T.recent_time.pop_front();
+      }
+      const std::size_t n = std::min(window_n_, T.recent_force.size()), end = T.recent_force.size();
+      double mean = 0.0;
+      for (std::size_t j = end - n; j < end; ++j) mean += T.recent_force[j] / n;
+      if (mean > T.impact) {
+        T.impact = mean;
+        T.impact_time = 0.5 * (T.recent_time[end - n] + t);
+      }
+    }
+  }
+
+  // When the front (the front probe's series) first reached `distance`, between two samples
+  // by linear interpolation; none if it never did.
+  std::optional<double> arrival_time(double distance) const {
+    const auto& x = run_.series.front_position;
+    const auto& t = run_.series.time;
+    for (std::size_t k = 0; k < x.size() && k < t.size(); ++k) {
+      if (x[k] < distance) continue;
+      if (k == 0) return t[0];
+      return t[k - 1] + (distance - x[k - 1]) / (x[k] - x[k - 1]) * (t[k] - t[k - 1]);
+    }
+    return std::nullopt;
+  }
+
+  double face_distance(const StructurePiece<D>& piece) const {
+    double f = 1e300;
+    for (const auto& p : piece.lattice) f = std::min(f, run_.along(p));
+    return f;
+  }
 
   void record(Track& T, double t, double f, double fb, double pk, const std::vector<double>* profile,
               const StructurePiece<D>* piece) {
@@ -190,6 +291,8 @@ class StructureProbe final : public Probe {
   double measurements_ = 0.0;
   std::vector<double> pressure_sum_, force_sum_;  // per lattice point, per piece
   std::int64_t load_steps_ = 0;
+  std::size_t window_n_ = 1, hold_n_ = 1;  // regular measurements per load window, per rest hold
+  std::vector<double> face_;               // per track: its upstream face's distance from the gate
 };
 
 }  // namespace sph

@@ -267,6 +267,56 @@ TEST(FlumeLoads, ASampleIsTheMeanLoadOverItsInterval) {
     EXPECT_DOUBLE_EQ(fine.number(key), spike) << key;
     std::printf("dam 1 %s: peak of the 10 ms means %.4g N, of the 1 ms loads %.4g N\n", kind, largest, spike);
   }
+  // The design loads from the fine run's exchange series, by hand: its samples are the regular
+  // measurements (load_interval = 0). The impact load is the largest trailing mean over the
+  // window (10 ms: 10 samples), the impulse the trapezoids' sum, the static load the mean of
+  // the last rest_hold (0.2 s: 200 samples).
+  const auto& f = fine.series.named.at("structures/dam1/force_boundary");
+  const auto& t = fine.series.time;
+  double impact = 0.0, impulse = 0.0, held = 0.0;
+  for (std::size_t k = 0; k < f.size(); ++k) {
+    double mean = 0.0;
+    const std::size_t n = std::min<std::size_t>(10, k + 1);
+    for (std::size_t j = k + 1 - n; j <= k; ++j) mean += f[j] / n;
+    impact = std::max(impact, mean);
+    if (k) impulse += 0.5 * (f[k] + f[k - 1]) * (t[k] - t[k - 1]);
+    if (k + 200 >= f.size()) held += f[k] / 200;
+  }
+  EXPECT_NEAR(fine.number("structure.dam1.impact_force_n"), impact, 1e-9 * impact);
+  EXPECT_NEAR(fine.number("structure.dam1.impulse_ns"), impulse, 1e-9 * impulse);
+  EXPECT_NEAR(fine.number("structure.dam1.static_force_n"), held, 1e-9 * std::abs(held) + 1e-12);
+  EXPECT_DOUBLE_EQ(fine.number("structure.dam1.peak_force_n"), std::max(impact, held));
+  // The mean run measured the same steps: its design loads are the fine run's.
+  for (const char* key : {"impact_force_n", "impact_time_s", "impulse_ns", "static_force_n"})
+    EXPECT_NEAR(mean.number(fmt::format("structure.dam1.{}", key)), fine.number(fmt::format("structure.dam1.{}", key)),
+                1e-9 * std::abs(fine.number(fmt::format("structure.dam1.{}", key))))
+        << key;
+}
+
+// The reported impact load is a property of the flow, not of the sampling: the check-dam
+// scene in plane strain at 20 mm through the impact on both dams, sampled every 10 ms and
+// every 2 ms with the same loads every 1 ms and the same window, reads the same impact load,
+// impulse and time within 2% (the peak of the 10 ms means moves by much more).
+TEST(FlumeLoads, TheImpactLoadDoesNotMoveWithTheOutputInterval) {
+  const std::vector<std::string> base{"resolution.dx=0.02", "run.end_time=0.8", "run.stop_at_rest=false",
+                                      "run.load_interval=0.001", "run.load_window=0.01"};
+  auto with = [&](const char* interval) {
+    std::vector<std::string> set = base;
+    set.push_back(interval);
+    return run_shipped("flume-check-dams", set);
+  };
+  const RunResult coarse = with("run.output_interval=0.01"), fine = with("run.output_interval=0.002");
+  ASSERT_EQ(coarse.exit_code, 0) << coarse.message;
+  ASSERT_EQ(fine.exit_code, 0) << fine.message;
+  for (const char* s : {"dam1", "dam2"})
+    for (const char* key : {"impact_force_n", "impulse_ns", "impact_time_s"}) {
+      const std::string k = fmt::format("structure.{}.{}", s, key);
+      std::printf("%-34s 10 ms %-10.5g 2 ms %-10.5g\n", k.c_str(), coarse.number(k), fine.number(k));
+      EXPECT_GT(coarse.number(k), 0.0) << k;
+      EXPECT_NEAR(coarse.number(k), fine.number(k), 0.02 * fine.number(k)) << k;
+    }
+  std::printf("the peak of the sample means: 10 ms %.5g N, 2 ms %.5g N\n",
+              coarse.number("structure.dam1.peak_force_boundary_n"), fine.number("structure.dam1.peak_force_boundary_n"));
 }
 
 namespace {
@@ -285,6 +335,31 @@ double impulse(const RunResult& r, const std::string& path) {
   return sum;
 }
 }  // namespace
+
+// The run-out from the deposit is a property of the flow: flume.toml in plane strain at 20 mm,
+// to rest, with c and c (1 +- 3e-5), which turns rounding into a few percent of chaos. The
+// volume quantile (runout_m) must spread by at most 5% of its mean; the front's run-out
+// (runout_front_m), which a few outrunning grains move, is printed beside it.
+TEST(FlumeScene, TheRunOutFromTheDepositDoesNotMoveWithRounding) {
+  std::vector<double> runout, front;
+  for (const double c : {35.0, 35.0 * (1 + 3e-5), 35.0 * (1 - 3e-5)}) {
+    const RunResult r = run_shipped("flume", {"resolution.dx=0.02", fmt::format("numerics.sound_speed={:.17g}", c)});
+    ASSERT_EQ(r.exit_code, 0) << r.message;
+    ASSERT_EQ(r.end_reason, "at_rest");
+    runout.push_back(r.number("runout_m"));
+    front.push_back(r.number("runout_front_m"));
+    std::printf("c = %.6f m/s: runout_m %.4f, runout_front_m %.4f, runout_volume_m3 %.5f\n", c, runout.back(),
+                front.back(), r.number("runout_volume_m3"));
+  }
+  auto spread = [](const std::vector<double>& v) {
+    const auto [lo, hi] = std::minmax_element(v.begin(), v.end());
+    return (*hi - *lo) / ((v[0] + v[1] + v[2]) / 3.0);
+  };
+  std::printf("spread (max - min) / mean: runout_m %.1f%%, runout_front_m %.1f%%\n", 100 * spread(runout),
+              100 * spread(front));
+  EXPECT_GT(runout[0], 0.0);
+  EXPECT_LT(spread(runout), 0.05);
+}
 
 // Model reduction, measured (docs/validation/model-reduction.md): flume.toml in plane strain against
 // the 3D flume at the same dx = 20 mm, to t = 1 s. The 3D run is 4 particles wide (0.08 m, the
