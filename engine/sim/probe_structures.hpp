@@ -234,9 +234,12 @@ class StructureProbe final : public Probe {
     }
   }
 
-  // When the front (the front probe's series) first reached `distance`, between two samples
-  // by linear interpolation; none if it never did.
-  std::optional<double> arrival_time(double distance) const {
+  // When the front (the front probe's series) first came within the kernel's reach 2h of a
+  // face at `distance`, where the face's virtual particles first feel the material (the front
+  // itself stops short of the face, and passes it only when the material overtops): between
+  // two samples by linear interpolation; none if it never did.
+  std::optional<double> arrival_time(double face) const {
+    const double distance = face - 2.0 * run_.params.h;
     const auto& x = run_.series.front_position;
     const auto& t = run_.series.time;
     for (std::size_t k = 0; k < x.size() && k < t.size(); ++k) {

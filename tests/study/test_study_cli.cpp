@@ -564,7 +564,7 @@ TEST_F(StudyCli, FlumeReportHasThePressureProfileAtPeakForce) {
   for (const auto& row : cases.rows) {
     const std::string id = row[0].s, start = "| `" + id + "` |";
     const auto m = sql("SELECT key, value FROM metrics WHERE run_id = (SELECT MAX(id) FROM runs WHERE case_id = '" + id +
-                       "') AND key IN ('structure.dam1.peak_force_time_s', 'structure.dam1.peak_force_n', "
+                       "') AND key IN ('structure.dam1.lattice_peak_force_time_s', 'structure.dam1.lattice_peak_force_n', "
                        "'structure.dam1.peak_pressure_pa') ORDER BY key");
     ASSERT_EQ(m.rows.size(), 3u);
     EXPECT_EQ(cell(after, start, 2), "`dam1`");
