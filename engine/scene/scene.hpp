@@ -31,7 +31,7 @@ struct RunConfig {
   double end_time = 1.0;          // s
   double output_interval = 0.01;  // s, series.h5 sampling
   double load_interval = 0.001;   // s, structure loads measured this often; a sample is their mean; 0 = at the sample
-  double load_window = 0.01;      // s, the impact load is the largest trailing mean of the loads over this
+  double load_window = 0.05;      // s, the impact load is the largest trailing mean of the loads over this
   double snapshot_interval = 0.1; // s, particles.h5 snapshots; 0 = none but the last
   double checkpoint_interval = 0.0;  // s of simulated time between checkpoint.h5 writes; 0 = only on SIGTERM
   bool stop_at_rest = false;

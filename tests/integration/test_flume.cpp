@@ -240,7 +240,8 @@ TEST(Cropping, ACroppedFlumeMeasuresWhatTheWholeFlumeDoes) {
 // same steps; what is measured does not change the state). The peaks are the series' maxima.
 // The check-dam scene in plane strain at 20 mm, through the impact on the first dam.
 TEST(FlumeLoads, ASampleIsTheMeanLoadOverItsInterval) {
-  const std::vector<std::string> base{"resolution.dx=0.02", "run.end_time=0.6", "run.stop_at_rest=false"};
+  const std::vector<std::string> base{"resolution.dx=0.02", "run.end_time=0.6", "run.stop_at_rest=false",
+                                      "run.load_window=0.01"};
   auto with = [&](std::vector<std::string> extra) {
     extra.insert(extra.begin(), base.begin(), base.end());
     return run_shipped("flume-check-dams", extra);
@@ -295,11 +296,11 @@ TEST(FlumeLoads, ASampleIsTheMeanLoadOverItsInterval) {
 
 // The reported impact load is a property of the flow, not of the sampling: the check-dam
 // scene in plane strain at 20 mm through the impact on both dams, sampled every 10 ms and
-// every 2 ms with the same loads every 1 ms and the same window, reads the same impact load,
+// every 2 ms with the same loads every 1 ms and the default window, reads the same impact load,
 // impulse and time within 2% (the peak of the 10 ms means moves by much more).
 TEST(FlumeLoads, TheImpactLoadDoesNotMoveWithTheOutputInterval) {
   const std::vector<std::string> base{"resolution.dx=0.02", "run.end_time=0.8", "run.stop_at_rest=false",
-                                      "run.load_interval=0.001", "run.load_window=0.01"};
+                                      "run.load_interval=0.001"};
   auto with = [&](const char* interval) {
     std::vector<std::string> set = base;
     set.push_back(interval);
