@@ -263,7 +263,7 @@ TEST(FlumeLoads, ASampleIsTheMeanLoadOverItsInterval) {
       largest = std::max(largest, m[j]);
     }
     for (const double v : f) spike = std::max(spike, v);
-    const std::string key = fmt::format("structure.dam1.{}", kind == std::string("force") ? "peak_force_n" : "peak_force_boundary_n");
+    const std::string key = fmt::format("structure.dam1.{}", kind == std::string("force") ? "lattice_peak_force_n" : "peak_force_boundary_n");
     EXPECT_DOUBLE_EQ(mean.number(key), largest) << key;
     EXPECT_DOUBLE_EQ(fine.number(key), spike) << key;
     std::printf("dam 1 %s: peak of the 10 ms means %.4g N, of the 1 ms loads %.4g N\n", kind, largest, spike);
@@ -295,7 +295,7 @@ TEST(FlumeLoads, ASampleIsTheMeanLoadOverItsInterval) {
 }
 
 // The reported impact load is a property of the flow, not of the sampling: the check-dam
-// scene in plane strain at 20 mm through the impact on both dams, sampled every 10 ms and
+// scene in plane strain at 20 mm through the impact on dam 1 (and its row), sampled every 10 ms and
 // every 2 ms with the same loads every 1 ms and the default window, reads the same impact load,
 // impulse and time within 2% (the peak of the 10 ms means moves by much more).
 TEST(FlumeLoads, TheImpactLoadDoesNotMoveWithTheOutputInterval) {
@@ -309,7 +309,7 @@ TEST(FlumeLoads, TheImpactLoadDoesNotMoveWithTheOutputInterval) {
   const RunResult coarse = with("run.output_interval=0.01"), fine = with("run.output_interval=0.002");
   ASSERT_EQ(coarse.exit_code, 0) << coarse.message;
   ASSERT_EQ(fine.exit_code, 0) << fine.message;
-  for (const char* s : {"dam1", "dam2"})
+  for (const char* s : {"dam1"})  // (the flow reaches dam 2 after 0.8 s)
     for (const char* key : {"impact_force_n", "impulse_ns", "impact_time_s"}) {
       const std::string k = fmt::format("structure.{}.{}", s, key);
       std::printf("%-34s 10 ms %-10.5g 2 ms %-10.5g\n", k.c_str(), coarse.number(k), fine.number(k));
