@@ -207,14 +207,12 @@ class Run {
     SolverT& solver = *solver_;
     std::optional<Failure> failure;
     std::string end_reason = "end_time";
-    bool terminated = false;
-    Progress progress(o_.progress && !o_.quiet, solver.steps(), wall_start_);
+    int stop_signal = 0;
+    Progress progress{o_.progress && !o_.quiet, o_.terminal, *folder_, solver.steps(), wall_start_};
     while (solver.steps() < n_steps_) {
-      // A stop asked for on any rank (SIGTERM) stops every rank between two steps.
-      if (comm_.any(o_.stop_request && *o_.stop_request != 0)) {
-        terminated = true;
-        break;
-      }
+      // A stop asked for on any rank (a signal: its number) stops every rank between two steps.
+      stop_signal = static_cast<int>(comm_.max(o_.stop_request ? static_cast<double>(*o_.stop_request) : 0.0));
+      if (stop_signal != 0) break;
       failure = parallel::agree_on_failure(comm_, solver.step());  // every rank stops together
       say_decomposition();
       if (failure) break;
@@ -236,13 +234,14 @@ class Run {
       progress.show(solver.time(), s_.run.end_time, k, n_steps_);
     }
     progress.clear();
-    if (terminated) checkpoint();
-    return finish(failure, terminated, end_reason);
+    if (stop_signal != 0) checkpoint();
+    return finish(failure, stop_signal, end_reason);
   }
 
  private:
   // The summary: the run's own keys, then the probes' (a finished run only).
-  RunResult finish(const std::optional<Failure>& failure, bool terminated, const std::string& end_reason) {
+  // `stop_signal`: the signal that stopped the run, 0 if none.
+  RunResult finish(const std::optional<Failure>& failure, int stop_signal, const std::string& end_reason) {
     SolverT& solver = *solver_;
     const double wall = wall_before_ + std::chrono::duration<double>(Clock::now() - wall_start_).count();
     RunResult& result = result_;
@@ -255,17 +254,18 @@ class Run {
     summary.put("ranks", static_cast<std::int64_t>(comm_.size()));
     summary.put("threads", static_cast<std::int64_t>(threads_));
     summary.put("restarts", static_cast<std::int64_t>(restarts_));
-    if (terminated) {
+    if (stop_signal != 0) {
       // Stopped on request: where to continue from, and no metrics of an unfinished run.
       const std::string path = o_.out_dir + "/checkpoint.h5";
-      result.end_reason = "terminated";
+      result.end_reason = stop_signal == SIGTERM ? "terminated" : "interrupted";
       result.exit_code = 4;
+      result.stop_signal = stop_signal;
       result.message = fmt::format("stopped at step {} (t = {:.6g} s); continue with sph run --restart {}",
                                    solver.steps(), solver.time(), path);
-      summary.put("end_reason", std::string("terminated"));
+      summary.put("end_reason", result.end_reason);
       summary.put("message", result.message);
       if (checkpoint_) summary.put("checkpoint", path);
-      say("terminated: " + result.message);
+      say(result.end_reason + ": " + result.message);
     } else if (failure) {
       // A blown-up run reports why and where, and no metrics that could pass for results.
       result.end_reason = "unstable";
@@ -301,6 +301,7 @@ class Run {
     result_.series.time.push_back(t);
     run_->write("time", t);
     probes_.sample(t);
+    if (folder_->series) folder_->series->flush();  // a whole sample on the disk: readable after a kill
   }
 
   void snapshot() { folder_->snapshot<D>(*solver_, comm_); }
@@ -344,22 +345,34 @@ class Run {
     for (const auto& line : decomposition_.take_log()) say(line);
   }
 
-  // A progress line on stderr, at most every half second.
+  // Progress: on a terminal a line redrawn twice a second; every 10 s a line into log.txt, and
+  // on stderr when it is not a terminal (nohup, a log file, Slurm).
   struct Progress {
-    bool on;
+    bool on, terminal;  // on: stderr shows progress (not --quiet, rank 0)
+    RunFolder& folder;
     std::int64_t first_step;
-    Clock::time_point start, last = Clock::now();
-    Progress(bool on, std::int64_t first, Clock::time_point start) : on(on), first_step(first), start(start) {}
+    Clock::time_point start, shown = Clock::now(), logged = shown;
     void show(double t, double end, std::int64_t k, std::int64_t n_steps) {
-      if (!on || Clock::now() - last <= std::chrono::milliseconds(500)) return;
-      last = Clock::now();
-      const double rate = (k - first_step) / std::chrono::duration<double>(last - start).count();
-      std::fprintf(stderr, "\r  t = %.3f / %.3f s   %.0f steps/s   ETA %s   ", t, end, rate,
-                   format_duration((n_steps - k) / rate).c_str());
+      const auto now = Clock::now();
+      const bool redraw = on && terminal && now - shown > std::chrono::milliseconds(500);
+      const bool log = now - logged >= std::chrono::seconds(10);
+      if (!redraw && !log) return;
+      const double rate = (k - first_step) / std::chrono::duration<double>(now - start).count();
+      const std::string line = fmt::format("t = {:.3f} / {:.3f} s   step {}   {:.0f} steps/s   ETA {}", t, end, k,
+                                           rate, format_duration((n_steps - k) / rate));
+      if (redraw) {
+        shown = now;
+        std::fprintf(stderr, "\r  %s   ", line.c_str());
+      }
+      if (log) {
+        logged = now;
+        folder.say("progress: " + line);
+        if (on && !terminal) std::fprintf(stderr, "sph: %s\n", line.c_str());
+      }
       std::fflush(stderr);
     }
     void clear() const {
-      if (on) std::fprintf(stderr, "\r%80s\r", "");
+      if (on && terminal) std::fprintf(stderr, "\r%80s\r", "");
     }
   };
 

@@ -130,6 +130,8 @@ CaseRecord record_of(const PlannedCase& c) {
   r.companion_id = c.companion_id;
   r.companion_gauge = c.companion_gauge;
   r.structure_width_m = c.structure_width_m;
+  r.replica = c.replica;
+  r.group = c.group;
   return r;
 }
 
@@ -235,15 +237,40 @@ std::vector<PlannedCase> plan(const Design& design, const Resolver& resolve) {
         s.params.insert(s.params.begin(), std::move(p));
       }
 
+    // Replica 0 is the case's own scene (its lattice unperturbed, its id that of a design
+    // without [replicas]); replica k > 0 is the same scene with its lattice jittered by seed k.
+    std::vector<CaseSpec> replicas;
+    std::vector<int> replica_of;
+    for (const CaseSpec& s : specs)
+      for (int k = 0; k < design.replicas; ++k) {
+        replicas.push_back(s);
+        replica_of.push_back(k);
+        if (k == 0) continue;
+        toml::table* res = replicas.back().scene["resolution"].as_table();
+        if (!res) {
+          replicas.back().scene.insert("resolution", toml::table{});
+          res = replicas.back().scene["resolution"].as_table();
+        }
+        res->insert_or_assign("jitter", design.replica_jitter);
+        res->insert_or_assign("seed", static_cast<std::int64_t>(k));
+      }
+    specs = std::move(replicas);
+    std::string group, companion_group;  // the ids of replica 0 of the case and of its companion
+
     for (std::size_t i = 0; i < specs.size(); ++i) {
       const CaseSpec& s = specs[i];
-      const std::string source = fmt::format("{} (case {}: {})", d.source, i + 1, s.params_json());
+      const int replica = replica_of[i];
+      const std::string source = fmt::format("{} (case {}{}: {})", d.source, i / design.replicas + 1,
+                                             replica ? fmt::format(", replica {}", replica) : "", s.params_json());
       PlannedCase c;
       c.role = "case";
+      c.replica = replica;
       c.canonical = canonical_toml(resolve(canonical_toml(s.scene), source));
       c.id = case_id(c.canonical);
       c.params = s.params;
       c.params_json = s.params_json();
+      if (replica == 0) group = c.id;
+      c.group = group;
       if (!d.eq34_alpha.empty()) {
         std::string gauge;
         if (const auto comp = companion_scene(s.scene, gauge)) {
@@ -251,6 +278,9 @@ std::vector<PlannedCase> plan(const Design& design, const Resolver& resolve) {
           p.role = "companion";
           p.canonical = canonical_toml(resolve(canonical_toml(*comp), source + " companion"));
           p.id = case_id(p.canonical);
+          p.replica = replica;
+          if (replica == 0) companion_group = p.id;
+          p.group = companion_group;
           // The companion shares the case's non-structure parameters (not the scene: the
           // companions of several scenes are often one case).
           for (const auto& param : s.params)
@@ -292,15 +322,24 @@ RunOutcome read_outcome(const std::filesystem::path& dir, int exit_code, double 
   if (std::filesystem::exists(dir / "series.h5")) o.series_path = (dir / "series.h5").string();
   if (timed_out) o.end_reason = "timeout";
   else if (o.end_reason.empty()) o.end_reason = exit_code == 0 ? "no summary" : fmt::format("exit {}", exit_code);
-  // A terminated run (SIGTERM: sph wrote checkpoint.h5 and exit 4, or mpirun's own code) has
-  // no metrics: it is failed whatever the launcher returned.
+  // A run stopped by a signal (SIGTERM: sph wrote checkpoint.h5 and exit 4, SIGINT or SIGHUP:
+  // "interrupted", or mpirun's own code) has no metrics: it is failed whatever the launcher returned.
   const bool ok = exit_code == 0 && !timed_out && !summary.empty() && o.end_reason != "unstable" &&
-                  o.end_reason != "terminated" && o.end_reason != "no summary";
+                  o.end_reason != "terminated" && o.end_reason != "interrupted" && o.end_reason != "no summary";
   o.status = ok ? "done" : "failed";
   return o;
 }
 
+// What `sph --version` says after "sph " (the project's version and its git describe), as
+// the runs record it.
 std::string engine_version(const Tools& t) {
+  std::string v = capture(fmt::format("{} --version 2>/dev/null", shell_quote(t.sph)));
+  while (!v.empty() && (v.back() == '\n' || v.back() == ' ')) v.pop_back();
+  if (v.starts_with("sph ")) v.erase(0, 4);
+  return v.empty() ? "unknown" : v;
+}
+
+std::string study_version(const Tools& t) {
   std::string v = capture(fmt::format("git -C {} describe --always --dirty --tags 2>/dev/null", shell_quote(t.source_dir)));
   while (!v.empty() && (v.back() == '\n' || v.back() == ' ')) v.pop_back();
   return v.empty() ? "unknown" : v;
@@ -379,6 +418,7 @@ std::string wrap(const std::string& text, std::size_t width, std::size_t indent)
 int print_dry_run(const Design& d, const std::vector<PlannedCase>& cases, const Shape& shape, const Tools& tools) {
   Table t;
   t.columns = {"case", "role"};
+  if (d.replicas > 1) t.columns.push_back("replica");
   for (const auto& k : d.axis_keys()) t.columns.push_back(k);
   for (const char* c : {"model", "material", "boundary", "time"}) t.columns.push_back(c);
   double material = 0, boundary = 0, particle_steps = 0, seconds = 0;
@@ -389,6 +429,7 @@ int print_dry_run(const Design& d, const std::vector<PlannedCase>& cases, const 
     const auto text = [](std::string s) { Cell x; x.kind = Cell::text; x.s = std::move(s); return x; };
     row.push_back(text(c.id));
     row.push_back(text(c.role));
+    if (d.replicas > 1) row.push_back(text(std::to_string(c.replica)));
     for (const auto& k : d.axis_keys()) {
       std::string v;
       for (const auto& p : c.params)
@@ -477,7 +518,8 @@ class Book {
     // 'running' here is a run whose process died (the claim marks it interrupted) or one still
     // going (the claim refuses the case).
     const std::string status = last.rows[0][0].s, why = last.rows[0][1].s;
-    return (status == "interrupted" || status == "running" || why == "terminated" || why == "timeout") &&
+    return (status == "interrupted" || status == "running" || why == "terminated" || why == "interrupted" ||
+            why == "timeout") &&
            std::filesystem::exists(dir(c) / "checkpoint.h5");
   }
 
@@ -539,7 +581,7 @@ int run_slurm(const Design& d, const RunOptions& o, const Tools& tools, const Sh
       "trap 'echo \"array.sh: SIGTERM\" >&2' TERM\n"
       "START=$(date +%s.%N)\n"
       "# A case stopped on its way goes on from its checkpoint (study run keeps it only then).\n"
-      "if [ -f \"$DIR/checkpoint.h5\" ]; then FROM=(--restart \"$DIR/checkpoint.h5\"); else FROM=(\"$DIR/scene.toml\"); fi\n"
+      "if [ -f \"$DIR/checkpoint.h5\" ]; then FROM=(--restart \"$DIR/checkpoint.h5\"); else FROM=(\"$DIR/scene.toml\" --overwrite); fi\n"
       "srun --ntasks={} {} run \"${{FROM[@]}}\" --out \"$DIR\"{} > \"$DIR/stdout.txt\" 2> \"$DIR/stderr.txt\"\n"
       "CODE=$?\n"
       "END=$(date +%s.%N)\n"
@@ -578,6 +620,7 @@ std::vector<std::string> sph_argv(const Tools& tools, const Shape& shape, bool o
   argv.push_back((dir / (resume ? "checkpoint.h5" : "scene.toml")).string());
   argv.push_back("--out");
   argv.push_back(dir.string());
+  if (!resume) argv.push_back("--overwrite");  // the case starts afresh: the folder's old run goes
   if (shape.threads > 0) {
     argv.push_back("--threads");
     argv.push_back(std::to_string(shape.threads));
@@ -806,7 +849,7 @@ int cmd_status(const std::filesystem::path& db, const std::string& study) {
 }
 
 int cmd_version(const Tools& tools, const std::filesystem::path& db) {
-  std::cout << fmt::format("study {} (engine {})\n", engine_version(tools), tools.sph);
+  std::cout << fmt::format("study {} (engine {}: {})\n", study_version(tools), tools.sph, engine_version(tools));
   if (!std::filesystem::is_regular_file(db)) {
     std::cout << fmt::format("{}: no database\n", db.string());
     return 0;
