@@ -415,7 +415,8 @@ std::vector<ErrorCase> unknown_key_cases() {
        "material.frictoin_angle = 30", "(did you mean friction_angle?)"},
       {"UnknownKeyListsTheKnownOnes", section("run", "duration = 2"), "run.duration = 2",
        "expected one of the [run] keys dimension, model, measure_runout, crop_margin, end_time, "
-       "output_interval, load_interval, snapshot_interval, checkpoint_interval, stop_at_rest, rest_fraction, rest_hold"},
+       "output_interval, load_interval, load_window, snapshot_interval, checkpoint_interval, stop_at_rest, rest_fraction, "
+       "rest_hold, runout_quantile"},
       {"KeyInTheWrongTable", section("run", "dx = 0.01"), "run.dx = 0.01",
        "(dx belongs in [resolution])"},
       {"TopLevelBareKey", "dx = 0.01\n" + kMinimal, "dx = 0.01", "(dx belongs in [resolution])"},
@@ -1039,7 +1040,7 @@ TEST(SceneToToml, WritesEveryKeyInSchemaOrderWithAComment) {
     ASSERT_NE(hash, std::string::npos) << "no comment: " << line;
     EXPECT_GT(line.size(), hash + 3) << "empty comment: " << line;
   }
-  EXPECT_EQ(key_lines, 12 + 2 + 5 + 13 + 2 + 7 + 3);
+  EXPECT_EQ(key_lines, 14 + 2 + 5 + 13 + 2 + 7 + 3);
 }
 
 TEST(SceneToToml, UnitCommentsAreWritten) {
@@ -1086,7 +1087,7 @@ TEST(SceneToToml, EveryWrittenKeyCanBeSetWithAnOverride) {
       overrides.push_back(table + "." + line.substr(0, line.find(" # ")));
     }
   }
-  EXPECT_EQ(overrides.size(), 12u + 2 + 5 + 13 + 2 + 7 + 3 + 2);
+  EXPECT_EQ(overrides.size(), 14u + 2 + 5 + 13 + 2 + 7 + 3 + 2);
   EXPECT_EQ(parse(kMinimal, overrides), changed);
 }
 
