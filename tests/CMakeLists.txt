@@ -1,4 +1,5 @@
 find_package(GTest REQUIRED)
+find_package(ZLIB REQUIRED)  # the report test decodes the PNGs it checks (zlib1g-dev comes with libhdf5-dev)
 include(GoogleTest)
 
 # Unit tests of the numerical core and of the scene/I-O layers.
@@ -38,6 +39,14 @@ add_test(NAME Regression.OutputsAreBitIdenticalToTheReference
 set_tests_properties(Regression.OutputsAreBitIdenticalToTheReference PROPERTIES LABELS "integration;mpi"
                      SKIP_RETURN_CODE 77 TIMEOUT 900 PROCESSORS 2)
 
+# The run folder in ParaView: a short run of the quick baffle strip, its view.py loaded by pvbatch
+# under Xvfb, a picture saved and checked (skipped only when pvbatch or xvfb-run is missing).
+add_test(NAME ParaView.ViewScriptShowsFlowAndStructures
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/paraview_test.sh $<TARGET_FILE:sph> ${PROJECT_SOURCE_DIR}
+                 ${CMAKE_CURRENT_BINARY_DIR}/paraview)
+set_tests_properties(ParaView.ViewScriptShowsFlowAndStructures PROPERTIES LABELS integration SKIP_RETURN_CODE 77
+                     TIMEOUT 300)
+
 # MPI launch harness. Open MPI refuses to run as root without --allow-run-as-root, and more
 # ranks than cores need --oversubscribe; tests (and later the MPI suite) get both from here.
 execute_process(COMMAND id -u OUTPUT_VARIABLE SPH_UID OUTPUT_STRIP_TRAILING_WHITESPACE)
@@ -68,7 +77,7 @@ add_executable(study_unit_tests study/test_study_unit.cpp)
 target_link_libraries(study_unit_tests PRIVATE study_core engine_io GTest::gtest_main project_warnings)
 gtest_discover_tests(study_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "unit;study")
 add_executable(study_cli_tests study/test_study_cli.cpp)
-target_link_libraries(study_cli_tests PRIVATE study_core GTest::gtest_main project_warnings)
+target_link_libraries(study_cli_tests PRIVATE study_core ZLIB::ZLIB GTest::gtest_main project_warnings)
 target_compile_definitions(study_cli_tests PRIVATE SPH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                            STUDY_BINARY="$<TARGET_FILE:study>" SPH_BINARY="$<TARGET_FILE:sph>"
                            STUDY_TEST_DIR="${CMAKE_CURRENT_BINARY_DIR}/study-cli")

@@ -29,30 +29,15 @@ extern "C" void on_stop_signal(int sig) { stop_requested = sig; }
 
 // The files a run writes into its folder: a new run into a folder that holds them replaces
 // another run's results, which needs --overwrite.
-constexpr const char* run_files[] = {"summary.toml", "series.h5",       "particles.h5",       "particles.xdmf",
-                                     "checkpoint.h5", "checkpoint.h5.tmp", "resolved.toml", "log.txt"};
+constexpr const char* run_files[] = {"summary.toml",  "series.h5",         "particles.h5",  "particles.xdmf",
+                                     "boundary.h5",   "boundary.xdmf",     "view.py",       "checkpoint.h5",
+                                     "checkpoint.h5.tmp", "resolved.toml", "log.txt"};
 
 std::vector<std::string> run_files_in(const std::string& dir) {
   std::vector<std::string> found;
   for (const char* f : run_files)
     if (std::filesystem::exists(std::filesystem::path(dir) / f)) found.emplace_back(f);
   return found;
-}
-
-// Levenshtein distance, for "did you mean".
-std::size_t edit_distance(const std::string& a, const std::string& b) {
-  std::vector<std::size_t> row(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    std::size_t diag = row[0];
-    row[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j) {
-      const std::size_t up = row[j];
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
-      diag = up;
-    }
-  }
-  return row[b.size()];
 }
 
 // 10000 -> "10 000".
@@ -131,7 +116,7 @@ int run_main(int argc, char** argv, int& reraise) {
     bool known = false;
     for (const CLI::App* sub : app.get_subcommands({})) {
       known = known || sub->get_name() == given;
-      if (const std::size_t d = edit_distance(given, sub->get_name()); d < best) {
+      if (const std::size_t d = sph::edit_distance(given, sub->get_name()); d < best) {
         best = d;
         nearest = sub->get_name();
       }
