@@ -445,6 +445,7 @@ std::string section_cases(const StudyData& s) {
   if (any_eq34) {
     head.push_back("Eq. 34 F (N)");
     head.push_back("peak / Eq. 34");
+    head.push_back("α = F / (ρ v² sin β h w)");
   }
   for (const char* h : {"E_P0 (J)", "E_K peak (J)", "E_D end (J)", "time to rest (s)"}) head.push_back(h);
   for (const auto& p : s.planes) head.push_back(fmt::format("peak Q {} (m3/s)", p));
@@ -464,6 +465,8 @@ std::string section_cases(const StudyData& s) {
     if (any_eq34) {
       r.push_back(c.eq34.size() >= 2 ? fmt::format("{}–{}", num(c.eq34.front()[6]), num(c.eq34.back()[6])) : "–");
       r.push_back(c.eq34.size() >= 2 ? fmt::format("{}–{}", num(c.eq34.back()[8]), num(c.eq34.front()[8])) : "–");
+      // Eq. 34 read backwards: the alpha this structure's peak load implies (ratio x alpha).
+      r.push_back(c.eq34.empty() ? "–" : num(c.eq34.front()[8] * c.eq34.front()[0]));
     }
     for (const char* k : {"energy.potential_initial_j", "energy.kinetic_peak_j", "energy.dissipated_final_j", "time_to_rest_s"})
       r.push_back(c.cell(k));
@@ -471,8 +474,9 @@ std::string section_cases(const StudyData& s) {
     rows.push_back(std::move(r));
   }
   std::string md = "## Cases\n\nSpeed against error: each row gives the model the run used, its particle-steps and its wall "
-                   "time next to its results. Peak F of a row is the row's total (all its baffles, whole flume width); Eq. 34 "
-                   "and its ratio are for one structure (w = one baffle's width, or the flume's for a dam)." +
+                   "time next to its results. Peak F of a row is the row's total (all its baffles, whole flume width); Eq. 34, "
+                   "its ratio and the α the peak implies (Eq. 34 read backwards, v and h from the companion's gauge) are for "
+                   "one structure (w = one baffle's width, or the flume's for a dam)." +
                    (s.design.replicas > 1 ? fmt::format(" Each case ran as {} replicas (the lattice jittered by {} Δx, seed = "
                                                         "the replica, replica 0 unperturbed): a result reads mean (min–max) over "
                                                         "the done replicas; particles, steps and wall time are means.",

@@ -12,10 +12,12 @@
 #include <algorithm>
 #include <array>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <numbers>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -580,6 +582,26 @@ TEST_F(StudyCli, FlumeReportHasThePressureProfileAtPeakForce) {
     EXPECT_LE(std::stod(cell(after, start, 5)), 1.0001 * m.rows[2].at(1).d / 1000.0) << after;
     // 10 lattice heights, the top one at 0.95 H
     EXPECT_EQ(cell(after, start, 7), fmt::format("{:.4g}", 0.95 * row[1].d)) << after;
+  }
+  // The Cases table's alpha: Eq. 34 read backwards, F / (rho v^2 sin(beta) h w), from the larger
+  // dam's peak load and the companion's front velocity and depth at the gauge.
+  const std::string cases_md = md.substr(md.find("## Cases"));
+  std::size_t alpha_col = 0;
+  while (alpha_col < 64 && cell(cases_md, "| case |", alpha_col) != "α = F / (ρ v² sin β h w)") ++alpha_col;
+  ASSERT_LT(alpha_col, 64u) << cases_md;
+  for (const auto& row : cases.rows) {
+    const std::string id = row[0].s;
+    const auto e = sql("SELECT density_kgpm3, velocity_mps, depth_m, width_m, beta_deg FROM eq34 WHERE case_id = '" + id +
+                       "' LIMIT 1");
+    const auto f = sql("SELECT MAX(value) FROM metrics WHERE run_id = (SELECT MAX(id) FROM runs WHERE case_id = '" + id +
+                       "') AND key IN ('structure.dam1.peak_force_n', 'structure.dam2.peak_force_n')");
+    ASSERT_EQ(e.rows.size(), 1u);
+    const double rho = e.rows[0][0].d, v = e.rows[0][1].d, h = e.rows[0][2].d, w = e.rows[0][3].d,
+                 beta = e.rows[0][4].d * std::numbers::pi / 180.0;
+    EXPECT_GT(f.rows[0][0].d, 0.0);
+    EXPECT_EQ(cell(cases_md, "| `" + id + "` |", alpha_col),
+              fmt::format("{:.4g}", f.rows[0][0].d / (rho * v * v * std::sin(beta) * h * w)))
+        << cases_md;
   }
   const std::string dat = slurp(dir / "reports" / "plots" / "dam-pressure.dat");
   std::size_t points = 0;
