@@ -79,7 +79,9 @@ Deposit deposit(const ParticleSnapshot& p, const Floor& floor, double mass, doub
 std::optional<PeakLoad> row1_peak(const std::string& file) {
   const auto t = read_series(file, "time");
   for (const char* name : {"row1", "dam1"}) {
-    const auto f = read_series(file, std::string("structures/") + name + "/force");
+    // The momentum exchange's load, which the design loads are; the lattice's where it is absent.
+    auto f = read_series(file, std::string("structures/") + name + "/force_boundary");
+    if (!f) f = read_series(file, std::string("structures/") + name + "/force");
     if (!t || !f || f->empty() || f->size() != t->size()) continue;
     const std::size_t k = static_cast<std::size_t>(std::max_element(f->begin(), f->end()) - f->begin());
     if (!((*f)[k] > 0)) return std::nullopt;

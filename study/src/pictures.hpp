@@ -54,9 +54,9 @@ struct Deposit {
 Deposit deposit(const ParticleSnapshot& p, const Floor& floor, double mass, double cell, double x0, double x1,
                 bool plane_strain, double width, int strips);
 
-// The time of the largest load on row 1 (series.h5 structures/row1/force, else the first
-// check dam's structures/dam1/force) and which it is; nullopt without either or without a
-// load above zero.
+// The time of the largest load on row 1 (series.h5 structures/row1/force_boundary, the
+// momentum exchange, or /force, the lattice, in a file without it; else the first check
+// dam's) and which it is; nullopt without either or without a load above zero.
 struct PeakLoad {
   std::string structure;
   double time = 0, force = 0;  // s, N

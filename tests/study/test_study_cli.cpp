@@ -28,6 +28,7 @@
 #include <zlib.h>
 
 #include "engine_lock.hpp"
+#include "series.hpp"
 #include "store.hpp"
 
 namespace fs = std::filesystem;
@@ -1066,8 +1067,12 @@ TEST_F(StudyCli, BaffleReportHasPicturesOfTheFlow) {
   const double binned = std::stod(line.substr(strip.size()));
   EXPECT_NEAR(binned, 0.0012, 0.05 * 0.0012) << line;
   // the side view at the snapshot nearest row 1's peak load (snapshots every 0.05 s)
-  const auto peak = sql("SELECT m.value FROM metrics m JOIN runs r ON r.id = m.run_id WHERE r.case_id = '" + id +
-                        "' AND m.key = 'structure.row1.peak_force_time_s'").rows.at(0).at(0).d;
+  const std::string series = sql("SELECT s.path FROM series s JOIN runs r ON r.id = s.run_id WHERE r.case_id = '" + id +
+                                 "' ORDER BY r.id DESC LIMIT 1").rows.at(0).at(0).s;
+  const auto t = study::read_series((dir / "results" / series).string(), "time");
+  const auto f = study::read_series((dir / "results" / series).string(), "structures/row1/force_boundary");
+  ASSERT_TRUE(t && f && !f->empty()) << series;
+  const double peak = (*t)[std::max_element(f->begin(), f->end()) - f->begin()];
   const std::string side = md.substr(md.find("![side view of case " + id));
   const double shown = std::stod(side.substr(side.find("at t = ") + 7));
   EXPECT_LE(std::abs(shown - peak), 0.025 + 1e-9) << side;
