@@ -12,10 +12,12 @@
 #include <algorithm>
 #include <array>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <numbers>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -26,6 +28,7 @@
 #include <zlib.h>
 
 #include "engine_lock.hpp"
+#include "series.hpp"
 #include "store.hpp"
 
 namespace fs = std::filesystem;
@@ -568,7 +571,7 @@ TEST_F(StudyCli, FlumeReportHasThePressureProfileAtPeakForce) {
   for (const auto& row : cases.rows) {
     const std::string id = row[0].s, start = "| `" + id + "` |";
     const auto m = sql("SELECT key, value FROM metrics WHERE run_id = (SELECT MAX(id) FROM runs WHERE case_id = '" + id +
-                       "') AND key IN ('structure.dam1.peak_force_time_s', 'structure.dam1.peak_force_n', "
+                       "') AND key IN ('structure.dam1.lattice_peak_force_time_s', 'structure.dam1.lattice_peak_force_n', "
                        "'structure.dam1.peak_pressure_pa') ORDER BY key");
     ASSERT_EQ(m.rows.size(), 3u);
     EXPECT_EQ(cell(after, start, 2), "`dam1`");
@@ -580,6 +583,26 @@ TEST_F(StudyCli, FlumeReportHasThePressureProfileAtPeakForce) {
     EXPECT_LE(std::stod(cell(after, start, 5)), 1.0001 * m.rows[2].at(1).d / 1000.0) << after;
     // 10 lattice heights, the top one at 0.95 H
     EXPECT_EQ(cell(after, start, 7), fmt::format("{:.4g}", 0.95 * row[1].d)) << after;
+  }
+  // The Cases table's alpha: Eq. 34 read backwards, F / (rho v^2 sin(beta) h w), from the larger
+  // dam's peak load and the companion's front velocity and depth at the gauge.
+  const std::string cases_md = md.substr(md.find("## Cases"));
+  std::size_t alpha_col = 0;
+  while (alpha_col < 64 && cell(cases_md, "| case |", alpha_col) != "α = F / (ρ v² sin β h w)") ++alpha_col;
+  ASSERT_LT(alpha_col, 64u) << cases_md;
+  for (const auto& row : cases.rows) {
+    const std::string id = row[0].s;
+    const auto e = sql("SELECT density_kgpm3, velocity_mps, depth_m, width_m, beta_deg FROM eq34 WHERE case_id = '" + id +
+                       "' LIMIT 1");
+    const auto f = sql("SELECT MAX(value) FROM metrics WHERE run_id = (SELECT MAX(id) FROM runs WHERE case_id = '" + id +
+                       "') AND key IN ('structure.dam1.peak_force_n', 'structure.dam2.peak_force_n')");
+    ASSERT_EQ(e.rows.size(), 1u);
+    const double rho = e.rows[0][0].d, v = e.rows[0][1].d, h = e.rows[0][2].d, w = e.rows[0][3].d,
+                 beta = e.rows[0][4].d * std::numbers::pi / 180.0;
+    EXPECT_GT(f.rows[0][0].d, 0.0);
+    EXPECT_EQ(cell(cases_md, "| `" + id + "` |", alpha_col),
+              fmt::format("{:.4g}", f.rows[0][0].d / (rho * v * v * std::sin(beta) * h * w)))
+        << cases_md;
   }
   const std::string dat = slurp(dir / "reports" / "plots" / "dam-pressure.dat");
   std::size_t points = 0;
@@ -1044,8 +1067,12 @@ TEST_F(StudyCli, BaffleReportHasPicturesOfTheFlow) {
   const double binned = std::stod(line.substr(strip.size()));
   EXPECT_NEAR(binned, 0.0012, 0.05 * 0.0012) << line;
   // the side view at the snapshot nearest row 1's peak load (snapshots every 0.05 s)
-  const auto peak = sql("SELECT m.value FROM metrics m JOIN runs r ON r.id = m.run_id WHERE r.case_id = '" + id +
-                        "' AND m.key = 'structure.row1.peak_force_time_s'").rows.at(0).at(0).d;
+  const std::string series = sql("SELECT s.path FROM series s JOIN runs r ON r.id = s.run_id WHERE r.case_id = '" + id +
+                                 "' ORDER BY r.id DESC LIMIT 1").rows.at(0).at(0).s;
+  const auto t = study::read_series((dir / "results" / series).string(), "time");
+  const auto f = study::read_series((dir / "results" / series).string(), "structures/row1/force_boundary");
+  ASSERT_TRUE(t && f && !f->empty()) << series;
+  const double peak = (*t)[std::max_element(f->begin(), f->end()) - f->begin()];
   const std::string side = md.substr(md.find("![side view of case " + id));
   const double shown = std::stod(side.substr(side.find("at t = ") + 7));
   EXPECT_LE(std::abs(shown - peak), 0.025 + 1e-9) << side;
