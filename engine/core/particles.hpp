@@ -64,7 +64,6 @@ struct Particles {
   // Computed in the first pass, material only.
   std::vector<Mat<D>> grad_v;       // renormalised velocity gradient
   std::vector<double> kernel_sum;   // W~ (Eq. 33)
-  std::vector<double> material_kernel_sum;  // W~ over the material and its images alone (no walls)
   std::vector<Vec<D>> surface_normal;  // grad W~: points into the material near a surface
   std::vector<double> strain_rate;  // ||gamma_dot||
 
@@ -125,7 +124,6 @@ struct Particles {
     f(FieldInfo{"id", K::identity}, P.id);
     f(FieldInfo{"grad_v", K::derived}, P.grad_v);
     f(FieldInfo{"kernel_sum", K::derived}, P.kernel_sum);
-    f(FieldInfo{"material_kernel_sum", K::derived}, P.material_kernel_sum);
     f(FieldInfo{"surface_normal", K::derived}, P.surface_normal);
     f(FieldInfo{"strain_rate", K::derived}, P.strain_rate);
     f(FieldInfo{"x_n", K::integrator, true}, P.x_n);

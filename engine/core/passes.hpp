@@ -58,7 +58,6 @@ struct GradientPass {
     Mat<D> g_v = Mat<D>::Zero();
     Vec<D> g_w = Vec<D>::Zero();
     double wsum = 0.0;
-    double wsum_material = 0.0;  // over material and its images: W~ without the walls' share
     double rho_i;  // per-i values, read once
     Vec<D> v_i;
   };
@@ -79,15 +78,10 @@ struct GradientPass {
     double m0 = 0, m1 = 0, m2 = 0, m3 = 0, m4 = 0, m5 = 0;               // M, upper triangle
     double r0 = 0, r1 = 0, r2 = 0;                                       // density gradient
     double v00 = 0, v01 = 0, v02 = 0, v10 = 0, v11 = 0, v12 = 0, v20 = 0, v21 = 0, v22 = 0;  // dv (x) gw
-    double w0_ = 0, w1_ = 0, w2_ = 0, ws = 0, wm = 0;                    // grad W~, W~, its material share
-    // Particle indices fit 32 bits (the neighbour lists hold them so).
-    const std::uint32_t n_material = P.n_material, n_owned = P.n_owned(),
-                        halo_walls = std::min<std::size_t>(P.halo_wall_begin, UINT32_MAX);
+    double w0_ = 0, w1_ = 0, w2_ = 0, ws = 0;                            // grad W~, W~
 #pragma omp simd reduction(+ : m0, m1, m2, m3, m4, m5, r0, r1, r2, v00, v01, v02, v10, v11, v12, v20, v21, v22, \
-                               w0_, w1_, w2_, ws, wm)
+                               w0_, w1_, w2_, ws)
     for (int s = 0; s < c.n; ++s) {
-      const std::uint32_t j = c.j[s];
-      const bool wall = (j >= n_material) & ((j < n_owned) | (j >= halo_walls));  // no branch
       const double Vj = F[kVolume][s], drho = F[kRho][s] - rhoi;
       double x[D], gw[D], dv[D];
       for (int q = 0; q < D; ++q) {
@@ -114,7 +108,6 @@ struct GradientPass {
         w2_ += gw[2];
       }
       ws += Vj * c.w[s];
-      wm += wall ? 0.0 : Vj * c.w[s];
     }
     const double m[6] = {m0, m1, m2, m3, m4, m5};
     const double gr[3] = {r0, r1, r2}, gws[3] = {w0_, w1_, w2_};
@@ -130,14 +123,12 @@ struct GradientPass {
       a.g_w[p] += gws[p];
     }
     a.wsum += ws;
-    a.wsum_material += wm;
   }
   void finish(std::size_t i, Acc& a) const {
     const Mat<D> L = renormalisation<D>(a.M);
     P.grad_rho[i] = L * a.g_rho;  // L symmetric: L g = L^T g
     P.grad_v[i] = a.g_v * L;      // exact for linear v: (sum V dv (x) gradW) M^-1
     P.kernel_sum[i] = a.wsum + w0 * P.mass[i] / P.rho[i];
-    P.material_kernel_sum[i] = a.wsum_material + w0 * P.mass[i] / P.rho[i];
     P.surface_normal[i] = a.g_w;  // grad_i W~ = sum_j V_j grad_i W_ij points into the bulk
     const double p = eos.pressure(P.rho[i]);
     P.p[i] = p;

@@ -11,15 +11,15 @@
 
 namespace sph {
 
-// A particle belongs to the continuum when its kernel sum W~ (Eq. 33) over the material alone
-// (and its images: not the walls' virtual particles) is at least this: scattered grains do not
-// move the front, the run-out or a gauge. With the walls' share (about 0.29 next to a floor)
-// a monolayer of grains on the floor would count.
+// A particle belongs to the continuum when its kernel sum W~ (Eq. 33), the walls' virtual
+// particles included, is at least this: scattered grains do not move the front or a gauge.
+// (The walls' share, about 0.29 next to a floor, lets a monolayer on the floor count; over the
+// material alone a thin tongue counts differently in 2D and 3D: docs/limitations.md.)
 inline constexpr double continuum_kernel_sum = 0.5;
 
 template <int D>
 bool in_continuum(const Particles<D>& P, std::size_t i) {
-  return P.material_kernel_sum[i] >= continuum_kernel_sum;
+  return P.kernel_sum[i] >= continuum_kernel_sum;
 }
 
 template <int D>

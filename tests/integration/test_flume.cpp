@@ -341,8 +341,8 @@ double impulse(const RunResult& r, const std::string& path) {
 // to rest, with c and c (1 +- 3e-5), which turns rounding into a few percent of chaos. The
 // volume quantile (runout_m) must stay within +-5% of its mean; the front's run-out
 // (runout_front_m), which a few outrunning grains move, is printed beside it. Measured
-// (docs/validation/flume.md): runout_m 0.707, 0.665, 0.679 m (+-3.4%); runout_front_m 0.205,
-// 0, 0.159 m.
+// (docs/validation/flume.md): runout_m 0.708, 0.693, 0.680 m (+-2.0%); runout_front_m 0.250,
+// 0.446, 0.311 m (+-33%).
 TEST(FlumeScene, TheRunOutFromTheDepositDoesNotMoveWithRounding) {
   std::vector<double> runout, front;
   for (const double c : {35.0, 35.0 * (1 + 3e-5), 35.0 * (1 - 3e-5)}) {

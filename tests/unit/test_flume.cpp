@@ -259,7 +259,7 @@ TEST(FlumeProbes, AGaugePastTheToeMeasuresTheDepthNormalToTheRunOutFloor) {
   Particles<2> P;
   auto add = [&](const Vec<2>& x) {
     P.x_n.push_back(x);
-    P.material_kernel_sum.push_back(1.0);
+    P.kernel_sum.push_back(1.0);
   };
   // A layer 4 particles deep on the run-out floor from 5.3 to 5.7, and one 7 deep on the slope
   // at 4.0 to 4.2.

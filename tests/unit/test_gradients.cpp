@@ -6,7 +6,6 @@
 
 #include <cmath>
 #include <limits>
-#include <stdexcept>
 
 #include "core_test_util.hpp"
 
@@ -129,37 +128,6 @@ TEST(GradientRenormalised, PassFillsPressureStressAndKernelSum) {
   const std::size_t face = sph::test::lattice_index<2>(n, {6, n - 1});
   EXPECT_GT(P.kernel_sum[face], 0.5);
   EXPECT_LT(P.kernel_sum[face], 0.8);
-}
-
-// The continuum test's kernel sum leaves out the walls' virtual particles: W~ over the material
-// alone is W~ less sum_w V_w W_iw, by hand, next to a floor three rows deep (about 0.29 of it
-// there), and W~ itself away from the floor.
-TEST(GradientRenormalised, MaterialKernelSumLeavesOutTheWalls) {
-  const double dx = 0.01, h = 1.75 * dx;
-  const WendlandC2<2> kernel(h);
-  const int n = 12, floor_rows = 3;
-  std::vector<Vec<2>> x, walls;
-  for (const auto& p : lattice<2>(n, dx)) (p[1] < floor_rows * dx ? walls : x).push_back(p);
-  const std::size_t n_material = x.size();
-  x.insert(x.end(), walls.begin(), walls.end());
-  auto P = make_particles<2>(x, dx, [](const Vec<2>&) { return 1000.0; }, [](const Vec<2>&) { return Vec<2>::Zero(); });
-  P.n_material = n_material;
-  P.n_wall = walls.size();
-  P.resize_material_state();
-  const auto nl = neighbours_of(P, kernel.support());
-  run_gradient_pass<2>(P, nl, kernel, LinearEos{35.0, 1000.0}, Newtonian{0.0});
-  auto at = [&](double px, double pz) {
-    for (std::size_t i = 0; i < n_material; ++i)
-      if ((P.x[i] - Vec<2>(px, pz)).norm() < 0.1 * dx) return i;
-    throw std::runtime_error("no particle there");
-  };
-  const std::size_t bottom = at(x[0][0] + 6 * dx, x[0][1]);  // the first material row, mid-width
-  double walls_share = 0.0;
-  for (std::size_t w = n_material; w < P.size(); ++w) walls_share += P.mass[w] / P.rho[w] * kernel.W((P.x[bottom] - P.x[w]).norm());
-  EXPECT_GT(walls_share, 0.2);
-  EXPECT_NEAR(P.material_kernel_sum[bottom], P.kernel_sum[bottom] - walls_share, 1e-12);
-  const std::size_t inside = at(x[0][0] + 6 * dx, x[0][1] + 5 * dx);  // beyond the walls' reach
-  EXPECT_DOUBLE_EQ(P.material_kernel_sum[inside], P.kernel_sum[inside]);
 }
 
 TEST(GradientRenormalisation, InverseWhenWellConditioned) {
