@@ -60,7 +60,9 @@ class FrontProbe final : public Probe {
     return [this](const Vec<D>& x) { return run_.along(x); };
   }
   // The distance along the flume beyond which the fraction q of the material's volume lies
-  // (over the ranks: bisection on the volume past a distance, to 0.1 um).
+  // (over the ranks: bisection on the volume past a distance, to 0.1 um). The volume past a
+  // distance is a step function of it; a step that lands on the target (q N an integer, equal
+  // particles) must fall the same way whatever order the ranks sum in, hence the 1e-9.
   double volume_quantile(double q) const {
     const auto& P = run_.particles();
     double lo = 1e300, hi = -1e300;
@@ -73,7 +75,7 @@ class FrontProbe final : public Probe {
     const double target = q * run_.comm.sum(volume_past(P, 1.0, -1e300, along()));
     for (int k = 0; k < 100 && hi - lo > 1e-7; ++k) {
       const double mid = 0.5 * (lo + hi);
-      (run_.comm.sum(volume_past(P, 1.0, mid, along())) > target ? lo : hi) = mid;
+      (run_.comm.sum(volume_past(P, 1.0, mid, along())) > target * (1 + 1e-9) ? lo : hi) = mid;
     }
     return hi;
   }
