@@ -31,7 +31,7 @@ extern "C" void on_stop_signal(int sig) { stop_requested = sig; }
 // another run's results, which needs --overwrite.
 constexpr const char* run_files[] = {"summary.toml",  "series.h5",         "particles.h5",  "particles.xdmf",
                                      "boundary.h5",   "boundary.xdmf",     "view.py",       "checkpoint.h5",
-                                     "checkpoint.h5.tmp", "resolved.toml", "log.txt"};
+                                     "checkpoint.h5.tmp", "resolved.toml", "log.txt",       "timing.csv"};
 
 std::vector<std::string> run_files_in(const std::string& dir) {
   std::vector<std::string> found;

@@ -121,11 +121,45 @@ struct Cadence {
   }
 };
 
+// What an output interval cost, as one row of timing.csv: the wall time per step and its share
+// by stage on rank 0 (the solver's stages, and the probes' own pair loops and reductions), the
+// material's list entries per particle over all ranks, and the steps per list build. Timing is
+// not a result: it is kept out of series.h5, whose bits a run must reproduce.
+struct CostLog {
+  static constexpr const char* header =
+      "t_s,step,wall_s,ms_per_step,neighbours_ms,gradients_ms,walls_ms,forces_ms,update_ms,probes_ms,"
+      "list_entries_per_particle,steps_per_build,material";
+  std::int64_t step = 0, rebuilds = 0;
+  double wall = 0.0, probes = 0.0;
+  StageTimes times;
+
+  // The row from the last one to now (collective: the list entries are summed over the ranks).
+  template <class Solver>
+  std::string row(const Solver& solver, parallel::Communicator& comm, double wall_now, double probes_now) {
+    const std::int64_t entries = comm.sum(static_cast<std::int64_t>(solver.neighbour_pairs()));
+    const std::int64_t material = comm.sum(static_cast<std::int64_t>(solver.P.n_material));
+    const StageTimes& T = solver.stage_times();
+    const double n = static_cast<double>(std::max<std::int64_t>(solver.steps() - step, 1));
+    const double builds = static_cast<double>(solver.list_rebuilds() - rebuilds);
+    auto ms = [&](double now, double before) { return 1e3 * (now - before) / n; };
+    std::string line = fmt::format(
+        "{:.6g},{},{:.6g},{:.6g},{:.4g},{:.4g},{:.4g},{:.4g},{:.4g},{:.4g},{:.6g},{:.4g},{}", solver.time(),
+        solver.steps(), wall_now, ms(wall_now, wall), ms(T.neighbours, times.neighbours),
+        ms(T.gradients, times.gradients), ms(T.walls, times.walls), ms(T.forces, times.forces),
+        ms(T.update, times.update), ms(probes_now, probes),
+        material ? static_cast<double>(entries) / static_cast<double>(material) : 0.0,
+        builds > 0 ? n / builds : 0.0, material);
+    step = solver.steps(); rebuilds = solver.list_rebuilds(); wall = wall_now; probes = probes_now; times = T;
+    return line;
+  }
+};
+
 // The run folder: log.txt, series.h5 (rank 0) and particles.h5 (all ranks together when there
 // are several). A restart continues it: log.txt grows, series.h5 starts from the checkpoint's
 // series, particles.h5 keeps its snapshots up to the checkpoint.
 struct RunFolder {
   std::ofstream log;
+  std::ofstream timing;  // timing.csv: the cost of each output interval (CostLog)
   std::unique_ptr<io::SeriesWriter> series;
   std::unique_ptr<io::SnapshotWriter> snapshots;
 
@@ -135,6 +169,8 @@ struct RunFolder {
       std::filesystem::create_directories(o.out_dir);
       io::write_text_file(o.out_dir + "/resolved.toml", to_toml(s));
       log.open(o.out_dir + "/log.txt", o.restart ? std::ios::app : std::ios::trunc);
+      timing.open(o.out_dir + "/timing.csv", o.restart ? std::ios::app : std::ios::trunc);
+      if (timing.tellp() == 0) timing << CostLog::header << '\n' << std::flush;
       series = std::make_unique<io::SeriesWriter>(o.out_dir + "/series.h5",
                                                   o.restart ? o.restart->series : io::SeriesData{});
     }
@@ -240,6 +276,7 @@ class Run {
     } else {
       restore(*saved);
     }
+    cost_ = {solver.steps(), solver.list_rebuilds(), wall_seconds(), probe_seconds_, solver.stage_times()};
   }
 
   // The time loop: steps, samples, snapshots and checkpoints on their schedules, until the end
@@ -267,8 +304,10 @@ class Run {
           break;
         }
       } else if (probes_.measures_at(k)) {
+        const auto start = Clock::now();
         refresh_lists();
         probes_.measure(k);
+        probe_seconds_ += std::chrono::duration<double>(Clock::now() - start).count();
       }
       if (!last && snapshots_.due(t, dt)) snapshot();
       if (!last && checkpoints_.due(t, dt)) checkpoint();
@@ -284,7 +323,7 @@ class Run {
   // `stop_signal`: the signal that stopped the run, 0 if none.
   RunResult finish(const std::optional<Failure>& failure, int stop_signal, const std::string& end_reason) {
     SolverT& solver = *solver_;
-    const double wall = wall_before_ + std::chrono::duration<double>(Clock::now() - wall_start_).count();
+    const double wall = wall_seconds();
     RunResult& result = result_;
     Summary summary(result.summary);
     summary.put("particles", static_cast<std::int64_t>(n_material0_));
@@ -337,12 +376,23 @@ class Run {
   }
 
   void sample() {
+    const auto start = Clock::now();
     refresh_lists();
     const double t = solver_->time();
     result_.series.time.push_back(t);
     run_->write("time", t);
     probes_.sample(t);
     if (folder_->series) folder_->series->flush();  // a whole sample on the disk: readable after a kill
+    probe_seconds_ += std::chrono::duration<double>(Clock::now() - start).count();
+    if (solver_->steps() > cost_.step) {  // the same on every rank: the row's sums are collective
+      const std::string row = cost_.row(*solver_, comm_, wall_seconds(), probe_seconds_);
+      if (folder_->timing) folder_->timing << row << '\n' << std::flush;
+    }
+  }
+
+  // The run's wall time so far, with that of the runs before a restart.
+  double wall_seconds() const {
+    return wall_before_ + std::chrono::duration<double>(Clock::now() - wall_start_).count();
   }
 
   void snapshot() { folder_->snapshot<D>(*solver_, comm_); }
@@ -355,7 +405,7 @@ class Run {
       w.put("run.next_checkpoint_s", checkpoints_.next);
       w.put("run.snapshot_interval_s", s_.run.snapshot_interval);
       w.put("run.checkpoint_interval_s", s_.run.checkpoint_interval);
-      w.put("run.wall_time_s", wall_before_ + std::chrono::duration<double>(Clock::now() - wall_start_).count());
+      w.put("run.wall_time_s", wall_seconds());
       w.put("run.restarts", static_cast<double>(restarts_));
       probes_.save(w);
     };
@@ -437,6 +487,8 @@ class Run {
   Cadence output_, snapshots_, checkpoints_;
   double wall_before_ = 0.0;  // wall seconds of the runs before a restart
   int restarts_ = 0;
+  double probe_seconds_ = 0.0;  // wall seconds in the probes (samples and measurements)
+  CostLog cost_;
 };
 
 template <int D, class Rheology>

@@ -652,6 +652,47 @@ TEST(CliRun, ShortColumnWritesEveryOutput) {
   // log.txt
   EXPECT_TRUE(fs::exists(out / "log.txt"));
   EXPECT_FALSE(read_text(out / "log.txt").empty());
+
+  // timing.csv: one row per output interval after t = 0, the stages inside the interval's wall
+  // time, list entries per material particle (a 2D lattice has 36 neighbours in the kernel's
+  // support, fewer at the block's edges, more with the lists' skin).
+  std::istringstream timing(read_text(out / "timing.csv"));
+  std::string line;
+  std::getline(timing, line);
+  EXPECT_EQ(line, "t_s,step,wall_s,ms_per_step,neighbours_ms,gradients_ms,walls_ms,forces_ms,update_ms,"
+                  "probes_ms,list_entries_per_particle,steps_per_build,material");
+  std::vector<std::vector<double>> rows;
+  while (std::getline(timing, line)) {
+    std::vector<double> row;
+    std::istringstream cells(line);
+    for (std::string cell; std::getline(cells, cell, ',');) row.push_back(std::stod(cell));
+    ASSERT_EQ(row.size(), 13u) << line;
+    rows.push_back(row);
+  }
+  ASSERT_EQ(rows.size(), static_cast<std::size_t>(std::lround(tiny_end / tiny_output)));
+  double wall = 0.0, staged = 0.0, last_wall = 0.0;
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    const auto& r = rows[k];
+    EXPECT_NEAR(r[0], (k + 1) * tiny_output, tiny_dt) << k;
+    EXPECT_NEAR(r[1], std::round(r[0] / tiny_dt), 1.0) << k;
+    EXPECT_GT(r[2], last_wall) << k;
+    last_wall = r[2];
+    EXPECT_GT(r[3], 0.0) << k;
+    double stages = 0.0;
+    for (int c = 4; c <= 9; ++c) {
+      EXPECT_GE(r[c], 0.0) << k << " column " << c;
+      stages += r[c];
+    }
+    EXPECT_LE(stages, 1.01 * r[3] + 1e-3) << "the stages of row " << k << " exceed its wall time";
+    wall += r[3];
+    staged += stages;
+    EXPECT_GT(r[10], 12.0) << k;
+    EXPECT_LT(r[10], 60.0) << k;
+    EXPECT_GE(r[11], 0.0) << k;
+    EXPECT_EQ(r[12], 100.0) << k;
+  }
+  EXPECT_GT(staged, 0.3 * wall) << "the stages should hold most of a step";
+  EXPECT_NEAR(rows.back()[2], number(s, "wall_time_s"), 0.5);
 }
 
 // ==========================================================================================
