@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <map>
+#include <numeric>
 #include <numbers>
 #include <set>
 #include <sstream>
@@ -210,6 +211,8 @@ std::string CaseData::cell(const std::string& k) const {
 const char* max_force_key = "report.max_force_n";
 double max_force(const CaseData& c) { return c.metric(max_force_key); }
 std::string row_force_key(const std::string& row) { return "report." + row + ".peak_force_n"; }
+// E_D/E_P(0): the fraction of the release's potential energy dissipated by the end.
+const char* energy_ratio_key = "report.dissipated_fraction";
 
 // The replicas of one case (replica 0 first) as one: replica 0's identity, scene, series and
 // Eq. 34 rows, each metric's mean over the done replicas with its range (the largest load on
@@ -220,6 +223,8 @@ CaseData aggregate(const std::vector<CaseData>& reps) {
   for (CaseData& r : rs) {
     if (const auto f = single_structure_peak_force(r.m)) r.m[max_force_key] = *f;
     for (const auto& [row, f] : row_forces(r)) r.m[row_force_key(row)] = f;
+    if (r.m.count("energy.dissipated_final_j") && r.metric("energy.potential_initial_j") > 0)
+      r.m[energy_ratio_key] = r.metric("energy.dissipated_final_j") / r.metric("energy.potential_initial_j");
   }
   CaseData c = rs.front();
   c.own = c.m;
@@ -833,6 +838,101 @@ std::string section_convergence(const StudyData& s, Plots& plots) {
   return md;
 }
 
+// The design values a numerics setting must not move: run-out and front, each gauge's depth and
+// front speed, each structure's impact and static load, each flow plane's volume, the time to
+// rest and E_D/E_P(0).
+bool is_design_value(const std::string& k) {
+  if (k == "runout_m" || k == "front_position_m" || k == "time_to_rest_s" || k == energy_ratio_key) return true;
+  if (k.starts_with("gauge.")) return k.ends_with(".max_depth_m") || k.ends_with(".front_velocity_mps");
+  if (k.starts_with("structure.")) return k.ends_with(".impact_force_n") || k.ends_with(".static_force_n");
+  return k.starts_with("flow_plane.") && k.ends_with(".volume_m3");
+}
+
+// Numerics against cost, when the design varies numerics.* keys: each case's change of every
+// design value against the first case (the reference: the paper's settings), beside its
+// speed-up in steps and in wall time and beside the replicas' spread. A change is inside the
+// spread when the two cases' replica ranges overlap; a case inside on every value is a free
+// speed-up.
+std::string section_numerics(const StudyData& s) {
+  if (std::none_of(s.axes.begin(), s.axes.end(), [](const std::string& a) { return a.starts_with("numerics."); })) return "";
+  std::vector<const CaseData*> done;
+  for (const auto* c : s.main_cases)
+    if (c->status == "done") done.push_back(c);
+  std::string md = "\n## Numerics against cost\n\n";
+  if (done.size() < 2 || done.front() != s.main_cases.front()) {
+    md += "The reference (the design's first case) and at least one other case must be done.\n";
+    return md;
+  }
+  const CaseData& ref = *done.front();
+  std::vector<std::string> keys;
+  for (const auto& [k, v] : ref.m)
+    if (is_design_value(k) && std::isfinite(v) && v != 0) keys.push_back(k);
+  const bool spread = s.design.replicas > 1;
+  auto half_range = [](const CaseData& c, const std::string& k) { return 0.5 * (c.high(k) - c.low(k)); };
+  auto overlap = [&](const CaseData& c, const std::string& k) {
+    return std::abs(c.metric(k) - ref.metric(k)) <= half_range(c, k) + half_range(ref, k);
+  };
+  md += fmt::format(
+      "Each case against the reference `{}` ({}): the change of each design value's mean, in % of the reference's. "
+      "Speed-up: the reference's steps (and mean wall time) over the case's.",
+      ref.id, label(ref, s.axes, "", false));
+  md += spread ? fmt::format(" The spread row gives each value's replica half-range in the reference ({} replicas); a "
+                             "change marked * lies outside the spread (the two cases' replica ranges do not overlap).\n\n",
+                             s.design.replicas)
+               : " The design has no replicas, so no change can be told from noise: the changes are printed without a "
+                 "verdict.\n\n";
+  std::vector<std::string> head{"case"};
+  for (const auto& a : s.axes) head.push_back("`" + a + "`");
+  for (const char* h : {"speed-up (steps)", "speed-up (wall)"}) head.push_back(h);
+  for (const auto& k : keys) head.push_back(k == energy_ratio_key ? "E_D/E_P(0)" : "`" + k + "`");
+  if (spread) head.push_back("verdict");
+  std::vector<std::vector<std::string>> rows;
+  {
+    std::vector<std::string> r{"`" + ref.id + "` (reference)"};
+    for (const auto& a : s.axes) r.push_back(ref.params.count(a) ? ref.params.at(a) : "");
+    r.push_back("1");
+    r.push_back("1");
+    for (const auto& k : keys) r.push_back(ref.cell(k));
+    if (spread) r.push_back("");
+    rows.push_back(std::move(r));
+  }
+  if (spread) {
+    std::vector<std::string> r{"spread (±, reference)"};
+    for (std::size_t i = 0; i < s.axes.size() + 2; ++i) r.push_back("");
+    for (const auto& k : keys) r.push_back(fmt::format("{:.2g}%", 100 * half_range(ref, k) / std::abs(ref.metric(k))));
+    r.push_back("");
+    rows.push_back(std::move(r));
+  }
+  std::vector<std::string> free;
+  for (std::size_t i = 1; i < done.size(); ++i) {
+    const CaseData& c = *done[i];
+    std::vector<std::string> r{"`" + c.id + "`"};
+    for (const auto& a : s.axes) r.push_back(c.params.count(a) ? c.params.at(a) : "");
+    r.push_back(num(ref.metric("steps") / c.metric("steps")));
+    r.push_back(num(ref.wall / c.wall));
+    std::vector<std::string> outside;
+    for (const auto& k : keys) {
+      const double change = 100 * (c.metric(k) - ref.metric(k)) / std::abs(ref.metric(k));
+      const bool in = overlap(c, k);
+      if (spread && !in) outside.push_back("`" + k + "`");
+      r.push_back(fmt::format("{:+.2g}%{}", change, spread && !in ? " *" : ""));
+    }
+    if (spread) {
+      r.push_back(outside.empty() ? "inside the spread" : fmt::format("outside on {} of {}", outside.size(), keys.size()));
+      if (outside.empty()) free.push_back(fmt::format("`{}` ({})", c.id, label(c, s.axes, "", false)));
+    }
+    rows.push_back(std::move(r));
+  }
+  md += table_md(head, rows) + "\n";
+  if (spread)
+    md += free.empty() ? "No setting stays inside the spread on every design value: none is a free speed-up.\n"
+                       : "A free speed-up (every design value inside the spread): " +
+                             std::accumulate(std::next(free.begin()), free.end(), free.front(),
+                                             [](std::string a, const std::string& b) { return a + ", " + b; }) +
+                             ".\n";
+  return md;
+}
+
 // The pressure profile on row 1 (its first baffle, or the first dam) at the sample of its peak force.
 std::string section_pressure(const StudyData& s, Plots& plots) {
   const std::string& name = s.name;
@@ -1218,6 +1318,7 @@ int cmd_report(const std::filesystem::path& db, const std::string& design_arg, c
   plot_trends(s, plots);
   plot_case_series(s, plots);
   md += section_convergence(s, plots);
+  md += section_numerics(s);
   md += section_pressure(s, plots);
   md += section_pictures(s, plots);
   md += section_plots(plots);

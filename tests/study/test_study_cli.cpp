@@ -16,6 +16,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <map>
 #include <numbers>
 #include <sstream>
@@ -841,6 +842,70 @@ TEST_F(StudyCli, ReplicasRunAggregateAndResume) {
   ASSERT_EQ(study("run rep.toml --db results/results.db --force -j 2").code, 0);
   EXPECT_EQ(count("SELECT COUNT(*) FROM runs WHERE status = 'done'"), 12);
   EXPECT_EQ(count("SELECT COUNT(*) FROM v_rep"), 2);
+}
+
+// Numerics against cost: each case's change of every design value against the first case, its
+// speed-up in steps, and whether the change lies outside the replicas' spread, each checked by
+// hand from the view's mean, min and max.
+TEST_F(StudyCli, NumericsAgainstCostComparesEachSettingWithTheFirst) {
+  design("num", "[zip]\n\"numerics.cfl\" = [0.2, 0.4, 0.2]\n\"numerics.sound_speed\" = [35.0, 35.0, 50.0]\n"
+                "[sweep]\n\"run.end_time\" = [0.2]\n[replicas]\ncount = 2\njitter = 0.05\n");
+  const Result r = study("run num.toml --db results/results.db -j 2");
+  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_EQ(study("report num --db results/results.db --out reports").code, 0);
+  const std::string md = slurp(dir / "reports" / "num.md");
+  const auto at = md.find("## Numerics against cost");
+  ASSERT_NE(at, std::string::npos) << md;
+  const std::string section = md.substr(at, md.find("\n## ", at + 3) - at);
+  const auto view = sql("SELECT case_id, steps, front_position_m, front_position_m_min, front_position_m_max FROM v_num "
+                        "ORDER BY rowid");
+  ASSERT_EQ(view.rows.size(), 3u);
+  const auto& ref = view.rows[0];
+  auto line_of = [&](const std::string& id) {
+    const auto k = section.find("\n| `" + id + "`");
+    return k == std::string::npos ? std::string() : section.substr(k + 1, section.find('\n', k + 1) - k - 1);
+  };
+  EXPECT_NE(line_of(ref[0].s).find("(reference)"), std::string::npos) << section;
+  for (std::size_t c = 1; c < 3; ++c) {
+    const auto& v = view.rows[c];
+    const std::string line = line_of(v[0].s);
+    ASSERT_FALSE(line.empty()) << v[0].s << "\n" << section;
+    EXPECT_NE(line.find(fmt::format("| {:.4g} |", ref[1].d / v[1].d)), std::string::npos) << "speed-up in steps\n" << line;
+    const double change = 100 * (v[2].d - ref[2].d) / std::abs(ref[2].d);
+    const bool outside = std::abs(v[2].d - ref[2].d) > 0.5 * (v[4].d - v[3].d) + 0.5 * (ref[4].d - ref[3].d);
+    EXPECT_NE(line.find(fmt::format("| {:+.2g}%{} |", change, outside ? " *" : "")), std::string::npos)
+        << "front_position_m's change " << change << (outside ? " (outside)" : " (inside)") << "\n" << line;
+  }
+  // E_D/E_P(0), from each replica's run
+  auto ratios = [&](const std::string& id) {
+    std::vector<double> out;
+    for (const auto& run : sql("SELECT MAX(r.id) FROM runs r JOIN cases c ON c.id = r.case_id WHERE c.id = '" + id +
+                               "' OR c.case_group = '" + id + "' GROUP BY c.id").rows) {
+      auto metric = [&](const char* key) {
+        return sql(fmt::format("SELECT value FROM metrics WHERE run_id = {} AND key = '{}'", run[0].i, key)).rows.at(0).at(0).d;
+      };
+      out.push_back(metric("energy.dissipated_final_j") / metric("energy.potential_initial_j"));
+    }
+    return out;
+  };
+  const auto ref_ratio = ratios(ref[0].s);
+  ASSERT_EQ(ref_ratio.size(), 2u);
+  auto mean = [](const std::vector<double>& v) { return (v[0] + v[1]) / 2; };
+  auto half = [](const std::vector<double>& v) { return std::abs(v[0] - v[1]) / 2; };
+  int outside_seen = 0;
+  for (std::size_t c = 1; c < 3; ++c) {
+    const auto x = ratios(view.rows[c][0].s);
+    const double change = 100 * (mean(x) - mean(ref_ratio)) / std::abs(mean(ref_ratio));
+    const bool outside = std::abs(mean(x) - mean(ref_ratio)) > half(x) + half(ref_ratio);
+    outside_seen += outside;
+    EXPECT_NE(line_of(view.rows[c][0].s).find(fmt::format("| {:+.2g}%{} |", change, outside ? " *" : "")), std::string::npos)
+        << "E_D/E_P(0)'s change " << change << (outside ? " (outside)" : " (inside)") << "\n" << section;
+  }
+  std::cout << outside_seen << " of 2 settings moved E_D/E_P(0) beyond the spread\n";
+  // C_CFL 0.4 takes half the steps of 0.2 (Eq. 27); c = 50 m/s takes 50/35 times as many
+  EXPECT_NEAR(ref[1].d / view.rows[1][1].d, 2.0, 0.01);
+  EXPECT_NEAR(ref[1].d / view.rows[2][1].d, 35.0 / 50.0, 0.01);
+  EXPECT_NE(section.find("spread (±, reference)"), std::string::npos) << section;
 }
 
 // A database of schema version 1 (no replica column) opens, migrates, and its view still has
