@@ -302,6 +302,10 @@ class NeighbourList {
     for (auto c : count_) s += c;
     return s;
   }
+  // Rows with at least one entry.
+  std::size_t nonempty() const {
+    return static_cast<std::size_t>(std::count_if(count_.begin(), count_.end(), [](auto c) { return c > 0; }));
+  }
 
   template <int D, class Accept>
   void build(const CellGrid<D>& grid, std::type_identity_t<Points<D>> x, std::size_t first,

@@ -148,6 +148,10 @@ class Solver {
   const Vec<D>& gravity() const { return gravity_; }
   const StageTimes& stage_times() const { return times_; }
   std::size_t neighbour_pairs() const { return nl_.total(); }
+  // The wall passes' work: list entries of the virtual particles, and how many have material
+  // in reach.
+  std::size_t wall_pairs() const { return P.n_wall ? wall_nl_.total() : 0; }
+  std::size_t walls_in_reach() const { return P.n_wall ? wall_nl_.nonempty() : 0; }
   std::int64_t list_rebuilds() const { return rebuilds_; }
 
   SolverState state() const {

@@ -123,12 +123,13 @@ struct Cadence {
 
 // What an output interval cost, as one row of timing.csv: the wall time per step and its share
 // by stage on rank 0 (the solver's stages, and the probes' own pair loops and reductions), the
-// material's list entries per particle over all ranks, and the steps per list build. Timing is
+// material's list entries per particle over all ranks, the steps per list build, and the
+// virtual particles with material in reach (the wall passes' rows) with their entries. Timing is
 // not a result: it is kept out of series.h5, whose bits a run must reproduce.
 struct CostLog {
   static constexpr const char* header =
       "t_s,step,wall_s,ms_per_step,neighbours_ms,gradients_ms,walls_ms,forces_ms,update_ms,probes_ms,"
-      "list_entries_per_particle,steps_per_build,material";
+      "list_entries_per_particle,steps_per_build,material,walls_in_reach,wall_entries_per_wall";
   std::int64_t step = 0, rebuilds = 0;
   double wall = 0.0, probes = 0.0;
   StageTimes times;
@@ -138,17 +139,20 @@ struct CostLog {
   std::string row(const Solver& solver, parallel::Communicator& comm, double wall_now, double probes_now) {
     const std::int64_t entries = comm.sum(static_cast<std::int64_t>(solver.neighbour_pairs()));
     const std::int64_t material = comm.sum(static_cast<std::int64_t>(solver.P.n_material));
+    const std::int64_t walls = comm.sum(static_cast<std::int64_t>(solver.walls_in_reach()));
+    const std::int64_t wall_entries = comm.sum(static_cast<std::int64_t>(solver.wall_pairs()));
     const StageTimes& T = solver.stage_times();
     const double n = static_cast<double>(std::max<std::int64_t>(solver.steps() - step, 1));
     const double builds = static_cast<double>(solver.list_rebuilds() - rebuilds);
     auto ms = [&](double now, double before) { return 1e3 * (now - before) / n; };
     std::string line = fmt::format(
-        "{:.6g},{},{:.6g},{:.6g},{:.4g},{:.4g},{:.4g},{:.4g},{:.4g},{:.4g},{:.6g},{:.4g},{}", solver.time(),
+        "{:.6g},{},{:.6g},{:.6g},{:.4g},{:.4g},{:.4g},{:.4g},{:.4g},{:.4g},{:.6g},{:.4g},{},{},{:.4g}", solver.time(),
         solver.steps(), wall_now, ms(wall_now, wall), ms(T.neighbours, times.neighbours),
         ms(T.gradients, times.gradients), ms(T.walls, times.walls), ms(T.forces, times.forces),
         ms(T.update, times.update), ms(probes_now, probes),
         material ? static_cast<double>(entries) / static_cast<double>(material) : 0.0,
-        builds > 0 ? n / builds : 0.0, material);
+        builds > 0 ? n / builds : 0.0, material, walls,
+        walls ? static_cast<double>(wall_entries) / static_cast<double>(walls) : 0.0);
     step = solver.steps(); rebuilds = solver.list_rebuilds(); wall = wall_now; probes = probes_now; times = T;
     return line;
   }

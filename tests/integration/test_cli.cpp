@@ -660,13 +660,13 @@ TEST(CliRun, ShortColumnWritesEveryOutput) {
   std::string line;
   std::getline(timing, line);
   EXPECT_EQ(line, "t_s,step,wall_s,ms_per_step,neighbours_ms,gradients_ms,walls_ms,forces_ms,update_ms,"
-                  "probes_ms,list_entries_per_particle,steps_per_build,material");
+                  "probes_ms,list_entries_per_particle,steps_per_build,material,walls_in_reach,wall_entries_per_wall");
   std::vector<std::vector<double>> rows;
   while (std::getline(timing, line)) {
     std::vector<double> row;
     std::istringstream cells(line);
     for (std::string cell; std::getline(cells, cell, ',');) row.push_back(std::stod(cell));
-    ASSERT_EQ(row.size(), 13u) << line;
+    ASSERT_EQ(row.size(), 15u) << line;
     rows.push_back(row);
   }
   ASSERT_EQ(rows.size(), static_cast<std::size_t>(std::lround(tiny_end / tiny_output)));
@@ -690,6 +690,12 @@ TEST(CliRun, ShortColumnWritesEveryOutput) {
     EXPECT_LT(r[10], 60.0) << k;
     EXPECT_GE(r[11], 0.0) << k;
     EXPECT_EQ(r[12], 100.0) << k;
+    // the floor under a 10 x 10 block: a few layers of virtual particles in reach, each seeing
+    // part of the block's bottom rows
+    EXPECT_GT(r[13], 10.0) << k;
+    EXPECT_LT(r[13], 200.0) << k;
+    EXPECT_GT(r[14], 1.0) << k;
+    EXPECT_LT(r[14], 40.0) << k;
   }
   EXPECT_GT(staged, 0.3 * wall) << "the stages should hold most of a step";
   EXPECT_NEAR(rows.back()[2], number(s, "wall_time_s"), 0.5);
