@@ -303,6 +303,10 @@ set_tests_properties(Mpi.SigtermRestartMatchesUninterrupted PROPERTIES LABELS mp
 add_test(NAME Docs.ReadmeIsShortAndEveryLinkResolves
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_links.sh ${PROJECT_SOURCE_DIR})
 set_tests_properties(Docs.ReadmeIsShortAndEveryLinkResolves PROPERTIES LABELS docs TIMEOUT 60)
+add_test(NAME Docs.PublishedStudiesRegenerateToTheSameBytes
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/docs/validation_reports.sh ${PROJECT_SOURCE_DIR} $<TARGET_FILE:study>
+                 ${CMAKE_CURRENT_BINARY_DIR}/validation-reports)
+set_tests_properties(Docs.PublishedStudiesRegenerateToTheSameBytes PROPERTIES LABELS docs TIMEOUT 300)
 add_test(NAME Docs.TutorialQuickCommandsRun
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/docs/tutorial_test.sh ${PROJECT_SOURCE_DIR} $<TARGET_FILE:sph>
                  $<TARGET_FILE:study> ${CMAKE_CURRENT_BINARY_DIR}/docs-tutorial)

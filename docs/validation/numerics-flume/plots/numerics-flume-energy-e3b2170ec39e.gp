@@ -1,0 +1,12 @@
+set terminal png size 900,500 font ',10' noenhanced
+set grid
+set key outside right top vertical box samplen 2
+set output 'numerics-flume-energy-e3b2170ec39e.png'
+set xlabel 'time (s)'
+set ylabel 'energy (J)'
+set title 'case e3b2170ec39e: energies'
+plot 'numerics-flume-energy-e3b2170ec39e.dat' using 1:2 with lines title 'E_K', 'numerics-flume-energy-e3b2170ec39e.dat' using 1:3 with lines title 'E_P', 'numerics-flume-energy-e3b2170ec39e.dat' using 1:4 with lines title 'E_D'
+set output 'numerics-flume-flow-e3b2170ec39e.png'
+set ylabel 'flow rate (m3/s)'
+set title 'case e3b2170ec39e: flow rate at each plane'
+plot 'numerics-flume-flow-e3b2170ec39e.dat' index 0 using 1:2 with lines title 'p1', 'numerics-flume-flow-e3b2170ec39e.dat' index 1 using 1:2 with lines title 'p2'
