@@ -773,8 +773,19 @@ void plot_case_series(const StudyData& s, Plots& plots) {
   }
 }
 
+// The design values (what a numerics setting must not move, and what the error plot shows): run-out and front, each gauge's depth and
+// front speed, each structure's impact and static load, each flow plane's volume, the time to
+// rest and E_D/E_P(0).
+bool is_design_value(const std::string& k) {
+  if (k == "runout_m" || k == "front_position_m" || k == "time_to_rest_s" || k == energy_ratio_key) return true;
+  if (k.starts_with("gauge.")) return k.ends_with(".max_depth_m") || k.ends_with(".front_velocity_mps");
+  if (k.starts_with("structure.")) return k.ends_with(".impact_force_n") || k.ends_with(".static_force_n");
+  return k.starts_with("flow_plane.") && k.ends_with(".volume_m3");
+}
+
 // Richardson extrapolation and the GCI of every result over the three finest Δx of each group,
-// and the error of the first extrapolated metric against wall time.
+// and the error against wall time of each design value whose extrapolation is monotone (else of
+// the first metric that extrapolates).
 std::string section_convergence(const StudyData& s, Plots& plots) {
   const std::string dx = "resolution.dx";
   if (std::find(s.axes.begin(), s.axes.end(), dx) == s.axes.end()) return "";
@@ -794,6 +805,7 @@ std::string section_convergence(const StudyData& s, Plots& plots) {
     std::vector<std::vector<std::string>> cr;
     std::string first_metric;
     double first_ext = NAN;
+    std::vector<std::pair<std::string, double>> shown;  // design values: metric, Richardson value
     for (const auto& [k, v] : list.front()->m) {
       if (!is_result(k) || !std::all_of(list.begin(), list.end(), [&](auto* c) { return c->m.count(k) > 0; })) continue;
       std::vector<std::string> r{"`" + k + "`"};
@@ -808,6 +820,8 @@ std::string section_convergence(const StudyData& s, Plots& plots) {
           first_metric = k;
           first_ext = rr->extrapolated;
         }
+        if (is_design_value(k) && !rr->oscillatory && std::isfinite(rr->extrapolated) && rr->extrapolated != 0)
+          shown.emplace_back(k, rr->extrapolated);
       } else {
         for (int i = 0; i < 3; ++i) r.push_back("–");
       }
@@ -817,12 +831,13 @@ std::string section_convergence(const StudyData& s, Plots& plots) {
     if (std::any_of(cr.begin(), cr.end(), [](const auto& r) { return r[r.size() - 3].find("oscillating") != std::string::npos; }))
       md += "Oscillating: the differences change sign between the resolutions; the order, the Richardson value and "
             "the GCI are then not reliable (Celik et al. 2008). A structure the flow did not reach at one Δx has 0 there.\n\n";
-    if (!first_metric.empty()) {
-      err_dat += fmt::format("# {} ({})\n", g.empty() ? "all" : g, first_metric);
-      for (const auto* c : list) err_dat += fmt::format("{} {}\n", c->wall, std::abs(c->metric(first_metric) - first_ext) / std::abs(first_ext));
+    if (shown.empty() && !first_metric.empty()) shown.emplace_back(first_metric, first_ext);
+    for (const auto& [metric, ext] : shown) {
+      err_dat += fmt::format("# {} ({})\n", g.empty() ? "all" : g, metric);
+      for (const auto* c : list) err_dat += fmt::format("{} {}\n", c->wall, std::abs(c->metric(metric) - ext) / std::abs(ext));
       err_dat += "\n\n";
-      err_plot += fmt::format("{}'{}-error.dat' index {} using 1:2 with linespoints title '{} {}'", index ? ", " : "", name, index,
-                              first_metric, g);
+      err_plot += fmt::format("{}'{}-error.dat' index {} using 1:2 with linespoints title '{}{}{}'", index ? ", " : "", name,
+                              index, metric, g.empty() ? "" : " ", g);
       ++index;
     }
   }
@@ -836,16 +851,6 @@ std::string section_convergence(const StudyData& s, Plots& plots) {
     if (run_gnuplot(plots.dir, name + "-error.gp")) plots.images.push_back(fmt::format("error against wall time](plots/{}-error.png)", name));
   }
   return md;
-}
-
-// The design values a numerics setting must not move: run-out and front, each gauge's depth and
-// front speed, each structure's impact and static load, each flow plane's volume, the time to
-// rest and E_D/E_P(0).
-bool is_design_value(const std::string& k) {
-  if (k == "runout_m" || k == "front_position_m" || k == "time_to_rest_s" || k == energy_ratio_key) return true;
-  if (k.starts_with("gauge.")) return k.ends_with(".max_depth_m") || k.ends_with(".front_velocity_mps");
-  if (k.starts_with("structure.")) return k.ends_with(".impact_force_n") || k.ends_with(".static_force_n");
-  return k.starts_with("flow_plane.") && k.ends_with(".volume_m3");
 }
 
 // Numerics against cost, when the design varies numerics.* keys: each case's change of every

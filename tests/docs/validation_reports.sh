@@ -10,9 +10,10 @@ cd "$src" || exit 1
 status=0; n=0
 for db in docs/validation/*/results.db; do
   [ -e "$db" ] || continue
-  dir=$(dirname "$db"); name=$(basename "$dir"); out="$work/$name"
-  rm -rf "$out"; mkdir -p "$out"
-  if ! "$study" report "$name" --db "$db" --out "$out" >"$out.log" 2>&1; then
+  dir=$(dirname "$db"); name=$(basename "$dir"); out="$work/$name"; copy="$work/$name.db"
+  # a copy: study report refreshes the database's views, which must not touch the committed file
+  rm -rf "$out" "$copy"; mkdir -p "$out"; cp -r "$dir" "$copy"
+  if ! "$study" report "$name" --db "$copy/results.db" --out "$out" >"$out.log" 2>&1; then
     echo "FAIL: study report $name exited with $? ($(cat "$out.log"))"; status=1; continue
   fi
   n=$((n + 1))

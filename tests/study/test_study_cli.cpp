@@ -425,6 +425,18 @@ TEST_F(StudyCli, ReportBytesAreStable) {
   EXPECT_NE(md.find("## Convergence in Δx"), std::string::npos);
   EXPECT_NE(md.find("| `front_position_m` |"), std::string::npos) << md;
   EXPECT_NE(md.find("particle-steps"), std::string::npos);
+  // the error plot draws design values (not the first metric in alphabetical order, an energy)
+  std::istringstream dat(first["reports/plots/rep-error.dat"]);
+  int drawn = 0;
+  for (std::string line; std::getline(dat, line);)
+    if (line.starts_with("# ")) {
+      const std::string key = line.substr(line.find('(') + 1, line.find(')') - line.find('(') - 1);
+      ++drawn;
+      EXPECT_TRUE(key == "front_position_m" || key == "runout_m" || key == "time_to_rest_s" || key.starts_with("gauge.") ||
+                  key.starts_with("structure.") || key.starts_with("flow_plane."))
+          << line;
+    }
+  EXPECT_GT(drawn, 0) << first["reports/plots/rep-error.dat"];
 }
 
 TEST_F(StudyCli, BadInputExitsTwoNamingTheKey) {

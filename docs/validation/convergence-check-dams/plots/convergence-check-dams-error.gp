@@ -6,4 +6,4 @@ set logscale xy
 set xlabel 'wall time (s)'
 set ylabel 'relative error against the Richardson value (-)'
 set title 'convergence-check-dams: error against wall time'
-plot 'convergence-check-dams-error.dat' index 0 using 1:2 with linespoints title 'energy.dissipated_final_j '
+plot 'convergence-check-dams-error.dat' index 0 using 1:2 with linespoints title 'flow_plane.p1.volume_m3', 'convergence-check-dams-error.dat' index 1 using 1:2 with linespoints title 'flow_plane.p2.volume_m3', 'convergence-check-dams-error.dat' index 2 using 1:2 with linespoints title 'front_position_m', 'convergence-check-dams-error.dat' index 3 using 1:2 with linespoints title 'gauge.g1.max_depth_m', 'convergence-check-dams-error.dat' index 4 using 1:2 with linespoints title 'runout_m', 'convergence-check-dams-error.dat' index 5 using 1:2 with linespoints title 'structure.dam1.impact_force_n', 'convergence-check-dams-error.dat' index 6 using 1:2 with linespoints title 'time_to_rest_s'
