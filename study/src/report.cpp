@@ -773,9 +773,9 @@ void plot_case_series(const StudyData& s, Plots& plots) {
   }
 }
 
-// The design values (what a numerics setting must not move, and what the error plot shows): run-out and front, each gauge's depth and
-// front speed, each structure's impact and static load, each flow plane's volume, the time to
-// rest and E_D/E_P(0).
+// The design values, which a numerics setting must not move and the error plot shows: run-out
+// and front, each gauge's depth and front speed, each structure's impact and static load, each
+// flow plane's volume, the time to rest and E_D/E_P(0).
 bool is_design_value(const std::string& k) {
   if (k == "runout_m" || k == "front_position_m" || k == "time_to_rest_s" || k == energy_ratio_key) return true;
   if (k.starts_with("gauge.")) return k.ends_with(".max_depth_m") || k.ends_with(".front_velocity_mps");
