@@ -50,8 +50,8 @@ class FrontProbe final : public Probe {
   // Over the ranks; 0 while no particle is in the continuum.
   double position() const {
     const auto& P = run_.particles();
-    const bool any = std::any_of(P.kernel_sum.begin(), P.kernel_sum.begin() + P.n_material,
-                                 [](double w) { return w >= continuum_kernel_sum; });
+    bool any = false;
+    for (std::size_t i = 0; i < P.n_material && !any; ++i) any = in_continuum(P, i);
     const double f = run_.comm.max(
         any ? front_position(P, run_.scene.resolution.dx, [this](const Vec<D>& x) { return run_.along(x); }) : -1e300);
     return f > -1e299 ? f : 0.0;
