@@ -275,6 +275,40 @@ add_test(NAME Mpi.RestartWithRemovalsMatchesUninterrupted_np2
                  1e-12 1e-10)
 set_tests_properties(Mpi.RestartWithRemovalsMatchesUninterrupted_np2 PROPERTIES LABELS mpi
                      FIXTURES_REQUIRED "checkpoint_open_np1;restart_open_np2")
+# Sleep across ranks and restarts (mpi/sleep-wake.toml: a resting layer falls asleep, and a
+# block that hits it wakes it): 3 ranks match the serial run, and a restart on 2 ranks from a
+# checkpoint written during the impact (t = 0.15 s) matches the uninterrupted serial run. The
+# sleep state travels with the particles, the halo and the images; the fields a sleeping
+# particle keeps are in the checkpoint.
+set(SPH_SLEEP_SCENE ${CMAKE_CURRENT_SOURCE_DIR}/mpi/sleep-wake.toml)
+add_test(NAME MpiRun.SleepWake_serial
+         COMMAND ${CMAKE_COMMAND} -E env OMP_NUM_THREADS=1 $<TARGET_FILE:sph> run ${SPH_SLEEP_SCENE}
+                 --out ${SPH_MPI_RUNS}/sleep-np0 --quiet --overwrite)
+set_tests_properties(MpiRun.SleepWake_serial PROPERTIES LABELS mpi FIXTURES_SETUP sleep_np0 TIMEOUT 180)
+sph_mpi_command(launch 3)
+add_test(NAME MpiRun.SleepWake_np3
+         COMMAND ${CMAKE_COMMAND} -E env OMP_NUM_THREADS=1 ${launch} $<TARGET_FILE:sph> run ${SPH_SLEEP_SCENE}
+                 --out ${SPH_MPI_RUNS}/sleep-np3 --quiet --overwrite)
+set_tests_properties(MpiRun.SleepWake_np3 PROPERTIES LABELS mpi FIXTURES_SETUP sleep_np3 TIMEOUT 300 PROCESSORS 3)
+add_test(NAME Mpi.SleepWakeMatchesSerial_np3
+         COMMAND $<TARGET_FILE:compare_runs> ${SPH_MPI_RUNS}/sleep-np0 ${SPH_MPI_RUNS}/sleep-np3 1e-8 1e-6)
+set_tests_properties(Mpi.SleepWakeMatchesSerial_np3 PROPERTIES LABELS mpi FIXTURES_REQUIRED "sleep_np0;sleep_np3")
+sph_mpi_command(launch 1)
+add_test(NAME MpiRun.SleepCheckpointed_np1
+         COMMAND ${CMAKE_COMMAND} -E env OMP_NUM_THREADS=1 ${launch} $<TARGET_FILE:sph> run ${SPH_SLEEP_SCENE}
+                 --set run.end_time=0.16 --set run.checkpoint_interval=0.15
+                 --out ${SPH_MPI_RUNS}/sleep-restart-np2 --quiet --overwrite)
+set_tests_properties(MpiRun.SleepCheckpointed_np1 PROPERTIES LABELS mpi FIXTURES_SETUP sleep_checkpoint TIMEOUT 120)
+sph_mpi_command(launch 2)
+add_test(NAME MpiRun.SleepRestart_np2
+         COMMAND ${CMAKE_COMMAND} -E env OMP_NUM_THREADS=1 ${launch} $<TARGET_FILE:sph> run
+                 --restart ${SPH_MPI_RUNS}/sleep-restart-np2/checkpoint.h5 --set run.end_time=0.8 --quiet)
+set_tests_properties(MpiRun.SleepRestart_np2 PROPERTIES LABELS mpi FIXTURES_REQUIRED sleep_checkpoint
+                     FIXTURES_SETUP sleep_restart TIMEOUT 300 PROCESSORS 2)
+add_test(NAME Mpi.SleepRestartMatchesUninterrupted_np2
+         COMMAND $<TARGET_FILE:compare_runs> ${SPH_MPI_RUNS}/sleep-np0 ${SPH_MPI_RUNS}/sleep-restart-np2 1e-12 1e-10)
+set_tests_properties(Mpi.SleepRestartMatchesUninterrupted_np2 PROPERTIES LABELS mpi
+                     FIXTURES_REQUIRED "sleep_np0;sleep_restart")
 # SIGTERM to one rank of a 2-rank run: both stop with a checkpoint (exit 4); the serial restart
 # finishes the run, which must match the uninterrupted serial one as above.
 add_test(NAME MpiRun.SigtermLeavesUsableCheckpoint_np2

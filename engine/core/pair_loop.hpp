@@ -94,9 +94,10 @@ inline void transpose_records(const double* rec, const std::uint32_t* js, int n,
 #endif
 }
 
+// Runs over i in [begin, end), or with `subset` over i = subset[k] for k in [begin, end).
 template <int D, class Pass>
 void pair_loop(std::type_identity_t<Points<D>> x, const NeighbourList& nl, const WendlandC2<D>& kernel_in,
-               std::size_t begin, std::size_t end, Pass& pass) {
+               std::size_t begin, std::size_t end, Pass& pass, const std::uint32_t* subset = nullptr) {
   // Lists reach past the support by the Verlet skin; pairs beyond it are skipped.
   const double r2max = kernel_in.support() * kernel_in.support();
   const std::size_t cap = nl.stride();
@@ -121,11 +122,13 @@ void pair_loop(std::type_identity_t<Points<D>> x, const NeighbourList& nl, const
     double* w = r2 + room;
     double* f = w + room;
 #pragma omp for schedule(dynamic, 128)
-    for (std::size_t i = begin; i < end; ++i) {
+    for (std::size_t k = begin; k < end; ++k) {
+      const std::size_t i = subset ? subset[k] : k;
       // The list rows are 1-2 KB apart (a fixed stride): fetch a later row ahead of its turn.
-      if (i + 2 < end) {
-        const char* row = reinterpret_cast<const char*>(nl.begin(i + 2));
-        const std::size_t bytes = nl.count(i + 2) * sizeof(std::uint32_t);
+      if (k + 2 < end) {
+        const std::size_t ahead = subset ? subset[k + 2] : k + 2;
+        const char* row = reinterpret_cast<const char*>(nl.begin(ahead));
+        const std::size_t bytes = nl.count(ahead) * sizeof(std::uint32_t);
         for (std::size_t b = 0; b < bytes; b += 64) __builtin_prefetch(row + b);
       }
       auto acc = pass.init(i);

@@ -32,8 +32,9 @@ enum class FieldKind {
 struct FieldInfo {
   const char* name;  // the checkpoint's dataset name
   FieldKind kind;
-  // In the checkpoint (material rows): every integrator field, and the evaluation fields a
-  // restart cannot rebuild from them.
+  // In the checkpoint (material rows): every integrator field, the evaluation fields a
+  // restart cannot rebuild from them, and the fields a sleeping particle keeps frozen (its
+  // pressure, stress and first-pass gradients: no step recomputes them while it sleeps).
   bool saved = false;
 };
 
@@ -60,6 +61,11 @@ struct Particles {
   // (source key | transform)): the neighbour search orders the particles of a cell by it, so
   // sums over neighbours run in the same order on any number of ranks.
   std::vector<std::uint64_t> key;
+  // Sleep (Solver, numerics.sleep): the steps that material particle i and its material
+  // neighbours have stayed slower than the sleep speed, up to sleep_steps + 1. At sleep_steps
+  // it is asleep (v = 0, not integrated, its fields frozen); above it, frozen for a whole
+  // step. Ghosts carry their source's; walls 0.
+  std::vector<double> calm;
 
   // Computed in the first pass, material only.
   std::vector<Mat<D>> grad_v;       // renormalised velocity gradient
@@ -116,16 +122,17 @@ struct Particles {
     f(FieldInfo{"x", K::evaluation}, P.x);
     f(FieldInfo{"v", K::evaluation}, P.v);
     f(FieldInfo{"rho", K::evaluation}, P.rho);
-    f(FieldInfo{"p", K::evaluation}, P.p);
+    f(FieldInfo{"p", K::evaluation, true}, P.p);
     f(FieldInfo{"mass", K::evaluation, true}, P.mass);
-    f(FieldInfo{"sigma", K::evaluation}, P.sigma);
-    f(FieldInfo{"grad_rho", K::evaluation}, P.grad_rho);
+    f(FieldInfo{"sigma", K::evaluation, true}, P.sigma);
+    f(FieldInfo{"grad_rho", K::evaluation, true}, P.grad_rho);
     f(FieldInfo{"key", K::evaluation}, P.key);
+    f(FieldInfo{"calm", K::evaluation, true}, P.calm);
     f(FieldInfo{"id", K::identity}, P.id);
-    f(FieldInfo{"grad_v", K::derived}, P.grad_v);
-    f(FieldInfo{"kernel_sum", K::derived}, P.kernel_sum);
-    f(FieldInfo{"surface_normal", K::derived}, P.surface_normal);
-    f(FieldInfo{"strain_rate", K::derived}, P.strain_rate);
+    f(FieldInfo{"grad_v", K::derived, true}, P.grad_v);
+    f(FieldInfo{"kernel_sum", K::derived, true}, P.kernel_sum);
+    f(FieldInfo{"surface_normal", K::derived, true}, P.surface_normal);
+    f(FieldInfo{"strain_rate", K::derived, true}, P.strain_rate);
     f(FieldInfo{"x_n", K::integrator, true}, P.x_n);
     f(FieldInfo{"v_n", K::integrator, true}, P.v_n);
     f(FieldInfo{"rho_n", K::integrator, true}, P.rho_n);

@@ -11,7 +11,7 @@ namespace sph {
 
 // The halo exchanges of a step, in the order of Fig. 3.
 enum class HaloStage {
-  positions,   // before the neighbour search: x, v, rho, mass of halo particles
+  positions,   // before the neighbour search: x, v, rho, calm (and mass at a build) of halo particles
   first_pass,  // after the first pass: p, stress and renormalised density gradient
   walls,       // after the wall extrapolation: rho, v, p and stress of halo walls
 };

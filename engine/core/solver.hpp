@@ -4,6 +4,7 @@
 // and its halo particles follow the images of boundary planes.
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <numeric>
 #include <optional>
 #include <string>
@@ -41,6 +42,12 @@ struct SolverParameters {
   int reorder_interval = 25;  // steps between sorts of the material by cell (at a rebuild)
   double skin = 0.15;         // Verlet skin, in units of h: lists reach 2h + skin h
   bool structure_contact = true;  // the FaceContact of structures (solver, "thin structures")
+  // Sleep (Solver::settle and Solver::wake): material that, with every material neighbour,
+  // has stayed slower than sleep_speed x the largest |v| of the run so far for sleep_time is
+  // no longer computed until something around it moves.
+  bool sleep = false;
+  double sleep_speed = 0.01;  // fraction of the run's peak speed
+  double sleep_time = 0.05;   // s
 };
 
 // Why a run had to stop (the watchdog).
@@ -62,6 +69,7 @@ struct SolverState {
   double max_penetration = 0.0;
   std::int64_t last_sort = 0;  // the step of the last sort by cell
   bool rebuild = false;        // the next step rebuilds the lists (a wrap or a removal)
+  double peak_speed = 0.0;     // the largest v_max so far (the sleep speed's scale)
 };
 
 // Wall time of each stage, accumulated (for `make bench`).
@@ -76,11 +84,14 @@ class Solver {
       : P(std::move(particles)), par_(params), kernel_(params.h), eos_{params.sound_speed, params.rho0},
         rheology_(rheology), gravity_(gravity),
         repulsion_{params.sound_speed * params.sound_speed, 0.25 * params.dx},
-        contact_{params.structure_contact ? 0.5 * params.sound_speed / params.dx : 0.0} {
+        contact_{params.structure_contact ? 0.5 * params.sound_speed / params.dx : 0.0},
+        sleep_steps_(params.sleep ? std::max<std::int64_t>(1, std::llround(std::ceil(params.sleep_time / params.dt - 1e-9)))
+                                  : std::numeric_limits<std::int64_t>::max()) {
     // A new run starts its integrator state from x, v, rho; a restart brings its own.
     const bool fresh = P.x_n.size() != P.n_material;
     P.resize_material_state();
     if (P.key.size() != P.n_owned()) P.assign_keys();
+    P.calm.resize(P.size(), 0.0);
     for (std::size_t i = 0; fresh && i < P.n_material; ++i) {
       P.x_n[i] = P.x[i]; P.v_n[i] = P.v[i]; P.rho_n[i] = P.rho[i];
     }
@@ -127,6 +138,7 @@ class Solver {
     partition().exchange(P, HaloStage::first_pass);
     partition().exchange(P, HaloStage::walls);
     lists_stale_ = false;
+    work_rebuilt_ = true;
   }
   // The decomposition over ranks (not owned; it must outlive the solver). Null: serial.
   void set_partition(Partition<D>* p) { partition_ = p; }
@@ -153,9 +165,17 @@ class Solver {
   std::size_t wall_pairs() const { return P.n_wall ? wall_nl_.total() : 0; }
   std::size_t walls_in_reach() const { return P.n_wall ? wall_nl_.nonempty() : 0; }
   std::int64_t list_rebuilds() const { return rebuilds_; }
+  // Material particles asleep (numerics.sleep), and whether particle j is.
+  std::size_t asleep() const {
+    std::size_t n = 0;
+    for (std::size_t i = 0; i < P.n_material; ++i) n += asleep(i);
+    return n;
+  }
+  bool asleep(std::size_t j) const { return P.calm[j] >= static_cast<double>(sleep_steps_); }
 
   SolverState state() const {
-    return {step_, v_max_, removed_, removed_mass_, removed_energy_, max_penetration_, last_sort_, rebuild_};
+    return {step_, v_max_, removed_, removed_mass_, removed_energy_, max_penetration_, last_sort_, rebuild_,
+            peak_speed_};
   }
   // Where material particle i stood at the last list build (x_n when a rebuild is due).
   const Vec<D>& build_position(std::size_t i) const { return rebuild_ ? P.x_n[i] : x_build_[i]; }
@@ -173,6 +193,7 @@ class Solver {
     removed_energy_ = s.removed_energy;
     max_penetration_ = s.max_penetration;
     last_sort_ = s.last_sort;
+    peak_speed_ = s.peak_speed;
     rebuild_ = true;
     if (s.rebuild) return;
     build_lists();
@@ -185,6 +206,7 @@ class Solver {
     predict_half_step();          // Eqs. 22-23, and x at the mid-increment
     update_neighbours();          // images of free-slip and periodic planes (the "halo"),
                                   // cell-linked lists when particles moved half the skin
+    plan_work();                  // skip the material asleep (settle), and walls around it only
     extrapolate_walls();          // virtual particles: v, p, rho from the material (Adami 2012)
     partition().exchange(P, HaloStage::walls);
     compute_gradients_stress();   // Eqs. 12-13, 15, 20 (first pass)
@@ -196,6 +218,7 @@ class Solver {
     apply_boundary_forces();      // Eq. 21, structure contact
     update_full_step();           // Eqs. 24-26, x with v_{n+1/2}
     shift_particles();            // Eqs. 28-33
+    settle();                     // material at rest with its neighbours sleeps, and wakes
     ++step_;
     time_ = step_ * par_.dt;
     return enforce_domain();      // periodic wrap, open walls, watchdog
@@ -267,6 +290,7 @@ class Solver {
       x_build_.assign(P.x.begin(), P.x.begin() + P.n_material);
       rebuild_ = false;
       lists_stale_ = false;
+      work_rebuilt_ = true;
       ++rebuilds_;
     });
   }
@@ -326,7 +350,7 @@ class Solver {
       P.refresh_volume();
       GradientPass<D, Rheology>::pack(P, gradient_records_);
       GradientPass<D, Rheology> pass{P, eos_, rheology_, kernel_.W(0.0), gradient_records_.data()};
-      pair_loop<D>(points_.view(), nl_, kernel_, 0, P.n_material, pass);
+      pair_loop<D>(points_.view(), nl_, kernel_, 0, n_awake(), pass, awake());
     });
   }
 
@@ -334,7 +358,7 @@ class Solver {
     if (!P.n_wall) return;
     times_.walls += timed([&] {
       WallPass<D> pass{P, eos_, gravity_};
-      pair_loop<D>(points_.view(), wall_nl_, kernel_, P.n_material, P.n_owned(), pass);
+      pair_loop<D>(points_.view(), wall_nl_, kernel_, walls_begin(), walls_end(), pass, live_walls());
     });
   }
 
@@ -342,7 +366,7 @@ class Solver {
     if (!P.n_wall) return;
     times_.walls += timed([&] {
       WallStressPass<D, Rheology> pass{P, eos_, rheology_, gravity_};
-      pair_loop<D>(points_.view(), wall_nl_, kernel_, P.n_material, P.n_owned(), pass);
+      pair_loop<D>(points_.view(), wall_nl_, kernel_, walls_begin(), walls_end(), pass, live_walls());
     });
   }
 
@@ -352,11 +376,11 @@ class Solver {
       ForcePass<D>::pack(P, image_mu_.empty() ? nullptr : image_mu_.data(), force_records_);
       if (image_mu_.empty()) {
         ForcePass<D> pass{P, force_parameters(), gravity_, force_records_.data()};
-        pair_loop<D>(points_.view(), nl_, kernel_, 0, P.n_material, pass);
+        pair_loop<D>(points_.view(), nl_, kernel_, 0, n_awake(), pass, awake());
       } else {
         floor_push_.resize(P.n_material);
         ForcePass<D, true> pass{P, force_parameters(), gravity_, force_records_.data(), floor_push_.data()};
-        pair_loop<D>(points_.view(), nl_, kernel_, 0, P.n_material, pass);
+        pair_loop<D>(points_.view(), nl_, kernel_, 0, n_awake(), pass, awake());
       }
     });
   }
@@ -386,6 +410,7 @@ class Solver {
     const double dt = par_.dt;
 #pragma omp parallel for schedule(static)
     for (std::size_t i = 0; i < P.n_material; ++i) {
+      if (asleep(i)) continue;
       for (const auto& box : solids_) P.dv[i] += structure_push(box, P.x[i], P.v[i]);
       for (const auto& pl : planes_) {
         const double d = pl.distance(P.x[i]);
@@ -433,7 +458,7 @@ class Solver {
 #pragma omp parallel for schedule(static)
       for (std::size_t i = 0; i < P.n_material; ++i) {
         const double w = P.kernel_sum[i];
-        if (w < par_.shifting_threshold) continue;
+        if (w < par_.shifting_threshold || asleep(i)) continue;
         Vec<D> dr = scale * P.shift[i];
         // Near the free surface (Lind et al. 2012): no shift along the surface normal, which
         // would otherwise push particles out and slowly inflate a body at rest.
@@ -450,6 +475,80 @@ class Solver {
 
   // Periodic wrap, symmetry planes, open walls and the watchdog (core/solver_domain.hpp).
   std::optional<Failure> enforce_domain();
+
+  // Sleep. A material particle falls asleep once, for sleep_steps steps in a row, it and every
+  // material particle of its list (images and halo included) were slower than the sleep speed
+  // and its |Drho/Dt| stayed below rho0 v_s / h (the rate a divergence v_s / h gives). Asleep,
+  // it keeps x, rho, p, sigma and its first-pass gradients, v = 0 and Dv/Dt = Drho/Dt = 0, so
+  // the integrator leaves it where it is; its own pair sums are not computed, and its
+  // neighbours read its frozen fields. It wakes at the end of a step in which any particle of
+  // its list moved faster than the sleep speed: material, or a wall whose extrapolated
+  // velocity (WallPass) shows the material around it moving. Both decisions are made at the
+  // end of the step, so that the next step's halo exchange and images carry them.
+  double sleep_speed() const { return par_.sleep_speed * peak_speed_; }
+  bool frozen(std::size_t j) const { return P.calm[j] > static_cast<double>(sleep_steps_); }
+
+  void settle() {
+    if (!par_.sleep) return;
+    peak_speed_ = std::max(peak_speed_, v_max_);
+    const double vs2 = sleep_speed() * sleep_speed(), drho_max = par_.rho0 * sleep_speed() / par_.h;
+    const double S = static_cast<double>(sleep_steps_);
+    std::size_t events = 0;
+    times_.update += timed([&] {
+#pragma omp parallel for reduction(+ : events) schedule(dynamic, 256)
+      for (std::size_t i = 0; i < P.n_material; ++i) {
+        if (P.calm[i] >= S) {  // asleep: wakes, or is frozen from its second step on
+          bool moved = false;
+          for (const std::uint32_t* j = nl_.begin(i); !moved && j != nl_.end(i); ++j) moved = P.v[*j].squaredNorm() > vs2;
+          if (moved) { P.calm[i] = 0.0; ++events; }
+          else if (P.calm[i] == S) { P.calm[i] = S + 1.0; ++events; }
+          continue;
+        }
+        bool calm = P.v_n[i].squaredNorm() < vs2 && std::abs(P.drho[i]) < drho_max;
+        for (const std::uint32_t* j = nl_.begin(i); calm && j != nl_.end(i); ++j)
+          calm = P.is_wall(*j) || P.v[*j].squaredNorm() < vs2;
+        P.calm[i] = calm ? P.calm[i] + 1.0 : 0.0;
+        if (P.calm[i] >= S) {
+          P.v_n[i].setZero(); P.dv[i].setZero(); P.drho[i] = 0.0;
+          ++events;
+        }
+      }
+    });
+    sleep_events_ += events;
+  }
+
+  // The material and walls the passes compute, made again after a sleep event or a list
+  // build. A wall is computed when any material in its reach is awake or fell asleep at the
+  // last step (otherwise its inputs are those of its last evaluation), at every list build
+  // (its list changed), and when nothing is in its reach (WallPass resets it).
+  void plan_work() {
+    rebuilt_walls_ = work_rebuilt_;
+    if (!par_.sleep) return;
+    // Every rank: an event of another rank changes the calm of this rank's halo.
+    if (!partition().any(sleep_events_ > 0) && !work_rebuilt_) return;
+    times_.update += timed([&] {
+      awake_.clear();
+      for (std::uint32_t i = 0; i < P.n_material; ++i)
+        if (!asleep(i)) awake_.push_back(i);
+      all_awake_ = awake_.size() == P.n_material;
+      live_.clear();
+      if (!all_awake_)
+        for (std::size_t w = P.n_material; w < P.n_owned() && P.n_wall; ++w) {
+          bool live = wall_nl_.count(w) == 0;
+          for (const std::uint32_t* j = wall_nl_.begin(w); !live && j != wall_nl_.end(w); ++j) live = !frozen(*j);
+          if (live) live_.push_back(static_cast<std::uint32_t>(w));
+        }
+    });
+    sleep_events_ = 0;
+    work_rebuilt_ = false;
+  }
+  // The passes' ranges: every particle while none sleeps (the contiguous path), else the lists.
+  std::size_t n_awake() const { return all_awake_ ? P.n_material : awake_.size(); }
+  const std::uint32_t* awake() const { return all_awake_ ? nullptr : awake_.data(); }
+  bool every_wall() const { return all_awake_ || rebuilt_walls_; }
+  std::size_t walls_begin() const { return every_wall() ? P.n_material : 0; }
+  std::size_t walls_end() const { return every_wall() ? P.n_owned() : live_.size(); }
+  const std::uint32_t* live_walls() const { return every_wall() ? nullptr : live_.data(); }
 
  public:
   void set_period(double period) { period_ = period; }
@@ -490,6 +589,13 @@ class Solver {
   std::int64_t step_ = 0;
   double v_max_ = 0.0;
   double period_ = 0.0;
+  // Sleep: the steps a particle must stay calm, the material and walls the passes compute
+  // (while some material sleeps), and whether those lists must be made again.
+  std::int64_t sleep_steps_;
+  double peak_speed_ = 0.0;
+  std::vector<std::uint32_t> awake_, live_;
+  bool all_awake_ = true, rebuilt_walls_ = false, work_rebuilt_ = true;
+  std::size_t sleep_events_ = 0;
   std::int64_t removed_ = 0;
   double max_penetration_ = 0.0;
   double removed_mass_ = 0.0;

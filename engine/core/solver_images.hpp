@@ -49,8 +49,7 @@ inline void Solver<D, Rheology>::make_images() {
     }
   }
   const std::size_t n = P.x.size();
-  P.v.resize(n); P.rho.resize(n); P.p.resize(n); P.mass.resize(n);
-  P.sigma.resize(n); P.grad_rho.resize(n);
+  P.resize_all(n);  // the other evaluation fields of the images
   copy_image_fields(/*with_stress=*/false);
 }
 
@@ -89,6 +88,7 @@ inline void Solver<D, Rheology>::copy_image_fields(bool with_stress) {
       P.rho[g] = P.rho[s];
       P.p[g] = P.p[s];
       P.mass[g] = P.mass[s];
+      P.calm[g] = P.calm[s];
     } else {
       // An image across Coulomb floors or walls carries their tractions in its stress (an
       // edge image both: the mirror of each one's image in the other).

@@ -491,6 +491,7 @@ Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout) {
   P.n_wall = P.x.size() - P.n_material;
   P.sigma.assign(P.x.size(), Mat<D>::Zero());
   P.grad_rho.assign(P.x.size(), Vec<D>::Zero());
+  P.calm.assign(P.x.size(), 0.0);
   for (std::size_t i = 0; i < P.n_material; ++i) P.sigma[i] = -P.p[i] * Mat<D>::Identity();
 
   // Planes. The floors are virtual particles (no-slip) or mirrors with Coulomb friction; the

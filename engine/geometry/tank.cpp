@@ -27,6 +27,9 @@ SolverParameters solver_parameters(const Scene& s) {
   p.shifting_surface = s.numerics.shifting_surface;
   p.shifting_coefficient = s.numerics.shifting_coefficient;
   p.density_bound = s.numerics.density_bound;
+  p.sleep = s.numerics.sleep;
+  p.sleep_speed = s.numerics.sleep_speed;
+  p.sleep_time = s.numerics.sleep_time;
   // A cohesionless granular material carries no tension: with the linear EOS even 1% of
   // dilation means a tension of 0.01 rho0 c^2 (20 kPa here), which holds a thinning sheet
   // together and tears it apart later (the 2D flume's tail, t = 6.7 s, rho = 0.44 rho0).
@@ -159,6 +162,7 @@ Domain<D> build_tank(const Scene& s) {
   P.n_wall = P.x.size() - P.n_material;
   P.sigma.assign(P.x.size(), Mat<D>::Zero());
   P.grad_rho.assign(P.x.size(), Vec<D>::Zero());
+  P.calm.assign(P.x.size(), 0.0);
   for (std::size_t i = 0; i < P.n_material; ++i) P.sigma[i] = -P.p[i] * Mat<D>::Identity();
 
   // Planes, mirrors and periodic images.

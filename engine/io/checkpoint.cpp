@@ -41,7 +41,7 @@ const std::vector<double>& Checkpoint::get(const std::string& name) const {
 namespace {
 // The layout of /particles and /state (sim/checkpoint.hpp): a checkpoint of another format is
 // refused here, before a restart touches its run folder.
-constexpr std::int64_t checkpoint_format = 4;
+constexpr std::int64_t checkpoint_format = 5;
 
 // A double dataset of the shape of `space`, written whole (serial file).
 void write_doubles(hid_t parent, const std::string& name, const Handle& space, std::span<const double> v,

@@ -121,7 +121,7 @@ class Decomposition final : public Partition<D> {
       for (const auto* list : {&idx[r], &widx[r]})
         for (std::uint32_t j : *list) {
           pack(b, P.x[j]); pack(b, P.v[j]); pack(b, P.rho[j]); pack(b, P.p[j]); pack(b, P.mass[j]);
-          pack(b, P.key[j]);
+          pack(b, P.key[j]); pack(b, P.calm[j]);
         }
       to_.push_back(r);
       send_.push_back(std::move(idx[r]));
@@ -152,6 +152,7 @@ class Decomposition final : public Partition<D> {
         for (std::size_t m = 0; m < cnt; ++m, ++q) {
           c = unpack(c, P.x[q]); c = unpack(c, P.v[q]); c = unpack(c, P.rho[q]);
           c = unpack(c, P.p[q]); c = unpack(c, P.mass[q]); c = unpack(c, P.key[q]);
+          c = unpack(c, P.calm[q]);
         }
       }
     }
@@ -164,7 +165,7 @@ class Decomposition final : public Partition<D> {
     const bool walls = stage == HaloStage::walls;
     auto fields = [&](auto&& f, std::size_t j) {
       switch (stage) {
-        case HaloStage::positions: f(P.x[j]); f(P.v[j]); f(P.rho[j]); break;
+        case HaloStage::positions: f(P.x[j]); f(P.v[j]); f(P.rho[j]); f(P.calm[j]); break;
         case HaloStage::first_pass: f(P.p[j]); f(P.sigma[j]); f(P.grad_rho[j]); break;
         case HaloStage::walls: f(P.rho[j]); f(P.v[j]); f(P.p[j]); f(P.sigma[j]); break;
       }

@@ -75,6 +75,9 @@ struct NumericsConfig {
   bool structure_contact = true;      // baffles and check dams push out material that got in
   double density_bound = 0.5;         // watchdog: rho must stay in [(1-b) rho0, (1+b) rho0]
   bool tension_cutoff = true;         // granular: rho >= rho0, so p >= 0 (no tension)
+  bool sleep = false;                 // material at rest with its neighbours is not computed
+  double sleep_speed = 0.01;          // sleep speed, as a fraction of the run's peak speed
+  double sleep_time = 0.05;           // s the particle and its neighbours stay below it first
 
   bool operator==(const NumericsConfig&) const = default;
 };

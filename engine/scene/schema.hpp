@@ -203,6 +203,16 @@ inline const Field<N> numerics_fields[] = {
      .note = "granular: the density never falls below rho0, so p >= 0"},
     {.key = "density_bound", .member = &N::density_bound,
      .note = "watchdog: rho in [(1-b) rho0, (1+b) rho0]", .range = open(0, 1)},
+    {.key = "sleep", .member = &N::sleep,
+     .note = "material slower than the sleep speed with all its neighbours for sleep_time is no "
+             "longer computed until something near it moves (docs/theory/sleep.md)",
+     .omit_default = true},
+    {.key = "sleep_speed", .member = &N::sleep_speed,
+     .note = "the sleep speed, as a fraction of the largest speed of the run so far",
+     .range = open(0, 1), .omit_default = true},
+    {.key = "sleep_time", .member = &N::sleep_time, .unit = "s",
+     .note = "how long a particle and its neighbours stay below the sleep speed before it sleeps",
+     .range = positive, .omit_default = true},
 };
 
 using G = GravityConfig;

@@ -170,6 +170,7 @@ inline void save_solver_state(StateWriter& w, SolverState st, parallel::Communic
   w.put("solver.max_penetration", comm.max(st.max_penetration));
   w.put("solver.last_sort", static_cast<double>(st.last_sort));
   w.put("solver.rebuild", st.rebuild ? 1.0 : 0.0);
+  w.put("solver.peak_speed", st.peak_speed);
 }
 
 // The solver's state of a checkpoint; the removal tallies of all ranks go to the rank `owner`.
@@ -182,7 +183,8 @@ inline SolverState restored_solver_state(const StateReader& r, bool owner) {
           own * r.number("solver.removed_energy"),
           r.number("solver.max_penetration"),
           static_cast<std::int64_t>(r.number("solver.last_sort")),
-          r.number("solver.rebuild") != 0.0};
+          r.number("solver.rebuild") != 0.0,
+          r.number("solver.peak_speed")};
 }
 
 // Writes checkpoint.h5 into a run folder (collective). `state` adds the driver's and the

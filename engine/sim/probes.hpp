@@ -9,6 +9,7 @@
 #include "sim/probe_gauges.hpp"
 #include "sim/probe_model.hpp"
 #include "sim/probe_rest.hpp"
+#include "sim/probe_sleep.hpp"
 #include "sim/probe_structures.hpp"
 
 namespace sph {
@@ -24,6 +25,7 @@ const RestProbe<D, Solver>& register_probes(ProbeList& probes, const RunContext<
   if (run.flume) probes.add<StructureProbe<D, Solver>>(run, std::move(walls));
   if (run.flume) probes.add<FlowPlaneProbe<D, Solver>>(run);
   const auto& energy = probes.add<EnergyProbe<D, Solver>>(run);
+  if (run.params.sleep) probes.add<SleepProbe<D, Solver>>(run);
   return probes.add<RestProbe<D, Solver>>(run, energy);
 }
 

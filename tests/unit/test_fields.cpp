@@ -37,6 +37,7 @@ TaggedParticles<2> tagged(std::size_t n, std::size_t nw) {
     P.x_n[i] = Vec<2>(s, -s);
     P.rho_n[i] = 1000.0 + s;
     P.surface_normal[i] = Vec<2>(0.0, s);
+    P.shift[i] = Vec<2>(s, 0.0);
     P.tag[i] = tag_of(P.id[i]);
   }
   return P;
@@ -68,7 +69,9 @@ TEST(FieldRegistry, AFieldAddedToTheListSurvivesACheckpointRoundTrip) {
   // Named datasets: the saved fields, the build positions, and the new field.
   std::vector<std::string> names;
   for (const auto& f : c.fields) names.push_back(f.name);
-  EXPECT_EQ(names, (std::vector<std::string>{"mass", "x_n", "v_n", "rho_n", "dv", "drho", "unwrap", "tag", "x_build"}));
+  EXPECT_EQ(names, (std::vector<std::string>{"p", "mass", "sigma", "grad_rho", "calm", "grad_v", "kernel_sum",
+                                             "surface_normal", "strain_rate", "x_n", "v_n", "rho_n", "dv", "drho",
+                                             "unwrap", "tag", "x_build"}));
   c.scene = "[run]\n";
   c.state["solver.step"] = {3};
   const auto dir = std::filesystem::temp_directory_path() / ("sph-fields-" + std::to_string(::getpid()));
@@ -94,7 +97,8 @@ TEST(FieldRegistry, AFieldAddedToTheListSurvivesACheckpointRoundTrip) {
     EXPECT_EQ(Q.mass[i], P.mass[i]) << i;
     EXPECT_EQ(Q.x[i], Vec<2>(P.x_n[i][0], 7.0)) << i;   // the build position
     EXPECT_EQ(Q.rho[i], P.rho_n[i]) << i;
-    EXPECT_EQ(Q.surface_normal[i], Vec<2>::Zero()) << i;  // derived: not saved
+    EXPECT_EQ(Q.surface_normal[i], P.surface_normal[i]) << i;  // kept by a sleeping particle: saved
+    EXPECT_EQ(Q.shift[i], Vec<2>::Zero()) << i;                // derived: not saved
     EXPECT_EQ(Q.key[i] >> 16, std::uint64_t(P.id[i])) << i;
   }
   // The walls are the scene's (Q's walls sat at rows 2-4, with mass 1 - row).

@@ -840,7 +840,7 @@ TEST_F(IoCheckpoint, AnotherFormatIsRefused) {
   } catch (const std::runtime_error& e) {
     const std::string m = e.what();
     EXPECT_NE(m.find("format 2"), std::string::npos) << m;
-    EXPECT_NE(m.find("reads format 4"), std::string::npos) << m;
+    EXPECT_NE(m.find("reads format 5"), std::string::npos) << m;
   }
 }
 
