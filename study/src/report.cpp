@@ -412,6 +412,18 @@ void load_study(Store& store, const std::filesystem::path& db, const std::string
   s.ylabel = s.runout_reached ? "run-out" : "front position";
 }
 
+// A design or scene path as a reader of any checkout finds it: from its `designs` folder on
+// ("designs/scenes/flume.toml"), else the file name; never the machine's absolute path.
+std::string shown_path(const std::filesystem::path& p) {
+  std::filesystem::path out;
+  bool in = false;
+  for (const auto& part : p) {
+    in = in || part == "designs";
+    if (in) out /= part;
+  }
+  return in ? out.generic_string() : p.filename().string();
+}
+
 // The title, the description, the counts and the design's axes, sets and rules.
 std::string section_header(const StudyData& s, const std::filesystem::path& db) {
   const Design& d = s.design;
@@ -422,7 +434,8 @@ std::string section_header(const StudyData& s, const std::filesystem::path& db) 
   if (!d.description.empty()) md += d.description + "\n\n";
   md += fmt::format("Design `{}`, {} `{}`. {} cases and {} Eq. 34 companions: {} done, {} failed, {} pending. "
                     "Written by `study report` from `{}` alone.\n\n",
-                    d.source, d.scene_paths.size() > 1 ? "scenes" : "scene", s.scene_path, s.main_cases.size(),
+                    shown_path(d.source), d.scene_paths.size() > 1 ? "scenes" : "scene", shown_path(s.scene_path),
+                    s.main_cases.size(),
                     s.companions.size(), count("done"), count("failed"), s.cases.size() - count("done") - count("failed"),
                     db.filename().string());
   for (const auto& a : d.sweep) md += fmt::format("- sweep `{}` = {}\n", a.key, format_value(a.values));
