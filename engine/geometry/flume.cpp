@@ -358,6 +358,11 @@ Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout) {
         piece.point_area.push_back(inside * height / nz);
       }
     }
+    const double width = D == 3 ? std::min(b, y1) - std::max(a, y0) : 1.0;
+    for (int k = 0; k < nz; ++k) {
+      piece.centre_line.push_back(point(x, 0.5 * (y0 + y1), (k + 0.5) * height / nz));
+      piece.centre_area.push_back(width * height / nz);
+    }
   };
   // Footprints: the floor's virtual particles under a structure carry its load too (a fluid
   // particle in the corner pushes on them along the kernel's diagonal), so they join its

@@ -55,6 +55,10 @@ struct StructurePiece {
   std::size_t wall_begin = 0, wall_end = 0;  // offsets into the walls, [n_material + .., )
   std::vector<Vec<D>> lattice;               // pressure points on the upstream face
   std::vector<double> point_area;            // face area each point stands for (m2; m in 2D)
+  // The paper's measure (Sec. 4.3): 10 points up the middle of the face, each standing for
+  // the piece's whole width over a tenth of the height (in 2D the lattice's own points).
+  std::vector<Vec<D>> centre_line;
+  std::vector<double> centre_area;
 };
 
 // A structure of the whole flume as the summary reports it, and the piece that stands for it:

@@ -1,7 +1,8 @@
 #pragma once
 // Structure loads: the pressure lattice on each piece's upstream face (integrated over the
-// face) and the momentum exchange with its virtual particles and its contact, both along x
-// (downslope), per structure of the whole flume and per baffle row.
+// face), the paper's centre line (10 points up the middle of the face, Sec. 4.3) and the
+// momentum exchange with its virtual particles and its contact, all along x (downslope), per
+// structure of the whole flume and per baffle row.
 //
 // The loads ring on time scales of milliseconds and less (2h/c, the sound's, is 1 ms at 10 mm),
 // so a sample is the load averaged over the output interval before it: measured every
@@ -45,8 +46,12 @@ class StructureProbe final : public Probe {
     const auto& L = *run_.flume;
     for (const auto& st : L.structures) tracks_.emplace_back().name = st.name;
     for (const auto& row : L.rows) tracks_.emplace_back().name = row.name;
-    // All lattices' points, piece after piece: one interpolation per measurement.
-    for (const auto& piece : L.pieces) points_.insert(points_.end(), piece.lattice.begin(), piece.lattice.end());
+    // All lattices' points, piece after piece, each followed by its centre line: one
+    // interpolation per measurement.
+    for (const auto& piece : L.pieces) {
+      points_.insert(points_.end(), piece.lattice.begin(), piece.lattice.end());
+      points_.insert(points_.end(), piece.centre_line.begin(), piece.centre_line.end());
+    }
     pressure_sum_.assign(points_.size(), 0.0);
     force_sum_.assign(L.pieces.size(), 0.0);
     // Measured every this many steps (by the step count: a restart keeps the schedule).
@@ -73,6 +78,7 @@ class StructureProbe final : public Probe {
       T.peak_force_boundary = r.number(at + ".peak_force_boundary_n");
       T.peak_time = r.number(at + ".peak_force_time_s");
       T.peak_pressure = r.number(at + ".peak_pressure_pa");
+      T.centre_line = r.number(at + ".centre_line_force_n");
       T.impact = r.number(at + ".impact_force_n");
       T.impact_time = r.number(at + ".impact_time_s");
       T.impulse = r.number(at + ".impulse_ns");
@@ -94,6 +100,7 @@ class StructureProbe final : public Probe {
       w.put(at + ".peak_force_boundary_n", T.peak_force_boundary);
       w.put(at + ".peak_force_time_s", T.peak_time);
       w.put(at + ".peak_pressure_pa", T.peak_pressure);
+      w.put(at + ".centre_line_force_n", T.centre_line);
       w.put(at + ".impact_force_n", T.impact);
       w.put(at + ".impact_time_s", T.impact_time);
       w.put(at + ".impulse_ns", T.impulse);
@@ -141,7 +148,7 @@ class StructureProbe final : public Probe {
     measure();
     const std::size_t n_pieces = L.pieces.size();
     const double n = measurements_;
-    std::vector<double> force(n_pieces), force_b(n_pieces), p_peak(n_pieces);
+    std::vector<double> force(n_pieces), force_b(n_pieces), p_peak(n_pieces), centre(n_pieces);
     std::vector<std::vector<double>> pressure(n_pieces);
     for (std::size_t q = 0, at = 0; q < n_pieces; ++q) {
       const auto& piece = L.pieces[q];
@@ -150,6 +157,7 @@ class StructureProbe final : public Probe {
         force[q] += pressure[q].back() * piece.point_area[k];
         p_peak[q] = std::max(p_peak[q], pressure[q].back());
       }
+      for (std::size_t k = 0; k < piece.centre_line.size(); ++k, ++at) centre[q] += pressure_sum_[at] / n * piece.centre_area[k];
       force_b[q] = force_sum_[q] / n;
     }
     measurements_ = 0.0;
@@ -159,17 +167,18 @@ class StructureProbe final : public Probe {
     for (std::size_t k = 0; k < ns; ++k) {
       const auto& st = L.structures[k];
       record(tracks_[k], t, st.scale * force[st.piece], st.scale * force_b[st.piece], p_peak[st.piece],
-             &pressure[st.piece], &L.pieces[st.piece]);
+             st.scale * centre[st.piece], &pressure[st.piece], &L.pieces[st.piece]);
     }
     for (std::size_t r = 0; r < L.rows.size(); ++r) {
-      double f = 0.0, fb = 0.0, pk = 0.0;
+      double f = 0.0, fb = 0.0, pk = 0.0, c = 0.0;
       for (const std::size_t k : L.rows[r].structures) {
         const auto& st = L.structures[k];
         f += st.scale * force[st.piece];
         fb += st.scale * force_b[st.piece];
         pk = std::max(pk, p_peak[st.piece]);
+        c += st.scale * centre[st.piece];
       }
-      record(tracks_[ns + r], t, f, fb, pk, nullptr, nullptr);
+      record(tracks_[ns + r], t, f, fb, pk, c, nullptr, nullptr);
     }
   }
 
@@ -191,6 +200,7 @@ class StructureProbe final : public Probe {
       s.put(at + ".lattice_peak_force_n", T.peak_force);
       s.put(at + ".lattice_peak_force_time_s", T.peak_time);
       s.put(at + ".peak_pressure_pa", T.peak_pressure);
+      s.put(at + ".centre_line_force_n", T.centre_line);
     }
   }
 
@@ -199,6 +209,7 @@ class StructureProbe final : public Probe {
   struct Track {
     std::string name;
     double peak_force = 0.0, peak_force_boundary = 0.0, peak_time = 0.0, peak_pressure = 0.0;
+    double centre_line = 0.0;  // the largest sample of the centre line's load
     // The exchange load's regular measurements: the largest trailing mean over the window and
     // the middle of that window, the integral so far and the last measurement's time, and the
     // last max(window, hold) measurements.
@@ -256,9 +267,10 @@ class StructureProbe final : public Probe {
     return f;
   }
 
-  void record(Track& T, double t, double f, double fb, double pk, const std::vector<double>* profile,
+  void record(Track& T, double t, double f, double fb, double pk, double centre, const std::vector<double>* profile,
               const StructurePiece<D>* piece) {
     if (f > T.peak_force) { T.peak_force = f; T.peak_time = t; }
+    T.centre_line = std::max(T.centre_line, centre);
     T.peak_force_boundary = std::max(T.peak_force_boundary, fb);
     T.peak_pressure = std::max(T.peak_pressure, pk);
     const std::string at = "structures/" + T.name;
@@ -292,7 +304,7 @@ class StructureProbe final : public Probe {
   std::vector<Track> tracks_;
   std::vector<Vec<D>> points_;
   double measurements_ = 0.0;
-  std::vector<double> pressure_sum_, force_sum_;  // per lattice point, per piece
+  std::vector<double> pressure_sum_, force_sum_;  // per lattice and centre-line point, per piece
   std::int64_t load_steps_ = 0;
   std::size_t window_n_ = 1, hold_n_ = 1;  // regular measurements per load window, per rest hold
   std::vector<double> face_;               // per track: its upstream face's distance from the gate

@@ -130,6 +130,18 @@ TEST(HardCases, ThinBafflesHoldTheDepositPilingUpBehindThem) {
               1e-9 * r.number("mass_initial_kg"));
   EXPECT_GT(r.number("structure.row1.peak_force_boundary_n"), 0.0);
   EXPECT_GT(r.number("structure.row1.peak_force_n"), 0.0);
+  // The paper's measure, 10 points up the middle of the face, against the whole face's lattice:
+  // on a whole baffle (row1.b2) and on one the strip's mirror cuts in half (row2.b2, whose
+  // middle is the mirror), each point standing for the piece's own width. Measured to 0.6 s:
+  // 1.07 and 0.995 (the middle of a row-1 face takes more than its edges, round which the
+  // flow turns). Counting a half baffle's points for the whole width would read 2x.
+  for (const char* b : {"row1.b2", "row2.b2"}) {
+    const double centre = r.number(fmt::format("structure.{}.centre_line_force_n", b));
+    const double face = r.number(fmt::format("structure.{}.lattice_peak_force_n", b));
+    std::printf("%s: centre line %.4g N, whole face %.4g N (%.3f)\n", b, centre, face, centre / face);
+    EXPECT_GT(centre, 0.9 * face) << b;
+    EXPECT_LT(centre, 1.25 * face) << b;
+  }
 }
 
 // A smaller release (0.01 m3, a 2 m flume) so that the 3D strip runs in minutes: the baffle
@@ -266,6 +278,9 @@ TEST(FlumeLoads, ASampleIsTheMeanLoadOverItsInterval) {
     const std::string key = fmt::format("structure.dam1.{}", kind == std::string("force") ? "lattice_peak_force_n" : "peak_force_boundary_n");
     EXPECT_DOUBLE_EQ(mean.number(key), largest) << key;
     EXPECT_DOUBLE_EQ(fine.number(key), spike) << key;
+    // In plane strain the centre line is the lattice's one column.
+    if (kind == std::string("force"))
+      EXPECT_NEAR(mean.number("structure.dam1.centre_line_force_n"), largest, 1e-12 * largest);
     std::printf("dam 1 %s: peak of the 10 ms means %.4g N, of the 1 ms loads %.4g N\n", kind, largest, spike);
   }
   // The design loads from the fine run's exchange series, by hand: its samples are the regular
