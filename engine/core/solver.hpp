@@ -42,7 +42,7 @@ struct SolverParameters {
   int reorder_interval = 25;  // steps between sorts of the material by cell (at a rebuild)
   double skin = 0.15;         // Verlet skin, in units of h: lists reach 2h + skin h
   bool structure_contact = true;  // the FaceContact of structures (solver, "thin structures")
-  // Sleep (Solver::settle and Solver::wake): material that, with every material neighbour,
+  // Sleep (Solver::settle and Solver::plan_work): material that, with every material neighbour,
   // has stayed slower than sleep_speed x the largest |v| of the run so far for sleep_time is
   // no longer computed until something around it moves.
   bool sleep = false;
@@ -206,7 +206,8 @@ class Solver {
     predict_half_step();          // Eqs. 22-23, and x at the mid-increment
     update_neighbours();          // images of free-slip and periodic planes (the "halo"),
                                   // cell-linked lists when particles moved half the skin
-    plan_work();                  // skip the material asleep (settle), and walls around it only
+    plan_work();                  // what the passes compute: the material awake (settle), and
+                                  // the walls with awake material in reach
     extrapolate_walls();          // virtual particles: v, p, rho from the material (Adami 2012)
     partition().exchange(P, HaloStage::walls);
     compute_gradients_stress();   // Eqs. 12-13, 15, 20 (first pass)
