@@ -1,7 +1,7 @@
 // Sleep (numerics.sleep): material at rest with its neighbours is not computed until
 // something near it moves. A layer resting on the floor of a 2D tank falls asleep; a block
-// thrown along the floor at 1.5 m/s hits it and wakes it. The same scene runs across ranks
-// and from a checkpoint in tests/mpi (sleep-wake.toml).
+// thrown along the floor at 1.5 m/s hits it and wakes it (tests/mpi/sleep-wake.toml, which the
+// MPI tests run across ranks and from a checkpoint).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -19,24 +19,12 @@ namespace {
 using namespace sph;
 
 constexpr double kDx = 0.005;
-constexpr double kLayerStart = 0.3;  // m: the resting layer spans x in [0.3, 0.5], 0.03 m deep
+constexpr double kLayerStart = 0.3;  // m: the resting layer spans x in [0.3, 0.5] (sleep-wake.toml)
 
+// The scene of tests/mpi, with sleep on or off.
 Scene sleep_wake(bool sleep) {
-  Scene s;
-  s.name = "sleep-wake";
-  s.run.dimension = 2;
-  s.run.end_time = 0.8;
-  s.run.output_interval = 0.005;
-  s.resolution.dx = kDx;
-  s.material.friction_angle = 30.0;
-  s.numerics.sleep = sleep;
-  s.tank.length = 1.0;
-  s.tank.height = 0.15;
-  s.tank.floor = WallKind::no_slip;
-  s.tank.walls = WallKind::free_slip;
-  s.blocks.push_back({{0, 0, 0}, {0.1, 0, 0.06}, {1.5, 0, 0}});
-  s.blocks.push_back({{kLayerStart, 0, 0}, {0.5, 0, 0.03}, {0, 0, 0}});
-  return s;
+  return load_scene(std::string(SPH_SOURCE_DIR) + "/tests/mpi/sleep-wake.toml",
+                    {sleep ? "numerics.sleep=true" : "numerics.sleep=false"});
 }
 
 using GranularSolver = Solver<2, BinghamMohrCoulomb>;
