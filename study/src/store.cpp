@@ -372,6 +372,11 @@ void Store::refresh_view(const std::string& study) {
                          e, std::string(which) == "MIN" ? "ASC" : "DESC", name);
       cols += fmt::format(",\n  AVG(CASE WHEN p.status = 'done' THEN p.\"{0}\" END) AS \"{0}\"", name);
     }
+  // Eq. 34 read backwards: the alpha the case's single-structure peak load implies,
+  // F / (rho v^2 sin(beta) h w) = ratio x alpha for any of the band's rows.
+  per += ",\n    (SELECT e.ratio * e.alpha FROM eq34 e WHERE e.case_id = sc.case_id ORDER BY e.alpha LIMIT 1) AS "
+         "\"eq34_alpha_implied\"";
+  cols += ",\n  AVG(CASE WHEN p.status = 'done' THEN p.\"eq34_alpha_implied\" END) AS \"eq34_alpha_implied\"";
   const std::string view = "v_" + column_name(study);
   exec(fmt::format("DROP VIEW IF EXISTS \"{}\"", view));
   exec(fmt::format(

@@ -613,9 +613,12 @@ TEST_F(StudyCli, FlumeReportHasThePressureProfileAtPeakForce) {
     const double rho = e.rows[0][0].d, v = e.rows[0][1].d, h = e.rows[0][2].d, w = e.rows[0][3].d,
                  beta = e.rows[0][4].d * std::numbers::pi / 180.0;
     EXPECT_GT(f.rows[0][0].d, 0.0);
-    EXPECT_EQ(cell(cases_md, "| `" + id + "` |", alpha_col),
-              fmt::format("{:.4g}", f.rows[0][0].d / (rho * v * v * std::sin(beta) * h * w)))
-        << cases_md;
+    const double alpha = f.rows[0][0].d / (rho * v * v * std::sin(beta) * h * w);
+    EXPECT_EQ(cell(cases_md, "| `" + id + "` |", alpha_col), fmt::format("{:.4g}", alpha)) << cases_md;
+    // and in the study's view, for queries
+    const auto view = sql("SELECT eq34_alpha_implied FROM v_dam WHERE case_id = '" + id + "'");
+    ASSERT_EQ(view.rows.size(), 1u);
+    EXPECT_NEAR(view.rows[0][0].d, alpha, 1e-12 * alpha);
   }
   const std::string dat = slurp(dir / "reports" / "plots" / "dam-pressure.dat");
   std::size_t points = 0;
