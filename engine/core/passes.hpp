@@ -195,14 +195,19 @@ struct WallPass {
 // which then creeps down slopes it should hold. So, for the
 // granular rheology,
 //   tau_w = <tau> + (G_t (x) n + n (x) G_t) (<x_w - x_f> . n),  G = <c^2 grad rho - rho g>,
+//   |G_t| <= <rho> |g|,
 // with <.> the Shepard average over the material, n the unit normal into the material
 // (along -<x_w - x_f>) and G_t the part of G along the wall. It applies to floors only, walls
 // whose normal is within 45 deg of gravity: there the wall carries the layer's weight. On side
 // walls G_t should vanish (a static column's pressure carries its weight), but the noise of
 // c^2 grad rho does not, and in a 3D no-slip box it fed the chatter of the vertical edges
 // (max speed 3.5 cm/s and base pressure +6.9% at 1-2 s; floors only: 1.25 cm/s, -0.1%).
-// The result is capped at the yield stress of the wall's own pressure (Eq. 20: a wall cannot
-// hold more than Coulomb friction).
+// G_t is bounded by <rho> |g|: in a layer at rest |G_t| = rho g sin(alpha), alpha the
+// inclination of its free surface, so no state the balance describes needs more. Where the
+// pressure rises faster along the floor (in front of a structure at impact, k rho g per metre
+// with k = 5-10), inertia balances it, not the floor; unbounded, it turned the floor's shear
+// down the slope at its cap there. The result is capped at the yield stress of the wall's own
+// pressure (Eq. 20: a wall cannot hold more than Coulomb friction).
 template <int D, class Rheology>
 struct WallStressPass {
   Particles<D>& P;
@@ -217,6 +222,7 @@ struct WallStressPass {
     Mat<D> tau = Mat<D>::Zero();
     Vec<D> r = Vec<D>::Zero();  // sum (x_w - x_f) W
     Vec<D> G = Vec<D>::Zero();  // sum (c^2 grad rho_f - rho_f g) W
+    double rho = 0.0;           // sum rho_f W
   };
   Acc init(std::size_t) const { return {}; }
   [[gnu::always_inline]] void interact(Acc& a, std::size_t, std::size_t j, const Pair<D>& pr) const {
@@ -225,6 +231,7 @@ struct WallStressPass {
     if constexpr (kYield) {
       a.r += pr.w * pr.xij;
       a.G += pr.w * (eos.sound_speed * eos.sound_speed * P.grad_rho[j] - P.rho[j] * gravity);
+      a.rho += pr.w * P.rho[j];
     }
   }
   void finish(std::size_t w, Acc& a) const {
@@ -238,6 +245,8 @@ struct WallStressPass {
         const double depth = -rn / a.wsum;    // <x_w - x_f> . n < 0
         Vec<D> G = a.G / a.wsum;
         G -= G.dot(n) * n;                    // along the wall
+        const double gmax = a.rho / a.wsum * gn, gt = G.norm();
+        if (gt > gmax) G *= gmax / gt;
         tau += depth * (G * n.transpose() + n * G.transpose());
       }
       const double norm = strain_rate_norm<D>(tau), cap = rheology.yield_stress(P.p[w]);

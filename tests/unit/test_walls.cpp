@@ -208,3 +208,28 @@ TEST(NoSlipWalls, NoFloorShearUnderALiquidAtRestOnASlopeAndCapAtYield) {
     EXPECT_NEAR(strain_rate_norm<2>(t), yield, 1e-9 * yield) << "wall at z = " << x[1];
   }
 }
+
+// The continuation is the static balance, and a layer at rest never needs more of it than
+// rho |g|: |G_t| = rho g sin(alpha), alpha the free surface's inclination. Along a level floor
+// under material whose pressure rises along the floor by k rho g per metre (an impact front:
+// k = 5-10), the floor's shear grows with k up to k = 1 and no further, and keeps its sign.
+TEST(NoSlipWalls, FloorShearContinuationIsBoundedByTheWeight) {
+  const double g = 9.81, H = 1.0, rho = 1680.0, c = 35.0;
+  const Vec<2> gravity(0.0, -g);
+  auto zero = [](const Vec<2>&) { return Mat<2>::Zero().eval(); };
+  auto floor_shear = [&](double k) {
+    auto p = [&](const Vec<2>& x) { return rho * g * (H - x[1]) + k * rho * g * x[0]; };
+    WallScene W = wall_scene(1, zero, p, Vec<2>(k * rho * g / (c * c), -rho * g / (c * c)), p);
+    std::vector<double> t;
+    for (const auto& [x, s] : wall_stress(W, gravity, 1)) t.push_back(s(0, 1));
+    return t;
+  };
+  const auto below = floor_shear(0.8), above = floor_shear(5.0), far = floor_shear(50.0);
+  ASSERT_EQ(below.size(), 3u * 20u);
+  for (std::size_t w = 0; w < below.size(); ++w) {
+    const double at_bound = below[w] / 0.8;
+    ASSERT_LT(at_bound, -1.0);  // the continuation acts: tau_xz = rho g k <z_f - z_w> (<x_w - x_f> . n < 0)
+    EXPECT_NEAR(above[w], at_bound, 1e-9 * std::abs(at_bound)) << "wall " << w;
+    EXPECT_NEAR(far[w], at_bound, 1e-9 * std::abs(at_bound)) << "wall " << w;
+  }
+}
