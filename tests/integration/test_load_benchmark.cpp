@@ -38,9 +38,11 @@ struct Block {
   double length = 1.5;    // m
   double v = 2.0;         // m/s
   double dam_at = 0.3;    // m past the block's front
+  double gap = 0.0;       // m the block starts ahead of the container's back wall
 };
 
-std::string block_scene(const Block& b, double dx, const std::string& material) {
+std::string block_scene(const Block& b, double dx, const std::string& material,
+                        const std::string& floor = "floor = \"coulomb\"\nfloor_friction_angle = 0.0") {
   const double W = 0.06;
   return fmt::format(R"(
 [run]
@@ -55,8 +57,7 @@ slope = 0.0
 length = 1.0
 width = {}
 runout_length = 0.2
-floor = "coulomb"
-floor_friction_angle = 0.0
+{}
 [container]
 length = {}
 volume = {}
@@ -66,12 +67,13 @@ distance = {}
 height = 0.5
 thickness = 0.04
 )",
-                     dx, material, W, b.length, W * b.length * b.h, b.dam_at);
+                     dx, material, W, floor, b.length, W * b.length * b.h, b.dam_at);
 }
 
 struct Loads {
   double momentum = 0.0;  // -dP_x/dt over the window, N/m
   double lattice = 0.0, exchange = 0.0;  // window means, N/m
+  double walls = 0.0;  // window mean of the push of every wall but the dam's (the floor's drag), N/m
   double stopped_rate = 0.0;  // mass brought to rest per unit time in the window, kg/(m s)
   double stream_depth = 0.0, stream_speed = 0.0;  // the incoming stream at the window's start
 };
@@ -82,7 +84,10 @@ Loads run_block(const Scene& s, const Block& b, Rheology rheology, double t1, do
   FlumeLayout<2> L;
   Domain<2> d = build_flume<2>(s, L);
   Particles<2>& P0 = d.particles;
-  for (std::size_t i = 0; i < P0.n_material; ++i) P0.v[i] = Vec<2>(b.v, 0.0);
+  for (std::size_t i = 0; i < P0.n_material; ++i) {
+    P0.v[i] = Vec<2>(b.v, 0.0);
+    P0.x[i][0] += b.gap;
+  }
   P0.assign_keys();
   const StructurePiece<2>& piece = L.pieces.at(0);
   const std::uint64_t key_lo = P0.key[P0.n_material + piece.wall_begin];
@@ -132,11 +137,12 @@ Loads run_block(const Scene& s, const Block& b, Rheology rheology, double t1, do
     double f = 0.0;
     for (std::size_t k = 0; k < p.size(); ++k) f += p[k] * piece.point_area[k];
     const std::vector<Vec<2>> fw = solver.wall_forces();
-    double fb = solver.solid_forces().at(0)[0];
+    double fb = solver.solid_forces().at(0)[0], fo = 0.0;
     for (std::size_t k = 0; k < fw.size(); ++k) {
       const std::uint64_t key = P.key[P.n_material + k];
-      if (key >= key_lo && key < key_hi) fb += fw[k][0];
+      (key >= key_lo && key < key_hi ? fb : fo) += fw[k][0];
     }
+    out.walls += fo;
     out.lattice += f;
     out.exchange += fb;
     ++samples;
@@ -146,6 +152,7 @@ Loads run_block(const Scene& s, const Block& b, Rheology rheology, double t1, do
   out.stopped_rate = (stopped_mass() - m1) / T;
   out.lattice /= samples;
   out.exchange /= samples;
+  out.walls /= samples;
   return out;
 }
 
@@ -165,12 +172,14 @@ void report(const char* what, double dx, const Loads& r, double rho, double g) {
   const double cb = bore_speed(g, r.stream_depth, r.stream_speed);
   const double mdot = rho * r.stream_depth * r.stream_speed;
   const double theory = mdot * (r.stream_speed + cb) + 0.5 * rho * g * r.stream_depth * r.stream_depth;
+  const double dam = r.momentum - r.walls;
   std::printf("%s dx = %g: stream h = %.4f m, v = %.3f m/s, m' = %.1f kg/(m s); mass stopped %.1f kg/(m s) "
               "(bore theory %.1f)\n",
               what, dx, r.stream_depth, r.stream_speed, mdot, r.stopped_rate, rho * r.stream_depth * (r.stream_speed + cb));
-  std::printf("  load N/m: -dP/dt %.1f, bore theory %.1f, lattice %.1f (%+.1f%%), exchange %.1f (%+.1f%%)\n",
-              r.momentum, theory, r.lattice, 100.0 * (r.lattice / r.momentum - 1.0), r.exchange,
-              100.0 * (r.exchange / r.momentum - 1.0));
+  std::printf("  load N/m: -dP/dt %.1f, less the other walls' %.1f: the dam's %.1f (bore theory %.1f); lattice %.1f "
+              "(%+.1f%%), exchange %.1f (%+.1f%%)\n",
+              r.momentum, r.walls, dam, theory, r.lattice, 100.0 * (r.lattice / dam - 1.0), r.exchange,
+              100.0 * (r.exchange / dam - 1.0));
 }
 
 // Sand: 2 m/s (Froude number 2.9). The front's fan reaches the dam at 0.23 s, the pile's
@@ -195,7 +204,33 @@ TEST(LoadBenchmark, SandBlockIntoADamLoadsItWithTheMomentumItLoses) {
   EXPECT_GT(r.stream_speed, 0.85 * kSand.v);
   // The steady load: the momentum of the mass brought to rest plus the stream's thrust.
   EXPECT_GT(r.momentum, 0.0);
-  EXPECT_NEAR(r.exchange, r.momentum, 0.05 * r.momentum) << "exchange";
+  EXPECT_LT(std::abs(r.walls), 0.01 * r.momentum);  // the mirror floor is frictionless
+  EXPECT_NEAR(r.exchange, r.momentum - r.walls, 0.05 * r.momentum) << "exchange";
 }
 
 }  // namespace
+
+// Water (1000 kg/m3, 1 mPa s): the same block into the same dam, on a no-slip floor. On the
+// frictionless mirror a particle at the block's rear corner, next to its image, is shot off the
+// floor (135 m/s at 0.51 s at 10 mm: unstable); water holds tension, and a block that leaves
+// the container's back wall is pulled apart at its rear (366-477 kg/m3 at 0.09 s), so it starts
+// 0.05 m ahead of the wall, with a free rear. The no-slip floor drags the stream (the
+// artificial viscosity, Eq. 10, is 3000 times water's): its push on the material is measured
+// (every wall particle's exchange but the dam's) and taken off -dP/dt, which leaves the dam's.
+// Measured at 10 mm: stream 1.20 m/s, -dP/dt 187.8 N/m, the floor's 51.6 N/m, the dam's
+// 136.2 N/m; exchange -0.7%, lattice +34.6% (in water, without a deviatoric stress).
+const Block kWater{0.05, 1.5, 2.0, 0.25, 0.05};
+
+TEST(LoadBenchmark, WaterBlockIntoADamLoadsItWithTheMomentumItLoses) {
+  const double dx = 0.01;
+  const Scene s = parse_scene(block_scene(kWater, dx, "model = \"newtonian\"\ndensity = 1000.0\nviscosity = 1e-3",
+                                          "floor = \"no-slip\""),
+                              {}, "block.toml");
+  const Loads r = run_block(s, kWater, Newtonian{s.material.viscosity}, kSandT1, kSandT2);
+  report("water", dx, r, 1000.0, 9.81);
+  EXPECT_NEAR(r.stream_depth, kWater.h, 0.1 * kWater.h);
+  EXPECT_GT(r.stream_speed, 0.5 * kWater.v);  // dragged by the floor
+  const double dam = r.momentum - r.walls;
+  EXPECT_GT(r.walls, 0.1 * r.momentum);  // the floor's drag is measured, not assumed away
+  EXPECT_NEAR(r.exchange, dam, 0.05 * dam) << "exchange";
+}
