@@ -21,10 +21,6 @@ namespace {
 std::string boundary_xdmf(std::size_t n, const std::vector<std::string>& names) {
   static constexpr std::string_view h5 = "boundary.h5";  // relative: the run folder moves
   std::string out;
-  out += "<?xml version=\"1.0\" ?>\n";
-  out += "<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n";
-  out += "<Xdmf Version=\"3.0\" xmlns:xi=\"http://www.w3.org/2001/XInclude\">\n";
-  out += "  <Domain>\n";
   out += "    <Grid Name=\"boundary\" GridType=\"Uniform\">\n";
   out += "      <!-- structure:";
   for (std::size_t k = 0; k < names.size(); ++k) out += fmt::format(" {} {}{}", k, names[k], k + 1 < names.size() ? "," : "");
@@ -45,9 +41,7 @@ std::string boundary_xdmf(std::size_t n, const std::vector<std::string>& names) 
                      "Format=\"HDF\">{}:/structure</DataItem>\n", n, h5);
   out += "      </Attribute>\n";
   out += "    </Grid>\n";
-  out += "  </Domain>\n";
-  out += "</Xdmf>\n";
-  return out;
+  return xdmf_document(out);
 }
 
 }  // namespace

@@ -134,4 +134,11 @@ std::string read_string_attribute(hid_t object, const std::string& name, const W
 // The names of the links directly under `group` (name order).
 std::vector<std::string> link_names(hid_t group, const Where& where);
 
+// An XDMF 3 document around its grids (each indented by four spaces inside <Domain>).
+inline std::string xdmf_document(const std::string& grids) {
+  return "<?xml version=\"1.0\" ?>\n<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n"
+         "<Xdmf Version=\"3.0\" xmlns:xi=\"http://www.w3.org/2001/XInclude\">\n  <Domain>\n" +
+         grids + "  </Domain>\n</Xdmf>\n";
+}
+
 }  // namespace sph::io::detail

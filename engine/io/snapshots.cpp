@@ -89,10 +89,6 @@ void SnapshotWriter::Impl::grow_connectivity(hsize_t n) {
 std::string SnapshotWriter::Impl::xdmf() const {
   static constexpr std::string_view h5_name = "particles.h5";  // relative: the run folder moves
   std::string out;
-  out += "<?xml version=\"1.0\" ?>\n";
-  out += "<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n";
-  out += "<Xdmf Version=\"3.0\" xmlns:xi=\"http://www.w3.org/2001/XInclude\">\n";
-  out += "  <Domain>\n";
   out += "    <Grid Name=\"particles\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
   const auto data_item = [&](const std::string& group, std::string_view field, std::size_t n,
                              int components, std::string_view type = "Float") {
@@ -138,9 +134,7 @@ std::string SnapshotWriter::Impl::xdmf() const {
     out += "      </Grid>\n";
   }
   out += "    </Grid>\n";
-  out += "  </Domain>\n";
-  out += "</Xdmf>\n";
-  return out;
+  return xdmf_document(out);
 }
 
 // Opens an existing particles.h5 and keeps its snapshots up to step `after` (all ranks make the
