@@ -7,7 +7,10 @@
 // The loads ring on time scales of milliseconds and less (2h/c, the sound's, is 1 ms at 10 mm),
 // so a sample is the load averaged over the output interval before it: measured every
 // run.load_interval and at the sample itself (0: at the sample alone). A load taken at one step
-// would catch the ringing at random.
+// would catch the ringing at random. Each regular measurement is made at two consecutive steps:
+// the leap-frog's odd-even mode flips sign from one step to the next, and measurements an even
+// number of steps apart all catch it in one phase (on the 2D check dams the impulse read 4%
+// high at 20 mm, the benchmark's dam load 10% low at 5 mm); any mean over whole pairs cancels it.
 #include <algorithm>
 #include <deque>
 #include <optional>
@@ -60,8 +63,9 @@ class StructureProbe final : public Probe {
     load_steps_ = cfg.load_interval > 0 ? std::max<std::int64_t>(1, std::llround(cfg.load_interval / dt)) : 0;
     // The spacing of the regular measurements: the load interval, or the samples' without one.
     const double spacing = load_steps_ ? load_steps_ * dt : cfg.output_interval;
-    window_n_ = std::max<std::size_t>(1, std::llround(cfg.load_window / spacing));
-    hold_n_ = std::max<std::size_t>(1, std::llround(cfg.rest_hold / spacing));
+    const std::size_t per = paired() ? 2 : 1;  // measurements per spacing
+    window_n_ = per * std::max<std::size_t>(1, std::llround(cfg.load_window / spacing));
+    hold_n_ = per * std::max<std::size_t>(1, std::llround(cfg.rest_hold / spacing));
     // Each track's upstream face: the smallest distance along the flume of its lattice points.
     for (const auto& st : L.structures) face_.push_back(face_distance(L.pieces[st.piece]));
     for (const auto& row : L.rows) {
@@ -114,7 +118,7 @@ class StructureProbe final : public Probe {
     w.put_array("loads.force_boundary_sum_n", force_sum_);
   }
 
-  bool measures_at(std::int64_t step) const override { return load_steps_ && step % load_steps_ == 0; }
+  bool measures_at(std::int64_t step) const override { return regular(step); }
 
   // One measurement into the interval's sums: each rank's sums over its own material and
   // walls, summed over the ranks.
@@ -138,7 +142,7 @@ class StructureProbe final : public Probe {
     for (std::size_t q = 0; q < force_b.size(); ++q) force_sum_[q] += force_b[q];
     // A regular measurement (not one made only because a sample falls here) feeds the windows.
     const std::int64_t step = solver.steps();
-    if (load_steps_ == 0 || step % load_steps_ == 0) window(solver.time(), force_b);
+    if (load_steps_ == 0 || regular(step)) window(solver.time(), force_b);
   }
 
   // The sample at t: this interval's mean loads (the lattice force is linear in the pressures:
@@ -205,6 +209,12 @@ class StructureProbe final : public Probe {
   }
 
  private:
+  // Regular measurements: at steps k and k + 1 for every k that is a multiple of load_steps_.
+  bool paired() const { return load_steps_ > 1; }
+  bool regular(std::int64_t step) const {
+    return load_steps_ && (step % load_steps_ == 0 || (paired() && step % load_steps_ == 1));
+  }
+
   // A structure's (or a row's) peaks over the run.
   struct Track {
     std::string name;

@@ -247,10 +247,12 @@ TEST(Cropping, ACroppedFlumeMeasuresWhatTheWholeFlumeDoes) {
 }
 
 // A structure's load at a sample is its mean over the output interval before it, measured
-// every run.load_interval (here 1 ms) and at the sample: the mean of the loads that a run
-// sampled every 1 ms (load_interval = 0: the load at the sample alone) reads, to rounding (the
-// same steps; what is measured does not change the state). The peaks are the series' maxima.
-// The check-dam scene in plane strain at 20 mm, through the impact on the first dam.
+// every run.load_interval (here 1 ms, at two consecutive steps) and at the sample: the mean of
+// the loads that a run sampled every 1 ms with the same measurements reads, to rounding (the
+// same steps; what is measured does not change the state), and its design loads are that
+// run's. With load_interval = 0 a sample is the load at its step alone, and the design loads
+// follow from the series by hand. The peaks are the series' maxima. The check-dam scene in
+// plane strain at 20 mm, through the impact on the first dam.
 TEST(FlumeLoads, ASampleIsTheMeanLoadOverItsInterval) {
   const std::vector<std::string> base{"resolution.dx=0.02", "run.end_time=0.6", "run.stop_at_rest=false",
                                       "run.load_window=0.01"};
@@ -259,9 +261,9 @@ TEST(FlumeLoads, ASampleIsTheMeanLoadOverItsInterval) {
     return run_shipped("flume-check-dams", extra);
   };
   const RunResult mean = with({"run.output_interval=0.01", "run.load_interval=0.001"});
-  const RunResult fine = with({"run.output_interval=0.001", "run.load_interval=0"});
-  ASSERT_EQ(mean.exit_code, 0) << mean.message;
-  ASSERT_EQ(fine.exit_code, 0) << fine.message;
+  const RunResult fine = with({"run.output_interval=0.001", "run.load_interval=0.001"});
+  const RunResult alone = with({"run.output_interval=0.001", "run.load_interval=0"});
+  for (const RunResult* r : {&mean, &fine, &alone}) ASSERT_EQ(r->exit_code, 0) << r->message;
   ASSERT_EQ(fine.series.time.size(), 10 * (mean.series.time.size() - 1) + 1);
   for (const char* kind : {"force", "force_boundary"}) {
     const auto& m = mean.series.named.at(fmt::format("structures/dam1/{}", kind));
@@ -281,58 +283,52 @@ TEST(FlumeLoads, ASampleIsTheMeanLoadOverItsInterval) {
     // In plane strain the centre line is the lattice's one column.
     if (kind == std::string("force"))
       EXPECT_NEAR(mean.number("structure.dam1.centre_line_force_n"), largest, 1e-12 * largest);
-    std::printf("dam 1 %s: peak of the 10 ms means %.4g N, of the 1 ms loads %.4g N\n", kind, largest, spike);
+    std::printf("dam 1 %s: peak of the 10 ms means %.4g N, of the 1 ms means %.4g N\n", kind, largest, spike);
   }
-  // The design loads from the fine run's exchange series, by hand: its samples are the regular
-  // measurements (load_interval = 0). The impact load is the largest trailing mean over the
-  // window (10 ms: 10 samples), the impulse the trapezoids' sum, the static load the mean of
-  // the last rest_hold (0.2 s: 200 samples).
-  const auto& f = fine.series.named.at("structures/dam1/force_boundary");
-  const auto& t = fine.series.time;
-  double impact = 0.0, impulse = 0.0, held = 0.0;
-  for (std::size_t k = 0; k < f.size(); ++k) {
-    double mean = 0.0;
-    const std::size_t n = std::min<std::size_t>(10, k + 1);
-    for (std::size_t j = k + 1 - n; j <= k; ++j) mean += f[j] / n;
-    impact = std::max(impact, mean);
-    if (k) impulse += 0.5 * (f[k] + f[k - 1]) * (t[k] - t[k - 1]);
-    if (k + 200 >= f.size()) held += f[k] / 200;
-  }
-  EXPECT_NEAR(fine.number("structure.dam1.impact_force_n"), impact, 1e-9 * impact);
-  EXPECT_NEAR(fine.number("structure.dam1.impulse_ns"), impulse, 1e-9 * impulse);
-  EXPECT_NEAR(fine.number("structure.dam1.static_force_n"), held, 1e-9 * std::abs(held) + 1e-12);
-  EXPECT_DOUBLE_EQ(fine.number("structure.dam1.peak_force_n"), std::max(impact, held));
-  // The mean run measured the same steps: its design loads are the fine run's.
+  // The mean run measured the same steps as the fine one: its design loads are the fine run's.
   for (const char* key : {"impact_force_n", "impact_time_s", "impulse_ns", "static_force_n"})
     EXPECT_NEAR(mean.number(fmt::format("structure.dam1.{}", key)), fine.number(fmt::format("structure.dam1.{}", key)),
                 1e-9 * std::abs(fine.number(fmt::format("structure.dam1.{}", key))))
         << key;
+  // The design loads of the run without a load interval from its exchange series, by hand: its
+  // samples are its measurements. The impact load is the largest trailing mean over the window
+  // (10 ms: 10 samples), the impulse the trapezoids' sum, the static load the mean of the last
+  // rest_hold (0.2 s: 200 samples).
+  const auto& f = alone.series.named.at("structures/dam1/force_boundary");
+  const auto& t = alone.series.time;
+  double impact = 0.0, impulse = 0.0, held = 0.0;
+  for (std::size_t k = 0; k < f.size(); ++k) {
+    double w = 0.0;
+    const std::size_t n = std::min<std::size_t>(10, k + 1);
+    for (std::size_t j = k + 1 - n; j <= k; ++j) w += f[j] / n;
+    impact = std::max(impact, w);
+    if (k) impulse += 0.5 * (f[k] + f[k - 1]) * (t[k] - t[k - 1]);
+    if (k + 200 >= f.size()) held += f[k] / 200;
+  }
+  EXPECT_NEAR(alone.number("structure.dam1.impact_force_n"), impact, 1e-9 * impact);
+  EXPECT_NEAR(alone.number("structure.dam1.impulse_ns"), impulse, 1e-9 * impulse);
+  EXPECT_NEAR(alone.number("structure.dam1.static_force_n"), held, 1e-9 * std::abs(held) + 1e-12);
+  EXPECT_DOUBLE_EQ(alone.number("structure.dam1.peak_force_n"), std::max(impact, held));
 }
 
-// The reported impact load is a property of the flow, not of the sampling: the check-dam
-// scene in plane strain at 20 mm through the impact on dam 1 (and its row), sampled every 10 ms and
-// every 2 ms with the same loads every 1 ms and the default window, reads the same impact load,
-// impulse and time within 2% (the peak of the 10 ms means moves by much more).
-TEST(FlumeLoads, TheImpactLoadDoesNotMoveWithTheOutputInterval) {
-  const std::vector<std::string> base{"resolution.dx=0.02", "run.end_time=0.8", "run.stop_at_rest=false",
-                                      "run.load_interval=0.001"};
+// Nor with the load interval: measured every 6 steps (1.2 ms at 20 mm), the leap-frog's
+// odd-even mode was caught in one phase and the impulse read 4.1% above the every-step one
+// (37.63 against 36.13 N s; 5 or 7 steps: 36.13, 36.09). Each measurement is now made at two
+// consecutive steps.
+TEST(FlumeLoads, TheLoadsDoNotMoveWithTheParityOfTheLoadInterval) {
   auto with = [&](const char* interval) {
-    std::vector<std::string> set = base;
-    set.push_back(interval);
-    return run_shipped("flume-check-dams", set);
+    return run_shipped("flume-check-dams", {"resolution.dx=0.02", "run.end_time=0.8", "run.stop_at_rest=false",
+                                            "run.output_interval=0.01", interval});
   };
-  const RunResult coarse = with("run.output_interval=0.01"), fine = with("run.output_interval=0.002");
-  ASSERT_EQ(coarse.exit_code, 0) << coarse.message;
-  ASSERT_EQ(fine.exit_code, 0) << fine.message;
-  for (const char* s : {"dam1"})  // (the flow reaches dam 2 after 0.8 s)
-    for (const char* key : {"impact_force_n", "impulse_ns", "impact_time_s"}) {
-      const std::string k = fmt::format("structure.{}.{}", s, key);
-      std::printf("%-34s 10 ms %-10.5g 2 ms %-10.5g\n", k.c_str(), coarse.number(k), fine.number(k));
-      EXPECT_GT(coarse.number(k), 0.0) << k;
-      EXPECT_NEAR(coarse.number(k), fine.number(k), 0.02 * fine.number(k)) << k;
-    }
-  std::printf("the peak of the sample means: 10 ms %.5g N, 2 ms %.5g N\n",
-              coarse.number("structure.dam1.peak_force_boundary_n"), fine.number("structure.dam1.peak_force_boundary_n"));
+  const RunResult even = with("run.load_interval=0.0012"), every = with("run.load_interval=0.0002");
+  ASSERT_EQ(even.exit_code, 0) << even.message;
+  ASSERT_EQ(every.exit_code, 0) << every.message;
+  for (const char* key : {"impact_force_n", "impulse_ns"}) {
+    const std::string k = fmt::format("structure.dam1.{}", key);
+    std::printf("%-30s every 6 steps %-10.5g every step %-10.5g\n", k.c_str(), even.number(k), every.number(k));
+    EXPECT_GT(every.number(k), 0.0) << k;
+    EXPECT_NEAR(even.number(k), every.number(k), 0.01 * every.number(k)) << k;
+  }
 }
 
 namespace {

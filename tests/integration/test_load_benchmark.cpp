@@ -81,6 +81,7 @@ struct Loads {
 // Runs the block to t2 and measures the loads over [t1, t2], sampled every `every` steps.
 template <class Rheology>
 Loads run_block(const Scene& s, const Block& b, Rheology rheology, double t1, double t2) {
+  const double interval = 1e-3;
   FlumeLayout<2> L;
   Domain<2> d = build_flume<2>(s, L);
   Particles<2>& P0 = d.particles;
@@ -106,7 +107,9 @@ Loads run_block(const Scene& s, const Block& b, Rheology rheology, double t1, do
     return m;
   };
   Loads out;
-  const int every = std::max(1, static_cast<int>(std::lround(1e-3 / solver.dt())));
+  // Pairs of consecutive steps, as the engine measures (probe_structures.hpp): a sample every
+  // 20 steps alone caught the odd-even mode in one phase and read the exchange 9.6% low at 5 mm.
+  const int every = std::max(1, static_cast<int>(std::lround(interval / solver.dt())));
   double p1 = 0.0, m1 = 0.0, at1 = 0.0;
   int samples = 0;
   while (solver.time() < t2 - 0.5 * solver.dt()) {
@@ -132,7 +135,7 @@ Loads run_block(const Scene& s, const Block& b, Rheology rheology, double t1, do
       out.stream_depth = top;
       out.stream_speed = n > 0 ? vs / n : 0.0;
     }
-    if (solver.steps() % every) continue;
+    if (solver.steps() % every > (every > 1 ? 1 : 0)) continue;
     const std::vector<double> p = interpolate_pressure(P, solver.kernel(), piece.lattice, 0.1);
     double f = 0.0;
     for (std::size_t k = 0; k < p.size(); ++k) f += p[k] * piece.point_area[k];
@@ -189,7 +192,8 @@ const Block kSand{0.05, 1.5, 2.0, 0.3};
 constexpr double kSandT1 = 0.30, kSandT2 = 0.55;
 
 // The exchange carries the load the material's momentum says: measured +0.8% at dx = 10 mm
-// (-9.6% at 5 mm, docs/validation/load-benchmark.md). The lattice reads the pressure, not
+// and -0.2% at 5 mm, sampled in pairs of steps (every 20 steps alone: -9.6% at 5 mm;
+// docs/validation/load-benchmark.md). The lattice reads the pressure, not
 // the normal stress p - tau_xx on the face, and overshoots (+59% at 10 mm, +35% at 5 mm): it
 // is printed, not held to the load.
 TEST(LoadBenchmark, SandBlockIntoADamLoadsItWithTheMomentumItLoses) {
