@@ -205,9 +205,8 @@ struct WallPass {
 // G_t is bounded by <rho> |g|: in a layer at rest |G_t| = rho g sin(alpha), alpha the
 // inclination of its free surface, so no state the balance describes needs more. Where the
 // pressure rises faster along the floor (in front of a structure at impact, k rho g per metre
-// with k = 5-10), inertia balances it, not the floor; unbounded, it turned the floor's shear
-// down the slope at its cap there. The result is capped at the yield stress of the wall's own
-// pressure (Eq. 20: a wall cannot hold more than Coulomb friction).
+// with k = 5-10), inertia balances it, not the floor. The result is capped at the yield stress
+// of the wall's own pressure (Eq. 20: a wall cannot hold more than Coulomb friction).
 template <int D, class Rheology>
 struct WallStressPass {
   Particles<D>& P;

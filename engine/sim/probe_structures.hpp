@@ -8,9 +8,9 @@
 // so a sample is the load averaged over the output interval before it: measured every
 // run.load_interval and at the sample itself (0: at the sample alone). A load taken at one step
 // would catch the ringing at random. Each regular measurement is made at two consecutive steps:
-// the leap-frog's odd-even mode flips sign from one step to the next, and measurements an even
-// number of steps apart all catch it in one phase (on the 2D check dams the impulse read 4%
-// high at 20 mm, the benchmark's dam load 10% low at 5 mm); any mean over whole pairs cancels it.
+// the leap-frog's odd-even mode flips sign from one step to the next, so measurements an even
+// number of steps apart all catch it in one phase, while any mean over whole pairs cancels it
+// (docs/validation/load-benchmark.md).
 #include <algorithm>
 #include <deque>
 #include <optional>
