@@ -30,7 +30,7 @@ struct RunConfig {
   double crop_margin = 0.5;       // m past the last structure or probe (at least 8h)
   double end_time = 1.0;          // s
   double output_interval = 0.01;  // s, series.h5 sampling
-  double load_interval = 0.001;   // s, structure loads measured this often; a sample is their mean; 0 = at the sample
+  double load_interval = 0.001;   // s, structure loads measured this often (at two consecutive steps); 0 = at the sample
   double load_window = 0.05;      // s, the impact load is the largest trailing mean of the loads over this
   double snapshot_interval = 0.1; // s, particles.h5 snapshots; 0 = none but the last
   double checkpoint_interval = 0.0;  // s of simulated time between checkpoint.h5 writes; 0 = only on SIGTERM

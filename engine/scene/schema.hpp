@@ -128,7 +128,7 @@ inline const Field<R> run_fields[] = {
     {.key = "output_interval", .member = &R::output_interval, .unit = "s",
      .note = "series.h5 sampling", .range = positive},
     {.key = "load_interval", .member = &R::load_interval, .unit = "s",
-     .note = "structure loads measured this often; a sample is their mean since the last; 0 = the load at the sample",
+     .note = "structure loads measured this often, each at two consecutive steps; a sample is their mean since the last; 0 = the load at the sample",
      .range = non_negative},
     {.key = "load_window", .member = &R::load_window, .unit = "s",
      .note = "the impact load is the largest trailing mean of the load measurements over this",
