@@ -4,12 +4,13 @@
 // floor while the material is brought to rest: that gradient is balanced by the deceleration,
 // not by the floor. While the material there still moves into the wall, Coulomb's law says the
 // floor's shear on it points up the slope (tau_xz > 0 on the floor particles below it).
-// The static balance G = <c^2 grad rho - rho g>, continued without a bound, read the impact's
-// gradient as basal shear: the floor's shear there turned down the slope, at its cap, in 24 of
-// the samples (least sum -1.35e5 Pa 15 ms after first contact, with the material above still
-// moving in at 1.5-2 m/s and its own tau_xz > 0). Bounded by rho |g| (the most a layer at rest
-// needs, docs/theory/numerical-choices.md) it stays up the slope but for one sample, where
-// the material's own averaged shear <tau> turns (-5.6e3 Pa, 3 ms later).
+// The closure continues the material's own shear <tau> across the floor, so wherever that
+// shear holds the material back, the floor's must too. Continued without a bound, the static
+// balance G = <c^2 grad rho - rho g> read the impact's gradient as basal shear and turned the
+// floor's shear down the slope at its cap in 21 of 174 such samples (least sum -1.69e5 Pa,
+// 15 ms after first contact, the material above still moving in at 1.5-2 m/s); bounded by
+// rho |g| (docs/theory/numerical-choices.md), in none. The material itself rings after the
+// impact and its own shear turns for a few samples; those are not the closure's to hold.
 #include <gtest/gtest.h>
 
 #include <algorithm>
