@@ -51,13 +51,22 @@ TEST(FloorShear, ABlockSlidingIntoAWallOnASlopeIsHeldBackByTheFloorInFrontOfIt) 
   while (solver.time() < 0.6) {
     ASSERT_FALSE(solver.step().has_value());
     if (solver.steps() % 10) continue;
-    double sum = 0.0;
+    // Over those floor particles: their tau_xz, and the shear the closure continues, the
+    // Shepard average of the material's tau_xz at each.
+    double sum = 0.0, tau = 0.0;
     int floor = 0;
     for (std::size_t w = P.n_material; w < P.n_owned(); ++w) {
       const Vec<2>& x = P.x[w];
       if (x[1] > 0.0 || x[0] <= L - 10 * dx || x[0] >= L - dx || P.p[w] <= 0.0) continue;
       sum += P.sigma[w](0, 1);
       ++floor;
+      double ws = 0.0, ts = 0.0;
+      for (std::size_t i = 0; i < P.n_material; ++i) {
+        const double W = kernel.W((P.x[i] - x).norm());
+        ws += W;
+        ts += W * P.sigma[i](0, 1);
+      }
+      if (ws > 0.0) tau += ts / ws;
     }
     double u = 0.0;
     int near = 0;
@@ -66,20 +75,6 @@ TEST(FloorShear, ABlockSlidingIntoAWallOnASlopeIsHeldBackByTheFloorInFrontOfIt) 
       if (x[0] <= L - 10 * dx || x[0] >= L - dx || x[1] >= 1.5 * dx) continue;
       u += P.v[i][0];
       ++near;
-    }
-    // The shear the closure continues: the Shepard average of the material's tau_xz at each of
-    // those floor particles, summed.
-    double tau = 0.0;
-    for (std::size_t w = P.n_material; w < P.n_owned(); ++w) {
-      const Vec<2>& x = P.x[w];
-      if (x[1] > 0.0 || x[0] <= L - 10 * dx || x[0] >= L - dx || P.p[w] <= 0.0) continue;
-      double ws = 0.0, ts = 0.0;
-      for (std::size_t i = 0; i < P.n_material; ++i) {
-        const double W = kernel.W((P.x[i] - x).norm());
-        ws += W;
-        ts += W * P.sigma[i](0, 1);
-      }
-      if (ws > 0.0) tau += ts / ws;
     }
     if (floor < 5 || near < 3 || u / near < 0.05) continue;
     if (tau <= 0.0) {

@@ -311,6 +311,32 @@ TEST(FlumeLoads, ASampleIsTheMeanLoadOverItsInterval) {
   EXPECT_DOUBLE_EQ(alone.number("structure.dam1.peak_force_n"), std::max(impact, held));
 }
 
+// The reported impact load is a property of the flow, not of the sampling: the check-dam
+// scene in plane strain at 20 mm through the impact on dam 1 (and its row), sampled every 10 ms and
+// every 2 ms with the same loads every 1 ms and the default window, reads the same impact load,
+// impulse and time within 2% (the peak of the 10 ms means moves by much more).
+TEST(FlumeLoads, TheImpactLoadDoesNotMoveWithTheOutputInterval) {
+  const std::vector<std::string> base{"resolution.dx=0.02", "run.end_time=0.8", "run.stop_at_rest=false",
+                                      "run.load_interval=0.001"};
+  auto with = [&](const char* interval) {
+    std::vector<std::string> set = base;
+    set.push_back(interval);
+    return run_shipped("flume-check-dams", set);
+  };
+  const RunResult coarse = with("run.output_interval=0.01"), fine = with("run.output_interval=0.002");
+  ASSERT_EQ(coarse.exit_code, 0) << coarse.message;
+  ASSERT_EQ(fine.exit_code, 0) << fine.message;
+  for (const char* s : {"dam1"})  // (the flow reaches dam 2 after 0.8 s)
+    for (const char* key : {"impact_force_n", "impulse_ns", "impact_time_s"}) {
+      const std::string k = fmt::format("structure.{}.{}", s, key);
+      std::printf("%-34s 10 ms %-10.5g 2 ms %-10.5g\n", k.c_str(), coarse.number(k), fine.number(k));
+      EXPECT_GT(coarse.number(k), 0.0) << k;
+      EXPECT_NEAR(coarse.number(k), fine.number(k), 0.02 * fine.number(k)) << k;
+    }
+  std::printf("the peak of the sample means: 10 ms %.5g N, 2 ms %.5g N\n",
+              coarse.number("structure.dam1.peak_force_boundary_n"), fine.number("structure.dam1.peak_force_boundary_n"));
+}
+
 // Nor with the load interval: measured every 6 steps (1.2 ms at 20 mm), the leap-frog's
 // odd-even mode was caught in one phase and the impulse read 4.1% above the every-step one
 // (37.63 against 36.13 N s; 5 or 7 steps: 36.13, 36.09). Each measurement is now made at two

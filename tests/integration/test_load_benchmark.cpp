@@ -81,7 +81,6 @@ struct Loads {
 // Runs the block to t2 and measures the loads over [t1, t2], sampled every `every` steps.
 template <class Rheology>
 Loads run_block(const Scene& s, const Block& b, Rheology rheology, double t1, double t2) {
-  const double interval = 1e-3;
   FlumeLayout<2> L;
   Domain<2> d = build_flume<2>(s, L);
   Particles<2>& P0 = d.particles;
@@ -109,7 +108,7 @@ Loads run_block(const Scene& s, const Block& b, Rheology rheology, double t1, do
   Loads out;
   // Pairs of consecutive steps, as the engine measures (probe_structures.hpp): a sample every
   // 20 steps alone caught the odd-even mode in one phase and read the exchange 9.6% low at 5 mm.
-  const int every = std::max(1, static_cast<int>(std::lround(interval / solver.dt())));
+  const int every = std::max(1, static_cast<int>(std::lround(1e-3 / solver.dt())));
   double p1 = 0.0, m1 = 0.0, at1 = 0.0;
   int samples = 0;
   while (solver.time() < t2 - 0.5 * solver.dt()) {
