@@ -86,6 +86,13 @@ std::optional<Richardson> richardson(double h1, double f1, double h2, double f2,
   return r;
 }
 
+std::string asymptotic_range(const Richardson& r) {
+  if (r.oscillatory) return "no: oscillating";
+  if (r.order > 2.5) return "no: p > 2.5";
+  if (r.order < 0.5) return "no: p < 0.5";
+  return "yes";
+}
+
 std::optional<PressureProfile> pressure_profile(const std::string& file, const std::string& structure) {
   const std::string base = "structures/" + structure;
   const auto t = read_series(file, "time");
@@ -198,6 +205,15 @@ std::map<std::string, double> row_forces(const CaseData& c) {
       f = std::max(f, v);
     }
   return out;
+}
+
+// "36 s", "8.1 min", "15.4 h", "2.3 d"
+std::string duration(double s) {
+  if (!std::isfinite(s)) return "–";
+  if (s < 60) return fmt::format("{:.0f} s", s);
+  if (s < 3600) return fmt::format("{:.2g} min", s / 60);
+  if (s < 86400) return fmt::format("{:.3g} h", s / 3600);
+  return fmt::format("{:.3g} d", s / 86400);
 }
 
 std::string CaseData::cell(const std::string& k) const {
@@ -796,9 +812,10 @@ bool is_design_value(const std::string& k) {
   return k.starts_with("flow_plane.") && k.ends_with(".volume_m3");
 }
 
-// Richardson extrapolation and the GCI of every result over the three finest Δx of each group,
-// and the error against wall time of each design value whose extrapolation is monotone (else of
-// the first metric that extrapolates).
+// Richardson extrapolation, the GCI and the asymptotic-range verdict of every result over the
+// three finest Δx of each group, with the replicas' ranges and each level's wall time; and the
+// error against wall time of each design value in the asymptotic range (else of each whose
+// differences keep their sign, else of the first metric that extrapolates).
 std::string section_convergence(const StudyData& s, Plots& plots) {
   const std::string dx = "resolution.dx";
   if (std::find(s.axes.begin(), s.axes.end(), dx) == s.axes.end()) return "";
@@ -814,19 +831,23 @@ std::string section_convergence(const StudyData& s, Plots& plots) {
     }
     std::vector<std::string> h{"metric"};
     for (const auto* c : list) h.push_back(fmt::format("Δx = {}", num(c->values.at(dx))));
-    for (const char* col : {"order p", "extrapolated", "GCI (finest)"}) h.push_back(col);
+    const bool replicas = std::any_of(list.begin(), list.end(), [](const CaseData* c) { return c->replicas_done > 1; });
+    for (const char* col : {"order p", "asymptotic", "extrapolated", "GCI (finest)"}) h.push_back(col);
+    if (replicas) h.push_back("replicas ± (finest)");
     std::vector<std::vector<std::string>> cr;
     std::string first_metric;
     double first_ext = NAN;
-    std::vector<std::pair<std::string, double>> shown;  // design values: metric, Richardson value
+    // design values (metric, Richardson value) in the asymptotic range, and the rest that do not oscillate
+    std::vector<std::pair<std::string, double>> shown, pre_asymptotic;
     for (const auto& [k, v] : list.front()->m) {
       if (!is_result(k) || !std::all_of(list.begin(), list.end(), [&](auto* c) { return c->m.count(k) > 0; })) continue;
       std::vector<std::string> r{"`" + k + "`"};
-      for (const auto* c : list) r.push_back(num(c->metric(k)));
+      for (const auto* c : list) r.push_back(c->cell(k));
       const auto rr = richardson(list[0]->values.at(dx), list[0]->metric(k), list[1]->values.at(dx), list[1]->metric(k),
                                  list[2]->values.at(dx), list[2]->metric(k));
       if (rr) {
-        r.push_back(num(rr->order) + (rr->oscillatory ? " (oscillating)" : ""));
+        r.push_back(num(rr->order));
+        r.push_back(asymptotic_range(*rr));
         r.push_back(num(rr->extrapolated));
         r.push_back(fmt::format("{:.2g}%", 100 * rr->gci_fine));
         if (first_metric.empty() && std::isfinite(rr->extrapolated) && rr->extrapolated != 0) {
@@ -834,16 +855,38 @@ std::string section_convergence(const StudyData& s, Plots& plots) {
           first_ext = rr->extrapolated;
         }
         if (is_design_value(k) && !rr->oscillatory && std::isfinite(rr->extrapolated) && rr->extrapolated != 0)
-          shown.emplace_back(k, rr->extrapolated);
+          (asymptotic_range(*rr) == "yes" ? shown : pre_asymptotic).emplace_back(k, rr->extrapolated);
       } else {
-        for (int i = 0; i < 3; ++i) r.push_back("–");
+        for (int i = 0; i < 4; ++i) r.push_back("–");
+      }
+      if (replicas) {
+        const CaseData& f = *list.front();
+        const double v = f.metric(k), half = 0.5 * (f.high(k) - f.low(k));
+        r.push_back(f.replicas_done > 1 && std::isfinite(v) && v != 0 ? fmt::format("{:.2g}%", 100 * half / std::abs(v)) : "–");
       }
       cr.push_back(std::move(r));
     }
+    // what each level cost, and what one more refinement by the finest ratio would
+    std::vector<std::string> cost{"wall time (s)"};
+    for (const auto* c : list) cost.push_back(num(c->wall));
+    cost.resize(h.size());
+    cr.push_back(std::move(cost));
     md += table_md(h, cr) + "\n";
-    if (std::any_of(cr.begin(), cr.end(), [](const auto& r) { return r[r.size() - 3].find("oscillating") != std::string::npos; }))
-      md += "Oscillating: the differences change sign between the resolutions; the order, the Richardson value and "
-            "the GCI are then not reliable (Celik et al. 2008). A structure the flow did not reach at one Δx has 0 there.\n\n";
+    md += "Asymptotic: the three finest resolutions are in the asymptotic range, where the Richardson value and the GCI "
+          "(Celik et al. 2008) can be trusted: the differences keep their sign (else *oscillating*) and the observed "
+          "order p lies in [0.5, 2.5] (the kernel's order is 2 with h = k Δx; below 0.5 the extrapolation is several "
+          "times the last difference). A structure the flow did not reach at one Δx has 0 there.";
+    if (replicas) md += " Replicas ±: the half-range of the finest Δx's replicas, in % of their mean.";
+    md += "\n\n";
+    const double r21 = list[1]->values.at(dx) / list[0]->values.at(dx);
+    if (list[0]->wall > 0 && list[1]->wall > 0 && r21 > 1)
+      md += fmt::format("Cost: the finest Δx took {}, {} times Δx = {}. One more refinement by the same ratio "
+                        "({}) to Δx = {} would take about {} at that growth, on the machine and load of these runs.\n\n",
+                        list[0]->wall < 60 ? num(list[0]->wall) + " s" : fmt::format("{} s ({})", num(list[0]->wall), duration(list[0]->wall)),
+                        num(list[0]->wall / list[1]->wall),
+                        num(list[1]->values.at(dx)), num(r21), num(list[0]->values.at(dx) / r21),
+                        duration(list[0]->wall * list[0]->wall / list[1]->wall));
+    if (shown.empty()) shown = pre_asymptotic;
     if (shown.empty() && !first_metric.empty()) shown.emplace_back(first_metric, first_ext);
     for (const auto& [metric, ext] : shown) {
       err_dat += fmt::format("# {} ({})\n", g.empty() ? "all" : g, metric);

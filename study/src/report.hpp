@@ -50,6 +50,13 @@ struct Richardson {
   bool oscillatory = false;
 };
 std::optional<Richardson> richardson(double h1, double f1, double h2, double f2, double h3, double f3);
+// Whether the three resolutions behind r are in the asymptotic range, where Richardson's value
+// and the GCI mean what they say: "" when they are, else the reason. They are not when the
+// differences change sign, when p > 2.5 (the kernel's consistency order is 2 with h = k dx, so
+// the differences cannot shrink faster: the coarsest level is not yet asymptotic, or errors
+// cancel), or when p < 0.5 (Richardson's correction is then more than 1 / (r^0.5 - 1) times the
+// last difference: 2.4 times at r = 2, 5.5 times at r = 1.4).
+std::string asymptotic_range(const Richardson& r);
 
 // The pressure profile on a structure's upstream face at the sample of its peak force, from
 // series.h5 (structures/NAME/force, structures/NAME/pressure: samples x lattice points with

@@ -346,6 +346,18 @@ TEST(StudyReport, RichardsonRecoversAnExactPowerLaw) {
   EXPECT_FALSE(richardson(0.01, 1.0, 0.02, 1.0, 0.04, 1.0));  // no differences, no order
 }
 
+TEST(StudyReport, TheAsymptoticRangeNeedsOneSignAndAnOrderTheSchemeCanReach) {
+  const auto at = [](auto f) { return *richardson(0.01, f(0.01), 0.02, f(0.02), 0.04, f(0.04)); };
+  EXPECT_EQ(asymptotic_range(at([](double h) { return 2.0 + 3.0 * h * h; })), "yes");  // p = 2
+  EXPECT_EQ(asymptotic_range(at([](double h) { return 2.0 + 3.0 * h; })), "yes");      // p = 1
+  EXPECT_EQ(asymptotic_range(at([](double h) { return 2.0 + 3.0 * std::pow(h, 0.55); })), "yes");
+  EXPECT_EQ(asymptotic_range(at([](double h) { return 2.0 + 3.0 * std::pow(h, 2.45); })), "yes");
+  EXPECT_EQ(asymptotic_range(at([](double h) { return 2.0 + 3.0 * h * h * h; })), "no: p > 2.5");
+  EXPECT_EQ(asymptotic_range(at([](double h) { return 2.0 + 3.0 * std::pow(h, 0.4); })), "no: p < 0.5");
+  // differences of alternating sign: 1.0, 1.2, 1.1
+  EXPECT_EQ(asymptotic_range(*richardson(0.01, 1.0, 0.02, 1.2, 0.04, 1.1)), "no: oscillating");
+}
+
 namespace {
 
 // A series.h5 as sph writes it (the engine's own writer): time, a structure's force and its
