@@ -16,6 +16,9 @@
 #if defined(__AVX512F__) && defined(__AVX512VL__)
 #include <immintrin.h>
 #define SPH_SELECT_AVX512 1
+#elif defined(__AVX2__) && defined(__FMA__)
+#include <immintrin.h>
+#define SPH_SELECT_AVX2 1
 #endif
 
 namespace sph {
@@ -77,16 +80,47 @@ class PaddedPoints {
   Points<D> view_{nullptr, stride};
 };
 
+#ifdef SPH_SELECT_AVX2
+namespace avx2 {
+// For each mask of 4 lanes, the permutations (of 8 32-bit lanes) that move the set lanes to the
+// front in order: of 4 doubles (two 32-bit lanes each), and of 4 indices (lanes past the kept
+// ones take lane 4, a zero).
+struct Compress {
+  alignas(32) std::int32_t doubles[8];
+  alignas(32) std::int32_t ints[8];
+};
+constexpr std::array<Compress, 16> compress_table() {
+  std::array<Compress, 16> t{};
+  for (int mask = 0; mask < 16; ++mask) {
+    int k = 0;
+    for (int l = 0; l < 4; ++l)
+      if (mask >> l & 1) {
+        t[mask].doubles[2 * k] = 2 * l, t[mask].doubles[2 * k + 1] = 2 * l + 1;
+        t[mask].ints[k++] = l;
+      }
+    for (; k < 8; ++k) t[mask].ints[k] = 4;
+  }
+  return t;
+}
+alignas(32) inline constexpr std::array<Compress, 16> kCompress = compress_table();
+// The first `live` 32-bit lanes set (live >= 4: all).
+inline __m128i lanes_below(int live) {
+  return _mm_cmpgt_epi32(_mm_set1_epi32(live), _mm_setr_epi32(0, 1, 2, 3));
+}
+}  // namespace avx2
+#endif
+
 // The selection at the heart of every neighbour walk: of the points j = idx[s], s < m, those
 // within sqrt(r2max) of xi, in their order. Writes their indices to js and, with Geometry,
 // x_i - x_j to xij[a] and |x_i - x_j|^2 to r2; returns how many. Every output needs room for
 // m + 8 entries: the SIMD version stores whole vectors past the last kept entry, and leaves
-// zeros in js up to the next multiple of 8.
+// zeros in js up to the next multiple of its vector width (8; 4 on AVX2).
 //
 // select_within_scalar is the plain loop; select_within uses AVX-512 where the build targets
 // it: eight entries at a time, the coordinates loaded (rows of 4) or gathered, the kept lanes
-// compressed to the front of each vector and stored whole. The two keep the same entries, in
-// the same order, with the same x_ij and r2 (tested).
+// compressed to the front of each vector and stored whole. On AVX2 it takes four entries at a
+// time and compresses them by a permutation from a table of the 16 masks. All keep the same
+// entries, in the same order, with the same x_ij and r2 (tested).
 template <int D, bool Geometry>
 inline int select_within_scalar(const double* xi, Points<D> x, const std::uint32_t* idx, int m, double r2max,
                                 std::uint32_t* js, double* const* xij, double* r2) {
@@ -153,6 +187,55 @@ inline int select_within(const double* xi, Points<D> x, const std::uint32_t* idx
     if constexpr (Geometry) {
       for (int a = 0; a < D; ++a) _mm512_storeu_pd(xij[a] + n, _mm512_maskz_compress_pd(keep, d[a]));
       _mm512_storeu_pd(r2 + n, _mm512_maskz_compress_pd(keep, d2));
+    }
+    n += __builtin_popcount(keep);
+  }
+  return n;
+#elif defined(SPH_SELECT_AVX2)
+  const __m256d r2v = _mm256_set1_pd(r2max);
+  __m256d xiv[D];
+  for (int a = 0; a < D; ++a) xiv[a] = _mm256_set1_pd(xi[a]);
+  const bool rows4 = D == 3 && x.stride == 4;
+  int n = 0;
+  for (int s = 0; s < m; s += 4) {
+    const int live = m - s >= 4 ? 0xF : (1 << (m - s)) - 1;
+    const __m128i jj = _mm_maskload_epi32(reinterpret_cast<const int*>(idx + s), avx2::lanes_below(m - s));
+    alignas(16) std::uint32_t jv[4];
+    _mm_store_si128(reinterpret_cast<__m128i*>(jv), jj);  // 0 (a valid row) past m
+    __m256d d[D];
+    if (rows4) {
+      // Four rows (x, y, z, 0) transposed: pairs of rows interleaved, then their 128-bit halves.
+      __m256d r[4];
+      for (int t = 0; t < 4; ++t) r[t] = _mm256_load_pd(x.x + std::size_t{jv[t]} * 4);
+      const __m256d lo01 = _mm256_unpacklo_pd(r[0], r[1]), hi01 = _mm256_unpackhi_pd(r[0], r[1]);
+      const __m256d lo23 = _mm256_unpacklo_pd(r[2], r[3]), hi23 = _mm256_unpackhi_pd(r[2], r[3]);
+      d[0] = _mm256_sub_pd(xiv[0], _mm256_permute2f128_pd(lo01, lo23, 0x20));
+      d[1] = _mm256_sub_pd(xiv[1], _mm256_permute2f128_pd(hi01, hi23, 0x20));
+      d[D - 1] = _mm256_sub_pd(xiv[D - 1], _mm256_permute2f128_pd(lo01, lo23, 0x31));
+    } else {
+      for (int a = 0; a < D; ++a) {
+        const double* c = x.x + a;
+        const std::size_t st = x.stride;
+        d[a] = _mm256_sub_pd(xiv[a], _mm256_setr_pd(c[jv[0] * st], c[jv[1] * st], c[jv[2] * st], c[jv[3] * st]));
+      }
+    }
+    // Rounded as the plain loop's squaredNorm(): d0^2 + d1^2, each product rounded (the empty
+    // asm keeps GCC from fusing one into the sum), then + d2^2 fused.
+    __m256d p0 = _mm256_mul_pd(d[0], d[0]), p1 = _mm256_mul_pd(d[1], d[1]);
+    asm("" : "+x"(p0), "+x"(p1));
+    __m256d d2 = _mm256_add_pd(p0, p1);
+    if constexpr (D == 3) d2 = _mm256_fmadd_pd(d[2], d[2], d2);
+    const int keep = _mm256_movemask_pd(_mm256_cmp_pd(d2, r2v, _CMP_LT_OQ)) & live;
+    const __m256i perm = _mm256_load_si256(reinterpret_cast<const __m256i*>(avx2::kCompress[keep].doubles));
+    // the indices with zeros above them, so that the lanes past the kept ones read row 0
+    const __m256i jz = _mm256_inserti128_si256(_mm256_setzero_si256(), jj, 0);
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(js + n),
+                     _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(
+                         jz, _mm256_load_si256(reinterpret_cast<const __m256i*>(avx2::kCompress[keep].ints)))));
+    if constexpr (Geometry) {
+      for (int a = 0; a < D; ++a)
+        _mm256_storeu_pd(xij[a] + n, _mm256_castsi256_pd(_mm256_permutevar8x32_epi32(_mm256_castpd_si256(d[a]), perm)));
+      _mm256_storeu_pd(r2 + n, _mm256_castsi256_pd(_mm256_permutevar8x32_epi32(_mm256_castpd_si256(d2), perm)));
     }
     n += __builtin_popcount(keep);
   }

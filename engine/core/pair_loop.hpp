@@ -58,7 +58,7 @@ concept RecordPass = requires(const Pass& p) {
 };
 
 // out[k * room + s] = rec[js[s] * W + k] for the pairs s < n, and for the pairs up to the next
-// multiple of 8, whose js must be valid rows too (select_within leaves zeros there).
+// multiple of the vector width (8; 4 on AVX2), whose js must be valid rows too (select_within leaves zeros there).
 template <int W>
   requires(W % 8 == 0)
 inline void transpose_records(const double* rec, const std::uint32_t* js, int n, double* out, std::size_t room) {
@@ -86,6 +86,24 @@ inline void transpose_records(const double* rec, const std::uint32_t* js, int n,
         _mm512_storeu_pd(o + c * room, _mm512_shuffle_f64x2(b[c], b[c + 4], 0x88));
         _mm512_storeu_pd(o + (c + 4) * room, _mm512_shuffle_f64x2(b[c], b[c + 4], 0xdd));
       }
+    }
+  }
+#elif defined(SPH_SELECT_AVX2)
+  // 4 x 4 blocks: four rows' fields h..h+3 loaded whole, pairs of rows interleaved, then their
+  // 128-bit halves exchanged. The pairs up to the next multiple of 4 need valid rows.
+  for (int s = 0; s < n; s += 4) {
+    const double* row[4];
+    for (int t = 0; t < 4; ++t) row[t] = rec + std::size_t{js[s + t]} * W;
+    for (int h = 0; h < W; h += 4) {
+      const __m256d r0 = _mm256_load_pd(row[0] + h), r1 = _mm256_load_pd(row[1] + h);
+      const __m256d r2 = _mm256_load_pd(row[2] + h), r3 = _mm256_load_pd(row[3] + h);
+      const __m256d lo01 = _mm256_unpacklo_pd(r0, r1), hi01 = _mm256_unpackhi_pd(r0, r1);
+      const __m256d lo23 = _mm256_unpacklo_pd(r2, r3), hi23 = _mm256_unpackhi_pd(r2, r3);
+      double* o = out + std::size_t(h) * room + s;
+      _mm256_storeu_pd(o, _mm256_permute2f128_pd(lo01, lo23, 0x20));
+      _mm256_storeu_pd(o + room, _mm256_permute2f128_pd(hi01, hi23, 0x20));
+      _mm256_storeu_pd(o + 2 * room, _mm256_permute2f128_pd(lo01, lo23, 0x31));
+      _mm256_storeu_pd(o + 3 * room, _mm256_permute2f128_pd(hi01, hi23, 0x31));
     }
   }
 #else
