@@ -384,6 +384,9 @@ CaseData load_case(Store& store, const std::vector<Cell>& row, const std::vector
       else c.text[mr[0].s] = mr[2].s;
     }
   }
+  // A case continued from checkpoints has one run per launch; its cost is the engine's own
+  // wall time, summed over every launch (summary.toml's wall_time_s), not the last launch's.
+  if (const auto it = c.m.find("wall_time_s"); it != c.m.end() && it->second > 0) c.wall = it->second;
   for (const auto& er : store.query("SELECT alpha, density_kgpm3, velocity_mps, depth_m, width_m, beta_deg, force_n, "
                                     "peak_force_n, ratio FROM eq34 WHERE case_id = ?1 ORDER BY alpha", {c.id}).rows) {
     std::vector<double> v;

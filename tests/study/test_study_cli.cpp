@@ -261,6 +261,15 @@ TEST_F(StudyCli, AStoppedCaseGoesOnFromItsCheckpoint) {
   EXPECT_EQ(metric("restarts"), 1.0);
   EXPECT_NEAR(metric("sim_time_s"), 8.0, 1e-9);
   const double front = metric("front_position_m"), dissipated = metric("energy.dissipated_final_j");
+  // The case cost the engine's wall time over both launches (the first ran 1.5 s), and the
+  // report says so, not the second launch's alone.
+  const double total = metric("wall_time_s");
+  const double last = sql("SELECT wall_time_s FROM runs WHERE status = 'done'").rows.at(0).at(0).number().value();
+  EXPECT_GT(total, last + 0.5);
+  ASSERT_EQ(study("report resume.toml --db results/results.db --out reports").code, 0);
+  char cell[64];
+  std::snprintf(cell, sizeof cell, " | %.4g | ", total);
+  EXPECT_NE(slurp(dir / "reports/resume.md").find(cell), std::string::npos) << cell << slurp(dir / "reports/resume.md");
 
   // --force starts afresh (the checkpoint is dropped) and ends at the same state.
   ASSERT_EQ(study("run resume.toml --db results/results.db --force").code, 0);
