@@ -805,6 +805,58 @@ void plot_case_series(const StudyData& s, Plots& plots) {
   }
 }
 
+std::vector<std::string> split_csv(const std::string& line) {
+  std::vector<std::string> out;
+  for (std::size_t a = 0, b; a <= line.size(); a = b + 1) {
+    b = std::min(line.find(',', a), line.size());
+    out.push_back(line.substr(a, b - a));
+  }
+  return out;
+}
+
+// What each step cost over the run: timing.csv beside each main case's series (replica 0), its
+// ms per step against simulated time, one line per case. A run continued from a checkpoint
+// repeats the intervals after it; the later rows replace the earlier ones.
+void plot_cost(const StudyData& s, Plots& plots) {
+  const std::string& name = s.name;
+  std::string dat, plot;
+  int index = 0;
+  for (const auto* c : s.main_cases) {
+    if (c->series.empty()) continue;
+    std::ifstream in(std::filesystem::path(c->series).parent_path() / "timing.csv");
+    std::string line;
+    if (!in || !std::getline(in, line)) continue;
+    const std::vector<std::string> head = split_csv(line);
+    const auto col = [&](const char* k) { return std::find(head.begin(), head.end(), k) - head.begin(); };
+    const std::size_t it = col("t_s"), im = col("ms_per_step");
+    if (it >= head.size() || im >= head.size()) continue;
+    std::vector<std::pair<double, double>> rows;
+    while (std::getline(in, line)) {
+      std::vector<double> v;
+      for (const auto& f : split_csv(line)) v.push_back(std::strtod(f.c_str(), nullptr));
+      if (v.size() <= std::max(it, im)) continue;
+      while (!rows.empty() && rows.back().first >= v[it]) rows.pop_back();
+      rows.emplace_back(v[it], v[im]);
+    }
+    if (rows.empty()) continue;
+    dat += fmt::format("# {}\n", c->id);
+    for (const auto& [t, ms] : rows) dat += fmt::format("{} {}\n", t, ms);
+    dat += "\n\n";
+    const std::string what = label(*c, s.axes, "", true);
+    plot += fmt::format("{}'{}-cost.dat' index {} using 1:2 with lines title '{}'", index ? ", " : "", name, index,
+                        gnuplot_quoted(what.empty() ? c->id : what));
+    ++index;
+  }
+  if (index == 0) return;
+  write_text(plots.dir / (name + "-cost.dat"), dat);
+  write_text(plots.dir / (name + "-cost.gp"),
+             std::string(png_terminal) +
+                 fmt::format("set output '{0}-cost.png'\nset key inside top right\nset xlabel 'simulated time (s)'\n"
+                             "set ylabel 'wall time per step (ms)'\nset title '{0}: wall time per step (at the load of each run)'\n"
+                             "plot {1}\n", name, plot));
+  if (run_gnuplot(plots.dir, name + "-cost.gp")) plots.images.push_back(fmt::format("wall time per step over the run](plots/{}-cost.png)", name));
+}
+
 // The design values, which a numerics setting must not move and the error plot shows: run-out
 // and front, each gauge's depth and front speed, each structure's impact and static load, each
 // flow plane's volume, the time to rest and E_D/E_P(0).
@@ -1381,6 +1433,7 @@ int cmd_report(const std::filesystem::path& db, const std::string& design_arg, c
   std::filesystem::create_directories(plots.dir);
   plot_trends(s, plots);
   plot_case_series(s, plots);
+  plot_cost(s, plots);
   md += section_convergence(s, plots);
   md += section_numerics(s);
   md += section_pressure(s, plots);

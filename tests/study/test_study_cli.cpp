@@ -422,7 +422,9 @@ TEST_F(StudyCli, ReportBytesAreStable) {
   for (const auto& e : fs::recursive_directory_iterator(dir / "reports"))
     if (e.is_regular_file()) first[e.path().lexically_relative(dir).string()] = slurp(e.path());
   EXPECT_TRUE(first.count("reports/rep.md") && first.count("reports/rep.csv") && first.count("reports/plots/rep-trend.png") &&
-              first.count("reports/plots/rep-error.png"));
+              first.count("reports/plots/rep-error.png") && first.count("reports/plots/rep-cost.png"));
+  // the cost plot has one line per case, from its timing.csv
+  EXPECT_EQ(std::count(first["reports/plots/rep-cost.dat"].begin(), first["reports/plots/rep-cost.dat"].end(), '#'), 3);
   fs::remove_all(dir / "reports");
   ASSERT_EQ(study("report rep --db results/results.db --out reports").code, 0);  // by study name
   std::map<std::string, std::string> second;
