@@ -933,14 +933,20 @@ std::string section_convergence(const StudyData& s, Plots& plots) {
           "times the last difference). A structure the flow did not reach at one Δx has 0 there.";
     if (replicas) md += " Replicas ±: the half-range of the finest Δx's replicas, in % of their mean.";
     md += "\n\n";
+    // The next level's cost from the growth of the work (particle-steps), at the finest level's
+    // rate: the levels may have run at different loads, so the growth of their wall times is not
+    // the growth of the work.
     const double r21 = list[1]->values.at(dx) / list[0]->values.at(dx);
-    if (list[0]->wall > 0 && list[1]->wall > 0 && r21 > 1)
-      md += fmt::format("Cost: the finest Δx took {}, {} times Δx = {}. One more refinement by the same ratio "
-                        "({}) to Δx = {} would take about {} at that growth, on the machine and load of these runs.\n\n",
-                        list[0]->wall < 60 ? num(list[0]->wall) + " s" : fmt::format("{} s ({})", num(list[0]->wall), duration(list[0]->wall)),
-                        num(list[0]->wall / list[1]->wall),
-                        num(list[1]->values.at(dx)), num(r21), num(list[0]->values.at(dx) / r21),
-                        duration(list[0]->wall * list[0]->wall / list[1]->wall));
+    const auto work = [](const CaseData* c) { return c->metric("particles") * c->metric("steps"); };
+    const double growth = work(list[0]) / work(list[1]);
+    if (list[0]->wall > 0 && std::isfinite(growth) && growth > 0 && r21 > 1)
+      md += fmt::format("Cost: the finest Δx took {} ({} particle-steps, {} times Δx = {}; at {} M particle-steps/s). "
+                        "One more refinement by the same ratio ({}) to Δx = {} would take about {} at that rate, "
+                        "if the work grows by the same factor.\n\n",
+                        list[0]->wall < 60 ? num(list[0]->wall) + " s" : fmt::format("{} s, {}", num(list[0]->wall), duration(list[0]->wall)),
+                        num(work(list[0])), num(growth), num(list[1]->values.at(dx)),
+                        num(work(list[0]) / list[0]->wall / 1e6), num(r21), num(list[0]->values.at(dx) / r21),
+                        duration(list[0]->wall * growth));
     if (shown.empty()) shown = pre_asymptotic;
     if (shown.empty() && !first_metric.empty()) shown.emplace_back(first_metric, first_ext);
     for (const auto& [metric, ext] : shown) {

@@ -438,6 +438,7 @@ TEST_F(StudyCli, ReportBytesAreStable) {
   EXPECT_NE(md.find("| order p | asymptotic | extrapolated | GCI (finest) |"), std::string::npos) << md;
   EXPECT_NE(md.find("| wall time (s) |"), std::string::npos) << md;
   EXPECT_NE(md.find("One more refinement by the same ratio (2) to Δx = 0.005 would take about"), std::string::npos) << md;
+  EXPECT_NE(md.find("M particle-steps/s). "), std::string::npos) << md;
   EXPECT_NE(md.find("particle-steps"), std::string::npos);
   // the error plot draws design values (not the first metric in alphabetical order, an energy)
   std::istringstream dat(first["reports/plots/rep-error.dat"]);

@@ -6,4 +6,4 @@ set key inside top right
 set xlabel 'simulated time (s)'
 set ylabel 'wall time per step (ms)'
 set title 'convergence-check-dams: wall time per step (at the load of each run)'
-plot 'convergence-check-dams-cost.dat' index 0 using 1:2 with lines title 'resolution.dx=0.005'
+plot 'convergence-check-dams-cost.dat' index 0 using 1:2 with lines title 'resolution.dx=0.02', 'convergence-check-dams-cost.dat' index 1 using 1:2 with lines title 'resolution.dx=0.01', 'convergence-check-dams-cost.dat' index 2 using 1:2 with lines title 'resolution.dx=0.005'
