@@ -436,7 +436,9 @@ TEST(FlumeGeometry, BoundaryPartsNameTheFloorTheWallsAndEachPiecesBaffles) {
   for (std::size_t w = 0; w < parts.part.size(); ++w) {
     ++count.at(parts.part[w]);
     const Vec<3>& x = d.particles.x[d.particles.n_material + w];
-    if (parts.part[w] == 0) EXPECT_TRUE(f.distance(x) < 5.0 ? x[2] < 0.0 : true) << w;  // below the slope's bed
+    if (parts.part[w] == 0) {
+      EXPECT_TRUE(f.distance(x) < 5.0 ? x[2] < 0.0 : true) << w;  // below the slope's bed
+    }
   }
   EXPECT_EQ(count[1], 0u);  // free-slip walls are mirrors
   for (std::size_t q = 0; q < f.pieces.size(); ++q)
