@@ -93,6 +93,15 @@ std::string asymptotic_range(const Richardson& r) {
   return "yes";
 }
 
+std::optional<double> series_at(const std::vector<double>& t, const std::vector<double>& f, double at) {
+  if (t.size() != f.size()) return std::nullopt;
+  const auto k = std::upper_bound(t.begin(), t.end(), at) - t.begin();
+  if (k == 0 || k == static_cast<std::ptrdiff_t>(t.size())) return std::nullopt;
+  const double t0 = t[k - 1], t1 = t[k], f0 = f[k - 1], f1 = f[k];
+  if (!(std::abs(f0) < 1e299 && std::abs(f1) < 1e299) || !(t1 > t0)) return std::nullopt;
+  return f0 + (f1 - f0) * (at - t0) / (t1 - t0);
+}
+
 std::optional<PressureProfile> pressure_profile(const std::string& file, const std::string& structure) {
   const std::string base = "structures/" + structure;
   const auto t = read_series(file, "time");
@@ -309,7 +318,7 @@ std::string axis_label(const std::string& key) {
 
 // Metrics compared across resolutions: physical results, not bookkeeping.
 bool is_result(const std::string& k) {
-  for (const char* p : {"runout_m", "front_position_m", "time_to_rest_s", "energy.", "gauge.", "structure.", "flow_plane."})
+  for (const char* p : {"runout_m", "front_position_m", "front_at_", "time_to_rest_s", "energy.", "gauge.", "structure.", "flow_plane."})
     if (k.starts_with(p)) return true;
   return false;
 }
@@ -396,6 +405,28 @@ CaseData load_case(Store& store, const std::vector<Cell>& row, const std::vector
   return c;
 }
 
+// The front at fixed times, from each run's series: at a quarter, half and three quarters of
+// the shortest simulated time of the study's finished runs (rounded to 10 ms), as the metrics
+// front_at_<t>s_m, linear between samples. A run whose front left the domain (a cropped flume)
+// has none after that.
+void add_front_at_fixed_times(std::map<std::string, std::vector<CaseData>>& replicas) {
+  double end = INFINITY;
+  for (const auto& [g, rs] : replicas)
+    for (const auto& c : rs)
+      if (c.status == "done" && std::isfinite(c.metric("sim_time_s"))) end = std::min(end, c.metric("sim_time_s"));
+  if (!std::isfinite(end) || end <= 0) return;
+  for (auto& [g, rs] : replicas)
+    for (auto& c : rs) {
+      if (c.status != "done" || c.series.empty() || !std::filesystem::exists(c.series)) continue;
+      const auto t = read_series(c.series, "time"), f = read_series(c.series, "front_position");
+      if (!t || !f || t->size() != f->size() || t->size() < 2) continue;
+      for (int q = 1; q <= 3; ++q) {
+        const double at = std::round(end * q / 4 * 100) / 100;
+        if (const auto v = series_at(*t, *f, at)) c.m[fmt::format("front_at_{}s_m", num(at))] = *v;
+      }
+    }
+}
+
 // The study `name` from the database: its design as recorded, and every case with its latest run.
 void load_study(Store& store, const std::filesystem::path& db, const std::string& name, const std::string& design_arg,
                 StudyData& s) {
@@ -421,6 +452,7 @@ void load_study(Store& store, const std::filesystem::path& db, const std::string
     if (!replicas.count(c.group)) order.push_back(c.group);
     replicas[c.group].push_back(std::move(c));
   }
+  add_front_at_fixed_times(replicas);
   for (const auto& g : order) s.cases.push_back(aggregate(replicas.at(g)));
   for (const auto& c : s.cases) (c.role == "case" ? s.main_cases : s.companions).push_back(&c);
   for (const auto& c : s.cases)

@@ -58,6 +58,10 @@ std::optional<Richardson> richardson(double h1, double f1, double h2, double f2,
 // last difference: 2.4 times at r = 2, 5.5 times at r = 1.4).
 std::string asymptotic_range(const Richardson& r);
 
+// A sampled series f(t) (t ascending) at `at`, linear between the samples around it; nullopt
+// outside the samples or where a sample is a sentinel (|f| >= 1e299: no value then).
+std::optional<double> series_at(const std::vector<double>& t, const std::vector<double>& f, double at);
+
 // The pressure profile on a structure's upstream face at the sample of its peak force, from
 // series.h5 (structures/NAME/force, structures/NAME/pressure: samples x lattice points with
 // their (x, y, z) in the attribute points_xyz_m, and time): the pressure averaged across the face

@@ -437,6 +437,9 @@ TEST_F(StudyCli, ReportBytesAreStable) {
   EXPECT_NE(md.find("| `front_position_m` |"), std::string::npos) << md;
   EXPECT_NE(md.find("| order p | asymptotic | extrapolated | GCI (finest) |"), std::string::npos) << md;
   EXPECT_NE(md.find("| wall time (s) |"), std::string::npos) << md;
+  // the front at a quarter, half and three quarters of the 0.2 s every run lasted
+  for (const char* k : {"| `front_at_0.05s_m` |", "| `front_at_0.1s_m` |", "| `front_at_0.15s_m` |"})
+    EXPECT_NE(md.find(k), std::string::npos) << k;
   EXPECT_NE(md.find("One more refinement by the same ratio (2) to Δx = 0.005 would take about"), std::string::npos) << md;
   EXPECT_NE(md.find("M particle-steps/s). "), std::string::npos) << md;
   EXPECT_NE(md.find("particle-steps"), std::string::npos);

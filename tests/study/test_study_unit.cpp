@@ -346,6 +346,16 @@ TEST(StudyReport, RichardsonRecoversAnExactPowerLaw) {
   EXPECT_FALSE(richardson(0.01, 1.0, 0.02, 1.0, 0.04, 1.0));  // no differences, no order
 }
 
+TEST(StudyReport, ASeriesAtAFixedTimeIsLinearBetweenItsSamples) {
+  const std::vector<double> t{0.0, 0.01, 0.02, 0.03}, f{1.0, 1.5, 3.5, -1e300};
+  EXPECT_DOUBLE_EQ(*series_at(t, f, 0.0), 1.0);
+  EXPECT_DOUBLE_EQ(*series_at(t, f, 0.005), 1.25);
+  EXPECT_DOUBLE_EQ(*series_at(t, f, 0.0175), 1.5 + 2.0 * 0.75);
+  EXPECT_FALSE(series_at(t, f, 0.025));   // the next sample has no front
+  EXPECT_FALSE(series_at(t, f, 0.04));    // past the last sample
+  EXPECT_FALSE(series_at(t, f, -0.01));   // before the first
+}
+
 TEST(StudyReport, TheAsymptoticRangeNeedsOneSignAndAnOrderTheSchemeCanReach) {
   const auto at = [](auto f) { return *richardson(0.01, f(0.01), 0.02, f(0.02), 0.04, f(0.04)); };
   EXPECT_EQ(asymptotic_range(at([](double h) { return 2.0 + 3.0 * h * h; })), "yes");  // p = 2
