@@ -113,8 +113,8 @@ inline __m128i lanes_below(int live) {
 // The selection at the heart of every neighbour walk: of the points j = idx[s], s < m, those
 // within sqrt(r2max) of xi, in their order. Writes their indices to js and, with Geometry,
 // x_i - x_j to xij[a] and |x_i - x_j|^2 to r2; returns how many. Every output needs room for
-// m + 8 entries: the SIMD version stores whole vectors past the last kept entry, and leaves
-// zeros in js up to the next multiple of its vector width (8; 4 on AVX2).
+// m + 8 entries: the SIMD version stores whole vectors past the last kept entry, and writes
+// only kept indices or zeros to js, so a js that started zeroed holds valid rows everywhere.
 //
 // select_within_scalar is the plain loop; select_within uses AVX-512 where the build targets
 // it: eight entries at a time, the coordinates loaded (rows of 4) or gathered, the kept lanes

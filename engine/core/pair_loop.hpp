@@ -58,7 +58,8 @@ concept RecordPass = requires(const Pass& p) {
 };
 
 // out[k * room + s] = rec[js[s] * W + k] for the pairs s < n, and for the pairs up to the next
-// multiple of the vector width (8; 4 on AVX2), whose js must be valid rows too (select_within leaves zeros there).
+// multiple of the vector width (8; 4 on AVX2), whose js must be valid rows too: the pair loop's
+// js starts zeroed, and select_within writes only valid rows or zeros to it.
 template <int W>
   requires(W % 8 == 0)
 inline void transpose_records(const double* rec, const std::uint32_t* js, int n, double* out, std::size_t room) {
