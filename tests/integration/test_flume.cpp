@@ -326,13 +326,12 @@ TEST(FlumeLoads, TheImpactLoadDoesNotMoveWithTheOutputInterval) {
   const RunResult coarse = with("run.output_interval=0.01"), fine = with("run.output_interval=0.002");
   ASSERT_EQ(coarse.exit_code, 0) << coarse.message;
   ASSERT_EQ(fine.exit_code, 0) << fine.message;
-  for (const char* s : {"dam1"})  // (the flow reaches dam 2 after 0.8 s)
-    for (const char* key : {"impact_force_n", "impulse_ns", "impact_time_s"}) {
-      const std::string k = fmt::format("structure.{}.{}", s, key);
-      std::printf("%-34s 10 ms %-10.5g 2 ms %-10.5g\n", k.c_str(), coarse.number(k), fine.number(k));
-      EXPECT_GT(coarse.number(k), 0.0) << k;
-      EXPECT_NEAR(coarse.number(k), fine.number(k), 0.02 * fine.number(k)) << k;
-    }
+  for (const char* key : {"impact_force_n", "impulse_ns", "impact_time_s"}) {  // dam 1: the flow reaches dam 2 after 0.8 s
+    const std::string k = fmt::format("structure.dam1.{}", key);
+    std::printf("%-34s 10 ms %-10.5g 2 ms %-10.5g\n", k.c_str(), coarse.number(k), fine.number(k));
+    EXPECT_GT(coarse.number(k), 0.0) << k;
+    EXPECT_NEAR(coarse.number(k), fine.number(k), 0.02 * fine.number(k)) << k;
+  }
   std::printf("the peak of the sample means: 10 ms %.5g N, 2 ms %.5g N\n",
               coarse.number("structure.dam1.peak_force_boundary_n"), fine.number("structure.dam1.peak_force_boundary_n"));
 }
