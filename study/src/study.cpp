@@ -299,7 +299,11 @@ std::vector<PlannedCase> plan(const Design& design, const Resolver& resolve) {
       if (seen.insert(c.id).second) cases.push_back(std::move(c));
     }
   }
+  // Run order: replica by replica, each replica's companions before its cases. A study cut
+  // short then holds every case once before it holds the spread of any.
   companions.insert(companions.end(), std::make_move_iterator(cases.begin()), std::make_move_iterator(cases.end()));
+  std::stable_sort(companions.begin(), companions.end(),
+                   [](const PlannedCase& a, const PlannedCase& b) { return a.replica < b.replica; });
   return companions;
 }
 

@@ -852,6 +852,12 @@ TEST_F(StudyCli, ReplicasRunAggregateAndResume) {
     }
   }
   EXPECT_TRUE(differ) << "the jittered replicas gave the same numbers as the lattice";
+  // the run order (the dry run lists it): replica 0 of every case before any replica 1
+  const Result plan = study("run rep.toml --db results/results.db --dry-run");
+  ASSERT_EQ(plan.code, 0) << plan.err;
+  const auto listed = [&](int k) { return plan.out.find(cases.rows[k][0].s); };
+  for (int k : {0, 2}) ASSERT_NE(listed(k + 1), std::string::npos) << plan.out;
+  EXPECT_LT(std::max(listed(0), listed(2)), std::min(listed(1), listed(3))) << plan.out;
   // the report: mean (min–max)
   ASSERT_EQ(study("report rep.toml --db results/results.db --out reports").code, 0);
   const std::string md = slurp(dir / "reports" / "rep.md");
