@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "core/kernel.hpp"
@@ -177,6 +178,25 @@ double gauge_depth(const Particles<D>& P, const GaugeLine<D>& g, double dx) {
     top = std::max(top, (P.x_n[i] - g.origin).dot(g.normal) + 0.5 * dx);
   }
   return top;
+}
+
+// The front's speed at a gauge that it reached at `arrival`: the slope of a least-squares
+// line through the samples (t_k, front_k) within `window` of the arrival, so that a clump
+// joining the front between two samples does not pass for speed. The samples end at the first
+// whose front reached `stop` (the next structure's upstream face less the kernel support,
+// where the structure's walls start to slow the front): from there on the front measures the
+// impact, not the approach flow. Needs three samples; t ascending.
+inline std::optional<double> front_speed(const std::vector<double>& t, const std::vector<double>& front,
+                                         double arrival, double window, double stop) {
+  double n = 0, st = 0, sf = 0, stt = 0, stf = 0;
+  for (std::size_t k = 0; k < t.size() && k < front.size() && front[k] < stop; ++k)
+    if (std::abs(t[k] - arrival) <= window + 1e-12) {
+      const double dt = t[k] - arrival, f = front[k];
+      n += 1; st += dt; sf += f; stt += dt * dt; stf += dt * f;
+    }
+  const double den = n * stt - st * st;
+  if (n < 3 || !(den > 0)) return std::nullopt;
+  return (n * stf - st * sf) / den;
 }
 
 }  // namespace sph

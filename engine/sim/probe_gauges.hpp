@@ -2,7 +2,9 @@
 // Depth gauges: at every sample the flow depth normal to the floor under each gauge and the
 // mean velocity along the floor there; the front's arrival at the gauge, and in the summary
 // the peak depth, the arrival time, the front velocity and the Froude number.
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -19,7 +21,13 @@ class GaugeProbe final : public Probe {
   explicit GaugeProbe(const RunContext<D, Solver>& run) : run_(run) {
     Series& S = run_.series;
     for (const auto& g : run_.scene.gauges) {
-      gauges_.push_back(Track{g.name, g.distance, 0.0, std::nullopt, std::nullopt});
+      // The upstream face of the first structure at or past the gauge.
+      double face = std::numeric_limits<double>::infinity();
+      for (const auto& row : run_.scene.baffles)
+        if (row.distance >= g.distance) face = std::min(face, row.distance);
+      for (const auto& dam : run_.scene.check_dams)
+        if (dam.distance >= g.distance) face = std::min(face, dam.distance);
+      gauges_.push_back(Track{g.name, g.distance, face, 0.0, std::nullopt, std::nullopt});
       Vec<D> origin = Vec<D>::Zero();
       origin[0] = g.distance;
       // Where each stands: on a tank's floor, on the slope or on the run-out.
@@ -90,25 +98,20 @@ class GaugeProbe final : public Probe {
     const Series& S = run_.series;
     for (std::size_t g = 0; g < gauges_.size(); ++g) {
       Track& G = gauges_[g];
-      // The front velocity at the gauge: the slope of a least-squares line through the front
-      // positions within 0.05 s of the arrival, so that a clump joining the front between
-      // two samples does not pass for speed.
-      if (G.arrival_time) {
-        double n = 0, st = 0, sf = 0, stt = 0, stf = 0;
-        for (std::size_t k = 0; k < S.time.size(); ++k)
-          if (std::abs(S.time[k] - *G.arrival_time) <= 0.05 + 1e-12) {
-            const double t = S.time[k] - *G.arrival_time, f = S.front_position[k];
-            n += 1; st += t; sf += f; stt += t * t; stf += t * f;
-          }
-        const double den = n * stt - st * st;
-        if (n >= 3 && den > 0) G.front_velocity = (n * stf - st * sf) / den;
-      }
+      // The approach speed: the fit of front_speed() within 0.05 s of the arrival, over the
+      // samples before the next structure's face entered the front's kernel support (2h),
+      // where its walls start to slow the front (else the two-sample speed at the arrival).
+      if (G.arrival_time)
+        if (const auto v = front_speed(S.time, S.front_position, *G.arrival_time, 0.05,
+                                       G.next_face - run_.solver.kernel().support()))
+          G.front_velocity = v;
       s.put("gauge." + G.name + ".max_depth_m", G.max_depth);
-      // Present only when the front reached the gauge.
+      // Present only when the front reached the gauge. The Froude number only where no
+      // structure stands downstream: before one, the peak depth is the pile-up's.
       if (G.front_velocity) {
         s.put("gauge." + G.name + ".arrival_time_s", *G.arrival_time);
         s.put("gauge." + G.name + ".front_velocity_mps", *G.front_velocity);
-        if (G.max_depth > 0.0)
+        if (G.max_depth > 0.0 && std::isinf(G.next_face))
           s.put("gauge." + G.name + ".froude",
                 *G.front_velocity / std::sqrt(-run_.solver.gravity().dot(lines_[g].normal) * G.max_depth));
       }
@@ -119,6 +122,7 @@ class GaugeProbe final : public Probe {
   struct Track {
     std::string name;
     double x = 0.0;  // distance from the gate
+    double next_face = 0.0;  // distance of the first structure's upstream face at or past x; inf if none
     double max_depth = 0.0;
     std::optional<double> arrival_time, front_velocity;
   };

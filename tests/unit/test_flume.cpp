@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <string>
 #include <vector>
@@ -280,6 +281,30 @@ TEST(FlumeProbes, AGaugePastTheToeMeasuresTheDepthNormalToTheRunOutFloor) {
   EXPECT_NEAR(g.along.dot(Vec<2>(c, sn)), 1.0, 1e-12);
   EXPECT_NEAR(g.normal.dot(Vec<2>(-sn, c)), 1.0, 1e-12);
   EXPECT_NEAR(f.distance(g.origin + 0.03 * g.normal), 6.0, 1e-12);
+}
+
+// A front at 3 m/s that reaches a structure's face at 0.8 m and stalls 2 mm short of it,
+// sampled every 10 ms: the approach speed is 3 m/s, from the samples before `stop` (here
+// 10 mm short of the face). The whole window (0.05 s either side of the arrival at 0.77 m)
+// would read the stall as a slower flow, and so would a stop at the face itself.
+TEST(FlumeProbes, TheFrontSpeedAtAGaugeIsTheApproachSpeedBeforeTheNextStructure) {
+  std::vector<double> t, front;
+  for (int k = 0; k <= 20; ++k) {
+    t.push_back(0.3 + 0.01 * k);
+    front.push_back(std::min(0.798, 0.77 + 3.0 * (t.back() - 0.405)));
+  }
+  front[15] = 0.789;  // 0.45 s: a rebound after the stall is not the approach either
+  const double arrival = 0.405;
+  const auto v = front_speed(t, front, arrival, 0.05, 0.79);
+  ASSERT_TRUE(v);
+  EXPECT_NEAR(*v, 3.0, 1e-9);
+  EXPECT_LT(*front_speed(t, front, arrival, 0.05, 0.8), 2.8);
+  EXPECT_LT(*front_speed(t, front, arrival, 0.05, std::numeric_limits<double>::infinity()), 2.0);
+  // the slope of a free front, centred on its arrival; fewer than 3 samples give none
+  std::vector<double> free(t.size());
+  for (std::size_t k = 0; k < t.size(); ++k) free[k] = 0.77 + 2.5 * (t[k] - arrival);
+  EXPECT_NEAR(*front_speed(t, free, arrival, 0.05, std::numeric_limits<double>::infinity()), 2.5, 1e-9);
+  EXPECT_FALSE(front_speed(t, free, arrival, 0.05, 0.695));  // only 0.36 and 0.37 s are short of it
 }
 
 TEST(FlumeGeometry, ContainerHoldsTheVolumeWithAHorizontalSurfaceAndHydrostaticStress) {
