@@ -4,9 +4,12 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <optional>
+#include <utility>
+#include <vector>
 
 #include <fmt/format.h>
 #include <omp.h>
@@ -158,9 +161,30 @@ struct CostLog {
   }
 };
 
+// timing.csv's rows up to `step0`, the header kept: a restart runs the later steps again. A
+// row supersedes the earlier rows of its step and after (those of a launch that ran past its
+// last checkpoint before it stopped), so the steps ascend.
+void keep_timing_to(const std::string& path, std::int64_t step0) {
+  std::ifstream in(path);
+  std::string header, line;
+  if (!std::getline(in, header)) return;
+  std::vector<std::pair<std::int64_t, std::string>> rows;
+  while (std::getline(in, line)) {
+    const auto comma = line.find(',');
+    if (comma == std::string::npos) continue;
+    const std::int64_t step = std::strtoll(line.c_str() + comma + 1, nullptr, 10);
+    while (!rows.empty() && rows.back().first >= step) rows.pop_back();
+    if (step <= step0) rows.emplace_back(step, line);
+  }
+  in.close();
+  std::string kept = header + '\n';
+  for (const auto& r : rows) kept += r.second + '\n';
+  io::write_text_file(path, kept);
+}
+
 // The run folder: log.txt, series.h5 (rank 0) and particles.h5 (all ranks together when there
 // are several). A restart continues it: log.txt grows, series.h5 starts from the checkpoint's
-// series, particles.h5 keeps its snapshots up to the checkpoint.
+// series, particles.h5 keeps its snapshots up to the checkpoint, timing.csv its rows.
 struct RunFolder {
   std::ofstream log;
   std::ofstream timing;  // timing.csv: the cost of each output interval (CostLog)
@@ -173,6 +197,7 @@ struct RunFolder {
       std::filesystem::create_directories(o.out_dir);
       io::write_text_file(o.out_dir + "/resolved.toml", to_toml(s));
       log.open(o.out_dir + "/log.txt", o.restart ? std::ios::app : std::ios::trunc);
+      if (o.restart) keep_timing_to(o.out_dir + "/timing.csv", step0);
       timing.open(o.out_dir + "/timing.csv", o.restart ? std::ios::app : std::ios::trunc);
       if (timing.tellp() == 0) timing << CostLog::header << '\n' << std::flush;
       series = std::make_unique<io::SeriesWriter>(o.out_dir + "/series.h5",

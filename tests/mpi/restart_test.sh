@@ -38,11 +38,17 @@ case $mode in
     shift 4
     rm -rf "$dst"
     cp -r "$src" "$dst" || fail "cannot copy $src"
+    # as if an earlier launch had gone on past step/2 and appended its rows a second time
+    awk -F, -v s=$((step / 2)) 'NR > 1 && $2 > s' "$src/timing.csv" >> "$dst/timing.csv"
     "$@" "$sph" run --restart "$dst/checkpoint.h5" --quiet
     rc=$?
     [ $rc -eq 0 ] || fail "restart exited with $rc"
     [ "$(restart_step "$dst")" = "$step" ] || fail "log.txt does not say the run went on from step $step"
     [ "$(summary_value "$dst" restarts)" = 1 ] || fail "summary.toml: restarts is not 1"
+    # timing.csv: one row per output interval, as the uninterrupted run wrote it (the rows
+    # past the checkpoint are run again, not appended twice)
+    [ "$(cut -d, -f2 "$dst/timing.csv")" = "$(cut -d, -f2 "$src/timing.csv")" ] ||
+      fail "timing.csv: its steps differ from the uninterrupted run's"
     echo "restarted from step $step: OK"
     ;;
   sigterm)
