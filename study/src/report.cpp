@@ -141,6 +141,20 @@ std::optional<PressureProfile> pressure_profile(const std::string& file, const s
   return out;
 }
 
+std::size_t PressureProfile::peak() const {
+  return static_cast<std::size_t>(std::max_element(pressure.begin(), pressure.end()) - pressure.begin());
+}
+
+std::map<std::string, double> profile_peak_metrics(const std::string& file) {
+  const std::string structure = profiled_structure(file);
+  if (structure.empty()) return {};
+  const auto prof = pressure_profile(file, structure);
+  if (!prof || prof->pressure.empty() || !(prof->force > 0)) return {};
+  const std::size_t top = prof->peak();
+  const std::string at = "structure." + structure;
+  return {{at + ".profile_peak_pressure_pa", prof->pressure[top]}, {at + ".profile_peak_height_m", prof->height[top]}};
+}
+
 std::string profiled_structure(const std::string& file) {
   std::vector<std::string> with_lattice;
   for (const auto& n : list_group(file, "structures")) {
@@ -405,6 +419,15 @@ CaseData load_case(Store& store, const std::vector<Cell>& row, const std::vector
   return c;
 }
 
+// The peak of the pressure profile on row 1 (or the first dam) and its height, from each run's
+// series, as metrics that the convergence table carries like the summary's.
+void add_profile_peaks(std::map<std::string, std::vector<CaseData>>& replicas) {
+  for (auto& [g, rs] : replicas)
+    for (auto& c : rs)
+      if (c.status == "done" && !c.series.empty() && std::filesystem::exists(c.series))
+        for (const auto& [k, v] : profile_peak_metrics(c.series)) c.m[k] = v;
+}
+
 // The front at fixed times, from each run's series: at a quarter, half and three quarters of
 // the shortest simulated time of the study's finished runs (rounded to 10 ms), as the metrics
 // front_at_<t>s_m, linear between samples. A run whose front left the domain (a cropped flume)
@@ -453,6 +476,7 @@ void load_study(Store& store, const std::filesystem::path& db, const std::string
     replicas[c.group].push_back(std::move(c));
   }
   add_front_at_fixed_times(replicas);
+  add_profile_peaks(replicas);
   for (const auto& g : order) s.cases.push_back(aggregate(replicas.at(g)));
   for (const auto& c : s.cases) (c.role == "case" ? s.main_cases : s.companions).push_back(&c);
   for (const auto& c : s.cases)
@@ -1108,11 +1132,9 @@ std::string section_pressure(const StudyData& s, Plots& plots) {
     for (const auto& a : s.axes)
       if (c.params.count(a)) params += fmt::format("{}{}={}", params.empty() ? "" : " ", a, c.params.at(a));
     dat += fmt::format("# case {} {} {} t={}\n# pressure_kpa height_m\n", c.id, params, structure, prof->time);
-    std::size_t top = 0;
-    for (std::size_t k = 0; k < prof->height.size(); ++k) {
+    const std::size_t top = prof->peak();
+    for (std::size_t k = 0; k < prof->height.size(); ++k)
       dat += fmt::format("{:.6g} {:.6g}\n", prof->pressure[k] / 1000.0, prof->height[k]);
-      if (prof->pressure[k] > prof->pressure[top]) top = k;
-    }
     dat += "\n\n";
     // The legend names the parameters (the table beside it the case), short enough not to squeeze the axes.
     plot += fmt::format("{}'{}-pressure.dat' index {} using 1:2 with linespoints title '{} (t = {} s)'", index ? ", " : "",

@@ -2,6 +2,7 @@
 // Reports written from the database alone: reports/STUDY.md, STUDY.csv and plots/*.png.
 // The same database gives the same bytes.
 #include <filesystem>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -71,8 +72,15 @@ struct PressureProfile {
   std::size_t sample = 0;               // index of the first sample with the largest force
   double time = 0, force = 0;           // s, N
   std::vector<double> height, pressure;  // m (ascending), Pa
+  std::size_t peak() const;              // the level of the largest pressure (the lowest of equals)
 };
 std::optional<PressureProfile> pressure_profile(const std::string& series_file, const std::string& structure);
+
+// The profiled structure's (below) peak as two metrics: structure.NAME.profile_peak_pressure_pa,
+// the largest pressure of its profile at its peak force, and structure.NAME.profile_peak_height_m,
+// that level's height above the bed (the paper's Fig. 12 reading). Empty without a profile or
+// when nothing loaded the structure.
+std::map<std::string, double> profile_peak_metrics(const std::string& series_file);
 
 // The structure the report profiles: row 1's first baffle (row1.b1), else the first check dam,
 // else the first structure with a pressure lattice; empty when there is none.

@@ -413,6 +413,12 @@ TEST(StudyReport, PressureProfileAtThePeakForceSample) {
   EXPECT_FALSE(pressure_profile(file, "row1"));      // no lattice
   EXPECT_FALSE(pressure_profile(file, "row2.b1"));   // no such structure
   EXPECT_FALSE(pressure_profile(testing::TempDir() + "missing.h5", "row1.b1"));
+  // its peak, as the convergence table carries it: the top level at the peak force's sample
+  const auto m = profile_peak_metrics(file);
+  ASSERT_EQ(m.size(), 2u);
+  EXPECT_DOUBLE_EQ(m.at("structure.row1.b1.profile_peak_pressure_pa"), 2200.5);
+  EXPECT_NEAR(m.at("structure.row1.b1.profile_peak_height_m"), 0.05, 1e-15);
+  EXPECT_TRUE(profile_peak_metrics(testing::TempDir() + "missing.h5").empty());
 }
 
 // A half baffle's lattice: the point on the mirror (y index 1) stands for half a cell, and
