@@ -13,10 +13,18 @@ inline std::optional<Failure> Solver<D, Rheology>::enforce_domain() {
   std::vector<char> remove;
   std::optional<Failure> failure;
   const double lo = (1.0 - par_.density_bound) * par_.rho0, hi = (1.0 + par_.density_bound) * par_.rho0;
+  const double c2 = par_.sound_speed * par_.sound_speed;
   for (std::size_t i = 0; i < P.n_material && !failure; ++i) {
     auto fail = [&](const std::string& cause) { failure = Failure{P.id[i], step_, cause}; };
     if (!P.x_n[i].allFinite() || !P.v_n[i].allFinite() || !std::isfinite(P.rho_n[i])) {
       fail("NaN or infinite position, velocity or density");
+      break;
+    }
+    // Weak compressibility holds while the flow stays far below the sound speed (Mach 0.1 by
+    // design); a particle at the sound speed has left the scheme's range: the run diverged.
+    if (P.v_n[i].squaredNorm() > c2) {
+      fail("speed " + std::to_string(P.v_n[i].norm()) + " m/s above the sound speed " +
+           std::to_string(par_.sound_speed) + " m/s");
       break;
     }
     if (P.rho_n[i] < lo || P.rho_n[i] > hi) {

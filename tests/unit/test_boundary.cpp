@@ -380,3 +380,33 @@ TEST(BoundarySymmetryPlane, ReflectsWhatCrossesItAndNothingElse) {
   ASSERT_TRUE(failure.has_value());
   EXPECT_NE(failure->cause.find("passed through a wall"), std::string::npos) << failure->cause;
 }
+
+// The watchdog's speed bound: a weakly compressible flow stays far below the sound speed, so a
+// particle faster than c means the run diverged (at C_CFL = 0.4 one reached 1e17 m/s in one
+// step at the baffles, and the next neighbour search failed). A lone particle in free flight
+// at 0.99 c passes; at 1.01 c the first step stops the run with the speed in the reason.
+TEST(BoundaryWatchdog, AParticleFasterThanSoundStopsTheRun) {
+  for (const double mach : {0.99, 1.01}) {
+    Particles<3> P;
+    P.resize_all(1);
+    P.n_material = 1;
+    const double dx = 0.01;
+    SolverParameters par;
+    par.dx = dx;
+    par.h = 1.75 * dx;
+    par.dt = 0.2 * par.h / par.sound_speed;
+    par.shifting = false;
+    P.x[0] = Vec<3>(0.5, 0.5, 0.5);
+    P.v[0] = Vec<3>(mach * par.sound_speed, 0.0, 0.0);
+    P.rho[0] = 1000.0;
+    P.mass[0] = 1000.0 * dx * dx * dx;
+    Solver<3, Newtonian> solver(P, par, Newtonian{0.0}, Vec<3>::Zero());
+    const std::optional<Failure> failure = solver.step();
+    if (mach < 1.0) {
+      EXPECT_FALSE(failure.has_value()) << failure->cause;
+    } else {
+      ASSERT_TRUE(failure.has_value());
+      EXPECT_NE(failure->cause.find("above the sound speed"), std::string::npos) << failure->cause;
+    }
+  }
+}
