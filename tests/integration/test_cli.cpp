@@ -725,7 +725,7 @@ TEST_P(CliUnstable, ExitsThreeAndWritesNoMetrics) {
   std::smatch m;
   ASSERT_TRUE(std::regex_search(r.err, m, std::regex(R"(particle (\d+) at step (\d+))"))) << r.err;
   EXPECT_TRUE(contains(r.err, "unstable")) << r.err;
-  EXPECT_TRUE(std::regex_search(r.err, std::regex("density|NaN|wall"))) << "no cause: " << r.err;
+  EXPECT_TRUE(std::regex_search(r.err, std::regex("density|NaN|wall|above the sound speed"))) << "no cause: " << r.err;
 
   toml::table s;
   ASSERT_NO_THROW(s = toml::parse_file((dir / "out/summary.toml").string()));
