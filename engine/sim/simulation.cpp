@@ -539,6 +539,36 @@ RunResult run_scene(const Scene& scene, const RunOptions& options) {
 }
 
 namespace {
+// The slots across the flume narrower than 3 dx in a row of baffles, between two baffles or a
+// baffle and a side wall, where a particle feels both faces at once. The bound is measured, not
+// derived: on flume-baffles.toml the wall-side slots of rows 1 and 3 (0.0233 m) let the impact on
+// row 1 diverge at dx = 10 mm (2.3 dx) and held at 7 and 5 mm (3.3 and 4.7 dx).
+std::vector<std::string> narrow_slots(const Scene& s) {
+  std::vector<std::string> out;
+  const double dx = s.resolution.dx, W = s.flume.width;
+  const auto slot = [&](std::size_t row, double gap, const std::string& a, const std::string& b) {
+    if (gap > 1e-9 * dx && gap < 3 * dx)
+      out.push_back(fmt::format("row {}: {:.4g} m ({:.2g} dx) between {} and {}, under 3 dx: the impact on such a "
+                                "slot diverged on flume-baffles.toml at 10 mm (2.3 dx)",
+                                row + 1, gap, gap / dx, a, b));
+  };
+  for (std::size_t r = 0; r < s.baffles.size(); ++r) {
+    const BaffleRowConfig& b = s.baffles[r];
+    std::vector<double> centres = b.centres;
+    std::sort(centres.begin(), centres.end());
+    double edge = 0;
+    std::string from = "the wall at y = 0";
+    for (const double y : centres) {
+      const std::string to = fmt::format("the baffle centred at y = {:.4g} m", y);
+      slot(r, y - b.width / 2 - edge, from, to);
+      edge = y + b.width / 2;
+      from = to;
+    }
+    slot(r, W - edge, from, fmt::format("the wall at y = {:.4g} m", W));
+  }
+  return out;
+}
+
 template <int D>
 std::string check_dim(const Scene& s) {
   const Built<D> built = build_domain<D>(s);
@@ -562,6 +592,7 @@ std::string check_dim(const Scene& s) {
     out += fmt::format("domain           {}\n", m.crop_reason);
     out += fmt::format("structures       {} simulated pieces for {} structures\n",
                        built.flume->pieces.size(), built.flume->structures.size());
+    for (const std::string& slot : narrow_slots(s)) out += fmt::format("slot             {}\n", slot);
   } else {
     out += fmt::format("model            {} ({}D)\n", D == 2 ? "2d" : "full", D);
   }

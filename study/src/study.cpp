@@ -147,6 +147,7 @@ void record(Store& store, const Design& d, const std::vector<PlannedCase>& cases
 struct CheckInfo {
   std::string model = "?", particles = "?", time = "?";
   double material = NAN, boundary = NAN, steps = NAN, seconds = NAN;  // parsed from the same lines
+  std::vector<std::string> slots;  // sph check's slots under 3 dx across a row of baffles
 };
 
 std::string format_hms(double s) {
@@ -191,6 +192,7 @@ CheckInfo sph_check(const Tools& tools, const std::string& canonical, const std:
     if (line.starts_with("particles ")) info.particles = value(line);
     if (line.starts_with("run time ")) info.time = value(line);
     if (line.starts_with("steps ")) std::sscanf(value(line).c_str(), "%lf", &info.steps);
+    if (line.starts_with("slot ")) info.slots.push_back(value(line));
   }
   std::sscanf(info.particles.c_str(), "%lf material, %lf boundary", &info.material, &info.boundary);
   info.seconds = parse_duration(info.time);
@@ -428,6 +430,7 @@ int print_dry_run(const Design& d, const std::vector<PlannedCase>& cases, const 
   double material = 0, boundary = 0, particle_steps = 0, seconds = 0;
   std::size_t unknown = 0, at_rest = 0;
   std::vector<std::string> models;  // "kind: reason (rate)", in order of first use
+  std::vector<std::pair<std::string, int>> slots;  // sph check's narrow slots, and how many cases have each
   for (const auto& c : cases) {
     std::vector<Cell> row;
     const auto text = [](std::string s) { Cell x; x.kind = Cell::text; x.s = std::move(s); return x; };
@@ -450,6 +453,11 @@ int print_dry_run(const Design& d, const std::vector<PlannedCase>& cases, const 
     const bool rests = info.time.find("comes to rest") != std::string::npos;  // sph check's wording
     std::string model = info.model + (rate.empty() ? "" : fmt::format(" (estimated at {} on 2 cores)", rate));
     if (std::find(models.begin(), models.end(), model) == models.end()) models.push_back(model);
+    for (const auto& slot : info.slots) {
+      const auto seen = std::find_if(slots.begin(), slots.end(), [&](const auto& e) { return e.first == slot; });
+      if (seen == slots.end()) slots.emplace_back(slot, 1);
+      else ++seen->second;
+    }
     row.push_back(text(kind));
     row.push_back(text(std::isfinite(info.material) ? fmt::format("{:.0f}", info.material) : "?"));
     row.push_back(text(std::isfinite(info.boundary) ? fmt::format("{:.0f}", info.boundary) : "?"));
@@ -472,6 +480,8 @@ int print_dry_run(const Design& d, const std::vector<PlannedCase>& cases, const 
             << format_table(t);
   std::cout << "\nmodels (sph check):\n";
   for (const auto& m : models) std::cout << wrap("- " + m, 120, 2);
+  if (!slots.empty()) std::cout << "\nslots (sph check):\n";
+  for (const auto& [slot, n] : slots) std::cout << wrap(fmt::format("- {} ({} case{})", slot, n, n == 1 ? "" : "s"), 120, 2);
   std::cout << "time: sph check's estimate to end_time on 2 cores";
   if (at_rest) std::cout << "; * less if the flow comes to rest first";
   std::cout << "\n";

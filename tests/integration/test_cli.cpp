@@ -398,6 +398,33 @@ TEST(CliCheck, SetChangesTheDerivedQuantities) {
   EXPECT_NEAR(field(r.out, "dx, h", 0).value_or(-1), 0.02, 1e-12) << r.out;
 }
 
+// A slot under 3 dx across a row of baffles is named: on flume-baffles.toml at 10 mm the slot
+// between each side wall and rows 1 and 3's outer baffles is 0.0233 m (2.3 dx), and the impact on
+// row 1 diverged there; the rows' 0.0467 m between baffles, and every slot at 7 mm (3.3 dx), pass.
+TEST(CliCheck, NamesASlotNarrowerThanThreeParticles) {
+  TempDir dir;
+  const fs::path scene = fs::path(SPH_SOURCE_DIR) / "designs/scenes/flume-baffles.toml";
+  const auto slots = [](const std::string& out) {
+    std::vector<std::string> found;
+    std::istringstream in(out);
+    for (std::string line; std::getline(in, line);)
+      if (line.starts_with("slot ")) found.push_back(line);
+    return found;
+  };
+  Result r = sph(dir.path(), {"check", scene.string()});
+  ASSERT_EQ(r.code, 0) << describe(r);
+  const auto found = slots(r.out);
+  ASSERT_EQ(found.size(), 4u) << r.out;
+  EXPECT_NE(found[0].find("row 1: 0.02333 m (2.3 dx) between the wall at y = 0 and the baffle centred at y = 0.03333 m"),
+            std::string::npos) << found[0];
+  EXPECT_NE(found[1].find("row 1: 0.02333 m (2.3 dx) between the baffle centred at y = 0.1667 m and the wall at y = 0.2 m"),
+            std::string::npos) << found[1];
+  EXPECT_NE(found[2].find("row 3: 0.02333 m"), std::string::npos) << found[2];
+  r = sph(dir.path(), {"check", scene.string(), "--set", "resolution.dx=0.007"});
+  ASSERT_EQ(r.code, 0) << describe(r);
+  EXPECT_TRUE(slots(r.out).empty()) << r.out;
+}
+
 // ==========================================================================================
 // Bad input: exit code 2, one line naming the key and the value, via the file and via --set.
 

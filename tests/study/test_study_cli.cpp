@@ -581,6 +581,15 @@ TEST_F(StudyCli, EveryShippedDesignDryRuns) {
     EXPECT_NE(p.out.find(s), std::string::npos) << s;
   EXPECT_NE(p.out.find("  618813  "), std::string::npos) << p.out;  // material particles of the baffle strip W/6 at 2.5 mm
   EXPECT_NE(p.out.find("core-hours at sph check's rates"), std::string::npos) << p.out;
+  EXPECT_EQ(p.out.find("slots (sph check)"), std::string::npos) << p.out;  // at 2.5 mm no slot is under 3 dx
+  // the flagship at 10 mm: 2.3 dx between each side wall and rows 1 and 3's outer baffles; at 7 and 5 mm no slot
+  const Result c = study("run '" SPH_SOURCE_DIR "/designs/convergence.toml' --dry-run");
+  ASSERT_EQ(c.code, 0) << c.err;
+  EXPECT_NE(c.out.find("slots (sph check):\n- row 1: 0.02333 m (2.3 dx) between the wall at y = 0 and the baffle centred at y = 0.03333 m"),
+            std::string::npos) << c.out;
+  std::size_t once = 0;
+  for (auto at = c.out.find("(1 case)"); at != std::string::npos; at = c.out.find("(1 case)", at + 1)) ++once;
+  EXPECT_EQ(once, 4u) << c.out;
 }
 
 // The report of a real (tiny) flume study: the pressure profile on the first dam at the sample
