@@ -8,9 +8,10 @@
 #   bit_identity.sh [quick|full] check  SPH OUT    also compares them with reference/<mode>/
 #   bit_identity.sh [quick|full] update SPH OUT    rewrites reference/<mode>/ (only on purpose:
 #                                                  a change of the physics or of an output)
-# The bits depend on the code the compiler makes for this CPU (-march=native): reference/<mode>/
-# FINGERPRINT records the compiler and its target. On another, `check` exits 77 (skipped) after
-# digesting, since a mismatch would say nothing about the code.
+# The bits depend on the code the compiler makes for this CPU (-march=native): each folder of
+# reference/<mode>/ holds the digests of one compiler and target, named in its FINGERPRINT. With
+# none for this one, `check` exits 77 (skipped) after digesting, since a mismatch would say
+# nothing about the code.
 # quick: the 2D flume and check dams at 20 mm, the small baffle scene's strip and 3 ranks, a restart (about a
 #        minute of CPU in all; registered in ctest).
 # full:  the 2D flume to 0.5 s and the baffle strip to 0.2 s at 10 mm, the small baffle scene on
@@ -69,19 +70,32 @@ else
   echo "FAIL: the run to restart from exited with $?"; status=1
 fi
 
-ref=$here/reference/$mode
-fingerprint() { g++ --version | head -1; g++ -march=native -Q --help=target 2>/dev/null | grep -E '^ +-m(arch|tune)='; }
+# One reference per compiler and CPU target, each folder with its FINGERPRINT: the compiler, its
+# -march/-mtune, and the SIMD macros that pick the pair loop's code path (engine/core/neighbours.hpp);
+# g++ 12 names a Zen 5 znver3, as a Zen 3, but gives it AVX-512.
+fingerprint() {
+  g++ --version | head -1; g++ -march=native -Q --help=target 2>/dev/null | grep -E '^ +-m(arch|tune)='
+  g++ -march=native -dM -E -x c++ /dev/null | grep -oE '__(AVX512F|AVX512VL|AVX2|FMA)__' | sort | tr '\n' ' '; echo
+}
+refs=$here/reference/$mode; ref=""
+for d in "$refs"/*/; do
+  [ -f "$d/FINGERPRINT" ] && [ "$(fingerprint)" = "$(cat "$d/FINGERPRINT")" ] && ref=${d%/}
+done
 case $action in
   digest) ;;
-  update) mkdir -p "$ref"; for c in flume2d dams2d strip mpi3 restart; do cp "$out/$c.txt" "$ref/$c.txt"; done
-          fingerprint >"$ref/FINGERPRINT" ;;
+  update) if [ -z "$ref" ]; then
+            ref=$refs/$(g++ -march=native -Q --help=target | awk '/^ +-march=/ { print $2; exit }')
+            ref=$ref-$(g++ -march=native -dM -E -x c++ /dev/null | grep -q __AVX512F__ && echo avx512 || echo avx2)
+          fi
+          mkdir -p "$ref"; for c in flume2d dams2d strip mpi3 restart; do cp "$out/$c.txt" "$ref/$c.txt"; done
+          fingerprint >"$ref/FINGERPRINT"; echo "updated $ref" ;;
   check)
-    if [ "$(fingerprint)" != "$(cat "$ref/FINGERPRINT")" ]; then
-      echo "SKIP: the reference was made by another compiler or CPU target:"; cat "$ref/FINGERPRINT"; exit 77
+    if [ -z "$ref" ]; then
+      echo "SKIP: no reference for this compiler and CPU target:"; fingerprint; exit 77
     fi
     for c in flume2d dams2d strip mpi3 restart; do
-      if ! diff -u "$ref/$c.txt" "$out/$c.txt"; then echo "FAIL: $c differs from the reference"; status=1; fi
+      if ! diff -u "$ref/$c.txt" "$out/$c.txt"; then echo "FAIL: $c differs from the reference ($ref)"; status=1; fi
     done
-    [ $status = 0 ] && echo "bit-identical: flume2d dams2d strip mpi3 restart ($mode)" ;;
+    [ $status = 0 ] && echo "bit-identical: flume2d dams2d strip mpi3 restart ($mode, $(basename "$ref"))" ;;
 esac
 exit $status

@@ -154,7 +154,9 @@ class StudyCli : public ::testing::Test {
 };
 
 // Four cases, the middle two long (several seconds), for a study killed while they run.
-const char* two_long = "[sweep]\n\"run.end_time\" = [0.1, 4.0, 4.1, 0.2]\n\"run.stop_at_rest\" = [false]\n";
+// The two long cases must outlast a kill -9 of their study and its rerun: 4 s of flow took 2 s
+// on an idle Zen 5 and finished before the rerun's SIGTERM, so they run 16 s.
+const char* two_long = "[sweep]\n\"run.end_time\" = [0.1, 16.0, 16.1, 0.2]\n\"run.stop_at_rest\" = [false]\n";
 
 const char* three = "[sweep]\n\"material.friction_angle\" = [26.0, 30.0, 34.0]\n\"run.end_time\" = [0.2]\n";
 
