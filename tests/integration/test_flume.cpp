@@ -409,8 +409,8 @@ TEST(FlumeScene, TheRunOutFromTheDepositDoesNotMoveWithRounding) {
 // the width, and between mirror walls a lattice 4 wide is the same discrete problem as one 10
 // wide (0.2 m); the lists reach 3.76 dx, within the width (2 wide they do not: images of
 // images are not made, and that run put the front 5.9% behind). Measured, plane strain
-// against 3D: the front at 1 s -3.4% (+12.1% on a Zen 5: not held), the gauge depth +2.4%, the front velocity there -1.5%,
-// the volume past 1.0 m -3.1%, E_K peak -2.1%, E_D -0.6%.
+// against 3D: the front at 1 s -3.4% (+12.1% on a Zen 5: not held), the gauge depth +2.4%, the
+// front velocity there -1.5%, the volume past 1.0 m -3.1%, E_K peak -2.1%, E_D -0.6%.
 TEST(ModelReduction, PlaneStrainAgainstThreeDForTheFlume) {
   const auto [plane, full] = run_pair("flume", {"resolution.dx=0.02", "run.end_time=1.0"},
                                       {"run.model=full", "flume.width=0.08", "container.volume=0.0238"});
