@@ -2,7 +2,7 @@
 // Generic boundary pieces (Sec. 2.3). Geometry builders (tank, flume) describe a domain with
 //   - fixed virtual particles for no-slip walls (placed by the builder, extrapolated here);
 //   - image generators: mirror planes for free-slip walls and periodic shifts;
-//   - domain planes, which the watchdog, the open-wall removal and the wall forces use.
+//   - domain planes, which the watchdog, the open-wall removal and the wall contact use.
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -74,8 +74,8 @@ struct DomainPlane {
   Vec<D> point;
   Vec<D> normal;  // unit, into the material
   PlaneKind kind = PlaneKind::wall;
-  bool repulsive = false;   // Eq. 21 acts on this plane (free-slip and Coulomb planes)
-  double friction = 0.0;    // Coulomb mu of a friction floor or wall, on Eq. 21 (0: none)
+  bool contact = false;     // the wall contact (FaceContact) acts on it: mirror walls and floors
+  double friction = 0.0;    // Coulomb mu of a friction floor or wall, on the contact too (0: none)
   double distance(const Vec<D>& x) const { return (x - point).dot(normal); }
 };
 
@@ -112,27 +112,14 @@ struct SolidBox {
   }
 };
 
-// Eq. 21: repulsive force per unit mass from a free-slip wall at normal distance d (< r0),
-//   f = D ((r0/d)^4 - (r0/d)^2) n / d,  D = c^2, r0 = dx/4.
-struct RepulsiveWall {
-  double strength;  // D
-  double r0;
-  double magnitude(double d) const {
-    if (d >= r0) return 0.0;
-    const double dd = std::max(d, 1e-3 * r0);
-    const double s = r0 / dd;
-    const double s2 = s * s;
-    return strength * (s2 * s2 - s2) / dd;
-  }
-};
-
-// The contact of a structure (a baffle, a check dam) with a material particle that has got
-// into it, at d < 0 along the nearest face's outward normal n (SolidBox::clearance): a linear
-// spring-dashpot, as between the grains of DEM (Cundall & Strack 1979), per unit mass,
+// The contact of a wall or a structure with a material particle that has got past its face,
+// at d < 0 along the face's normal n into the material (DomainPlane::distance, or
+// SolidBox::clearance's nearest face): a linear spring-dashpot, as between the grains of DEM
+// (Cundall & Strack 1979), per unit mass,
 //   a = max(0, omega^2 (-d) - 2 zeta omega v.n) n,   zeta = 1 (critical damping),
 // which pushes and never pulls, and on approach only removes energy from the normal motion.
-// Not in the paper, whose structures are virtual particles alone at dx = 2.5 mm (8 across a
-// baffle): the solver's "thin structures" explain why coarse runs need it and why not Eq. 21.
+// It replaces the paper's Eq. 21 on walls (the solver's "wall contact" says why) and adds to
+// the virtual particles of structures at coarse dx (its "thin structures").
 template <int D>
 struct FaceContact {
   double omega;  // 1/s; 0: no contact
@@ -176,8 +163,8 @@ struct CoulombTraction {
     if (s == 0.0) return Vec<D>::Zero();
     return -std::min(mu * sigma_n, rho * layer_per_step * s) / s * vt;
   }
-  // A thin sheet rests on Eq. 21 more than on its pressure (a layer or two has p near 0):
-  // that contact force a_n (per unit mass) has its friction too, mu a_n against the slip
+  // A thin sheet rests on the wall contact more than on its pressure (a layer or two has p
+  // near 0): that contact force a_n (per unit mass) has its friction too, mu a_n against the slip
   // predicted at the end of the step, v_t, and never reversing it within the step.
   Vec<D> contact(double a_n, const Vec<D>& n, const Vec<D>& v, double dt) const {
     const Vec<D> vt = v - v.dot(n) * n;

@@ -83,8 +83,8 @@ class Solver {
   Solver(Particles<D> particles, SolverParameters params, Rheology rheology, Vec<D> gravity)
       : P(std::move(particles)), par_(params), kernel_(params.h), eos_{params.sound_speed, params.rho0},
         rheology_(rheology), gravity_(gravity),
-        repulsion_{params.sound_speed * params.sound_speed, 0.25 * params.dx},
-        contact_{params.structure_contact ? 0.5 * params.sound_speed / params.dx : 0.0},
+        wall_contact_{0.5 * params.sound_speed / params.dx},
+        contact_{params.structure_contact ? wall_contact_.omega : 0.0},
         sleep_steps_(params.sleep ? std::max<std::int64_t>(1, std::llround(std::ceil(params.sleep_time / params.dt - 1e-9)))
                                   : std::numeric_limits<std::int64_t>::max()) {
     // A new run starts its integrator state from x, v, rho; a restart brings its own.
@@ -216,7 +216,7 @@ class Solver {
     extrapolate_wall_stress();    // virtual particles: the material's shear stress
     partition().exchange(P, HaloStage::walls);
     compute_rates();              // Eqs. 9-10 (second pass) and the Eq. 28 sum
-    apply_boundary_forces();      // Eq. 21, structure contact
+    apply_boundary_forces();      // wall contact (in place of Eq. 21), structure contact
     update_full_step();           // Eqs. 24-26, x with v_{n+1/2}
     shift_particles();            // Eqs. 28-33
     settle();                     // material at rest with its neighbours sleeps, and wakes
@@ -390,16 +390,23 @@ class Solver {
     return {par_.h, par_.sound_speed, par_.rho0, par_.alpha, par_.delta, kernel_.W(par_.dx)};
   }
 
+  // The wall contact. A free-slip or Coulomb wall (and a mirror floor) is its material's mirror
+  // images, which push back what comes near; what still gets past the plane is pushed out by a
+  // FaceContact as stiff as the material, omega = c / (2 dx) (omega dt = 0.175 at the paper's
+  // step, Eq. 27 with C_CFL = 0.2 and h = 1.75 dx). The paper's Eq. 21,
+  // f = c^2 ((r0/d)^4 - (r0/d)^2) / d within r0 = dx/4, is not used: its stiffness
+  // |df/dd| >= 2 c^2 / r0^2 gives omega dt >= 4 sqrt(2) (h/dx) C_CFL = 1.98 at C_CFL = 0.2,
+  // at or past the leap-frog's stability limit of 2 over its whole range, so a particle that
+  // reaches it is thrown back faster than it came (4.4 m/s in, 42 m/s out, on the baffle
+  // strip at dx = 10 mm: docs/theory/numerical-choices.md).
+  //
   // Thin structures. At coarse dx a baffle is only a few particles thick, and its virtual
   // particles fill less than the 2h of support: to the material in front of it the empty lee
   // looks like a free surface, and the pressure of a pile can push a particle into the face.
-  // So a structure also pushes out what has got into it, by a FaceContact as stiff as the
-  // material, omega = c / (2 dx) (omega dt = 0.18 at the CFL step). It acts from the face
-  // inwards, not before it, so the virtual particles alone stop the material in front: a
-  // particle thrown at a face at 6 m/s stops v / (omega e) = 1.3 mm inside it at dx = 10 mm.
-  // Eq. 21's repulsion (D = c^2) is not used for this: it turns a particle back within about
-  // one step, and with the leap-frog's drift a step behind the force it returns it faster than
-  // it came.
+  // So a structure also pushes out what has got into it, by the same contact. It acts from
+  // the face inwards, not before it, so the virtual particles alone stop the material in
+  // front: a particle thrown at a face at 6 m/s stops v / (omega e) = 1.3 mm inside it at
+  // dx = 10 mm.
   Vec<D> structure_push(const SolidBox<D>& box, const Vec<D>& x, const Vec<D>& v) const {
     Vec<D> n;
     const double d = box.clearance(x, n);
@@ -414,12 +421,11 @@ class Solver {
       if (asleep(i)) continue;
       for (const auto& box : solids_) P.dv[i] += structure_push(box, P.x[i], P.v[i]);
       for (const auto& pl : planes_) {
-        const double d = pl.distance(P.x[i]);
-        if (!(pl.repulsive && d < repulsion_.r0)) continue;
-        const double a_n = repulsion_.magnitude(d);
-        P.dv[i] += a_n * pl.normal;
-        if (pl.friction > 0.0)
-          P.dv[i] += CoulombTraction<D>{pl.friction, 0.0}.contact(a_n, pl.normal, P.v[i] + dt * P.dv[i], dt);
+        if (!pl.contact) continue;
+        const Vec<D> push = wall_contact_.acceleration(pl.distance(P.x[i]), pl.normal, P.v[i]);
+        P.dv[i] += push;
+        if (pl.friction > 0.0 && push != Vec<D>::Zero())
+          P.dv[i] += CoulombTraction<D>{pl.friction, 0.0}.contact(push.dot(pl.normal), pl.normal, P.v[i] + dt * P.dv[i], dt);
       }
       // The viscous push of a Coulomb floor's images (Eq. 10, weighted by mu in the force
       // pass) has its friction too: a heap settling onto the floor leans on it.
@@ -565,8 +571,8 @@ class Solver {
   LinearEos eos_;
   Rheology rheology_;
   Vec<D> gravity_;
-  RepulsiveWall repulsion_;
-  FaceContact<D> contact_;
+  FaceContact<D> wall_contact_;  // planes
+  FaceContact<D> contact_;       // structures (numerics.structure_contact)
   std::vector<ImageGenerator<D>> images_;
   std::vector<std::vector<int>> friction_of_;  // per subset of generators: those with friction
   std::vector<double> image_mu_;  // per particle: mu of a Coulomb floor's image, else 0

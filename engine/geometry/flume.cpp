@@ -502,31 +502,30 @@ Domain<D> build_flume(const Scene& s, FlumeLayout<D>& layout) {
   // Planes. The floors are virtual particles (no-slip) or mirrors with Coulomb friction; the
   // back wall of the container is a free-slip mirror; the side walls are mirrors (free-slip
   // or Coulomb) or virtual particles; the end of the run-out region, or the crop, is open.
-  // The floors also get Eq. 21 (our addition; it acts only within dx/4 of the plane, never on
-  // a particle at its lattice height dx/2): a sheet one or two particles thin has pressures
-  // near zero or below, and the clamped wall pressure alone let it sink into the floor
-  // (measured: the 2D flume tail at t = 6.5 s, dx = 10 mm).
+  // The floors also get the wall contact (our addition; it acts only past the plane): a sheet
+  // one or two particles thin has pressures near zero or below, and the clamped wall pressure
+  // alone let it sink into the floor (measured: the 2D flume tail at t = 6.5 s, dx = 10 mm).
   for (const auto& [at, normal] : {std::pair{point(0, 0, 0), slope_normal}, std::pair{toe, runout_normal}}) {
     DomainPlane<D> floor{at, normal};
-    floor.repulsive = true;
+    floor.contact = true;
     if (coulomb) floor.friction = floor_mirrors[0].friction;
     d.planes.push_back(floor);
   }
   for (const ImageGenerator<D>& g : floor_mirrors) d.images.push_back(g);
   {
     DomainPlane<D> back{point(-Lc, 0, 0), unit(1, 0, 0)};
-    back.repulsive = true;
+    back.contact = true;
     d.planes.push_back(back);
     d.images.push_back(ImageGenerator<D>::mirror(back.point, back.normal, 0));
   }
   if constexpr (D == 3) {
     for (const bool upper : {false, true}) {
       DomainPlane<D> side{point(0, upper ? sw : 0.0, 0), unit(0, upper ? -1.0 : 1.0, 0)};
-      // The far edge of a strip is a symmetry plane, not a wall: no Eq. 21 there (nothing
+      // The far edge of a strip is a symmetry plane, not a wall: no contact there (nothing
       // pushes the whole flume's material off that plane), and what crosses it is reflected.
       const bool edge = upper && sw < W;
       if (edge || mirror_walls) {
-        side.repulsive = !edge;
+        side.contact = !edge;
         if (edge) side.kind = PlaneKind::symmetry;
         ImageGenerator<D> mirror = ImageGenerator<D>::mirror(side.point, side.normal, 1);
         if (!edge && f.walls == WallKind::coulomb)

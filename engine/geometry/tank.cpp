@@ -180,7 +180,7 @@ Domain<D> build_tank(const Scene& s) {
     } else if (f.kind == WallKind::open) {
       pl.kind = PlaneKind::open;
     } else if (f.kind == WallKind::free_slip || f.kind == WallKind::coulomb) {
-      pl.repulsive = true;
+      pl.contact = true;
       ImageGenerator<D> mirror = ImageGenerator<D>::mirror(point, normal, f.axis);
       if (f.kind == WallKind::coulomb) pl.friction = mirror.friction = std::tan(deg(t.floor_friction_angle));
       d.images.push_back(mirror);

@@ -1,5 +1,5 @@
 // Boundary pieces (boundary.hpp, Sec. 2.3): mirror and periodic image generators and their
-// composites, the repulsive wall force of Eq. 21 and the Coulomb friction floor.
+// composites, the wall and structure contact, and the Coulomb friction floor.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -82,38 +82,6 @@ TEST(BoundaryMirror, CompositeOfOrthogonalMirrors) {
   EXPECT_EQ(per.map.R, Mat<3>::Identity());
 }
 
-// Eq. 21: f = D ((r0/d)^4 - (r0/d)^2) / d along the normal, D = c^2, r0 = dx/4.
-TEST(BoundaryRepulsiveWall, Eq21) {
-  const double c = 35.0, dx = 0.0025;
-  const RepulsiveWall w{c * c, 0.25 * dx};
-  const double r0 = w.r0;
-  EXPECT_EQ(w.magnitude(r0), 0.0);
-  EXPECT_EQ(w.magnitude(1.5 * r0), 0.0);
-  EXPECT_EQ(w.magnitude(10.0), 0.0);
-  // At d = r0/2: (16 - 4) / (r0/2) D = 24 D / r0.
-  EXPECT_NEAR(w.magnitude(0.5 * r0), 24.0 * c * c / r0, 1e-9 * 24.0 * c * c / r0);
-  const double d = 0.8 * r0, s = r0 / d;
-  EXPECT_NEAR(w.magnitude(d), c * c * (std::pow(s, 4) - s * s) / d, 1e-12 * w.magnitude(d));
-  // Positive (into the material) inside r0, growing towards the wall, continuous at r0.
-  double prev = 0.0;
-  for (double q = 0.99; q > 0.05; q -= 0.01) {
-    const double f = w.magnitude(q * r0);
-    EXPECT_GT(f, prev) << "d = " << q << " r0";
-    prev = f;
-  }
-  EXPECT_LT(w.magnitude(0.999 * r0), 1e-2 * w.magnitude(0.5 * r0));
-  // At or through the wall it stays finite (clamped at 1e-3 r0) and pushes back.
-  EXPECT_TRUE(std::isfinite(w.magnitude(0.0)));
-  EXPECT_GT(w.magnitude(-0.1 * r0), 0.0);
-  EXPECT_EQ(w.magnitude(-0.1 * r0), w.magnitude(1e-3 * r0));
-  // The force vector f n with n the wall normal into the material points into the material.
-  const DomainPlane<2> wall{Vec<2>(0.0, 0.0), Vec<2>(0.0, 1.0)};
-  const Vec<2> x(0.3, 0.4 * r0);
-  const Vec<2> f = w.magnitude(wall.distance(x)) * wall.normal;
-  EXPECT_GT(f[1], 0.0);
-  EXPECT_EQ(f[0], 0.0);
-}
-
 // SolidBox::clearance: the distance to the box and the unit normal from it, outside at a
 // face, an edge and a corner; inside, minus the depth along the nearest face's normal.
 TEST(BoundarySolidBox, ClearanceToFacesEdgesAndCorners) {
@@ -181,30 +149,42 @@ std::optional<Failure> first_failure(S& solver, int steps) {
   return failure;
 }
 
-TEST(BoundaryFaceContact, StopsAFastParticleAtAThinBaffleAndCountsTheLoad) {
+// One grain of sand (rho0 = 1680 kg/m3) at x with velocity v, and the paper's step for it at
+// dx (h = 1.75 dx, Eq. 27 with C_CFL = 0.2), without shifting; run serially.
+Particles<3> one_grain(const Vec<3>& x, const Vec<3>& v, double dx) {
   Particles<3> P;
   P.resize_all(1);
   P.n_material = 1;
-  const double dx = 0.01, v0 = 6.0;
-  P.x[0] = Vec<3>(0.95, 0.01, 0.05);
-  P.v[0] = Vec<3>(v0, 0.0, 0.0);
+  P.x[0] = x;
+  P.v[0] = v;
   P.rho[0] = 1680.0;
   P.mass[0] = 1680.0 * dx * dx * dx;
+  return P;
+}
+SolverParameters paper_step(double dx) {
   SolverParameters par;
   par.dx = dx;
   par.h = 1.75 * dx;
   par.rho0 = 1680.0;
   par.dt = 0.2 * par.h / par.sound_speed;  // Eq. 27
   par.shifting = false;
+  return par;
+}
+struct SerialRegion {
+  int threads = omp_get_max_threads();
+  SerialRegion() { omp_set_num_threads(1); }
+  ~SerialRegion() { omp_set_num_threads(threads); }
+};
+
+TEST(BoundaryFaceContact, StopsAFastParticleAtAThinBaffleAndCountsTheLoad) {
+  const double dx = 0.01, v0 = 6.0;
+  const Particles<3> P = one_grain(Vec<3>(0.95, 0.01, 0.05), Vec<3>(v0, 0.0, 0.0), dx);
+  SolverParameters par = paper_step(dx);
   Solver<3, Newtonian> solver(P, par, Newtonian{0.0}, Vec<3>::Zero());
   const SolidBox<3> baffle{Vec<3>(1.0, 0.0, 0.0), Vec<3>(1.02, 0.02, 0.12)};
   solver.add_solid(baffle);
   const double omega = 0.5 * par.sound_speed / dx;
-  struct SerialRegion {
-    int threads = omp_get_max_threads();
-    SerialRegion() { omp_set_num_threads(1); }
-    ~SerialRegion() { omp_set_num_threads(threads); }
-  } serial;
+  const SerialRegion serial;
   double closest = 1e300, max_load = 0.0;
   bool pushed = false;
   for (int s = 0; s < 400; ++s) {
@@ -240,6 +220,45 @@ TEST(BoundaryFaceContact, StopsAFastParticleAtAThinBaffleAndCountsTheLoad) {
   ASSERT_TRUE(failure.has_value());
   EXPECT_NE(failure->cause.find("entered structure 0"), std::string::npos) << failure->cause;
   EXPECT_NE(failure->cause.find("face -x"), std::string::npos) << failure->cause;
+}
+
+// The wall contact (Solver, omega = c / (2 dx)) in place of Eq. 21: a particle thrown at a
+// free-slip side wall (its mirror images and the contact) at dx = 10 mm and the paper's step
+// comes back slower than it came, never more than dx/2 past the wall, and slides along it
+// untouched. With the paper's Eq. 21 the same leap-frog step returns it faster: 1 m/s in,
+// 1.8 m/s out; 3 m/s in, 8 m/s out; and in the flagship strip at 10 mm one particle went
+// 4.4 m/s in, 42 m/s out, and diverged. Alone (no images), the contact stops it as deep as a
+// critically damped oscillator goes, v0 / (omega e).
+TEST(BoundaryWallContact, AParticleThrownAtAFreeSlipWallComesBackSlower) {
+  const SerialRegion serial;
+  const double dx = 0.01, vx = 2.0;
+  for (const bool images : {true, false})
+    for (const double v0 : {1.0, 4.4, 10.0}) {
+      const Particles<3> P = one_grain(Vec<3>(0.5, 0.5 * dx, 0.05), Vec<3>(vx, -v0, 0.0), dx);
+      const SolverParameters par = paper_step(dx);
+      DomainPlane<3> wall{Vec<3>::Zero(), Vec<3>(0.0, 1.0, 0.0)};
+      wall.contact = true;
+      Solver<3, Newtonian> solver(P, par, Newtonian{0.0}, Vec<3>::Zero());
+      solver.add_plane(wall);
+      if (images) solver.add_image_generator(ImageGenerator<3>::mirror(wall.point, wall.normal, 0));
+      double closest = 1e300;
+      for (int s = 0; s < 600; ++s) {
+        const std::optional<Failure> failure = solver.step();
+        ASSERT_FALSE(failure.has_value()) << "v0 " << v0 << " step " << s << ": " << failure->cause;
+        closest = std::min(closest, wall.distance(solver.P.x_n[0]));
+      }
+      const Vec<3> v = solver.P.v_n[0];
+      const std::string at = (images ? "free-slip wall, v0 = " : "contact alone, v0 = ") + std::to_string(v0);
+      EXPECT_GT(v[1], 0.0) << at << ": backing off";
+      EXPECT_LT(v[1], v0) << at << ": no faster than it came";
+      EXPECT_GT(closest, -0.5 * dx) << at;
+      EXPECT_NEAR(v[0], vx, 1e-9 * vx) << at << ": free slip";
+      if (!images) {
+        const double omega = 0.5 * par.sound_speed / dx, deepest = -v0 / (omega * std::exp(1.0));
+        EXPECT_NEAR(closest, deepest, 0.2 * std::abs(deepest)) << at;
+        EXPECT_LT(v[1], 0.15 * v0) << at << ": as a critically damped spring lets it go";
+      }
+    }
 }
 
 // Coulomb floor z = 0 (normal +z), through the stress of its mirror images.
@@ -280,7 +299,7 @@ TEST(BoundaryCoulombTraction, HoldsSlowSlipAndNothingInTension) {
   EXPECT_EQ(smooth.traction(n, sigma, rho, Vec<2>(1.0, 0.0)), Vec<2>::Zero());
 }
 
-// The friction of Eq. 21's contact force: mu a_n against the slip, never reversing it.
+// The friction of the wall contact's force: mu a_n against the slip, never reversing it.
 TEST(BoundaryCoulombTraction, ContactFrictionIsMuTimesTheContactForce) {
   const CoulombTraction<2> floor{0.4, 0.0};
   const Vec<2> n(0.0, 1.0);
@@ -334,7 +353,7 @@ TEST(BoundaryDomainPlane, SignedDistance) {
 
 // The far edge of a mirror strip is a symmetry plane (PlaneKind::symmetry): what crosses it is
 // what its mirror image in the whole flume brings back from the other side, so the particle
-// comes back reflected, at the same speed; no force acts before it (Eq. 21 is for walls). A
+// comes back reflected, at the same speed; no force acts before it (the contact is for walls). A
 // wall plane in its place lets it through until the watchdog stops the run.
 TEST(BoundarySymmetryPlane, ReflectsWhatCrossesItAndNothingElse) {
   Particles<3> P;

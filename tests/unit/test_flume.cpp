@@ -112,7 +112,7 @@ TEST(FlumeGeometry, CoulombWallsAreMirrorsWithFriction) {
   int planes = 0;
   for (const auto& pl : d.planes)
     if (std::abs(pl.normal[1]) > 0.5) {
-      EXPECT_TRUE(pl.repulsive);
+      EXPECT_TRUE(pl.contact);
       EXPECT_NEAR(pl.friction, std::tan(30.0 * std::numbers::pi / 180.0), 1e-12);
       ++planes;
     }
