@@ -291,9 +291,10 @@ volume = 0.002
 // Coulomb side walls: in a 3D heap released between them, the images of a side wall (not
 // those across its edge with the floor) pull the material along the wall with mu_w times
 // their push off it, as the floor's do. Over the pairs of particles that slide along x (the
-// friction of particles sliding in other directions does not add up to mu_w in magnitude:
-// over all pairs 0.43 for 0.58 at 0.2 s, the heap collapsing as it slides; over those
-// within 17 deg of x at 0.3 s, 0.55).
+// friction of particles sliding in other directions does not add up to mu_w in magnitude)
+// and that face each other across the wall, within 18 deg of its normal: a pair at a slant
+// adds the pressure's share along the wall, which cancels only in a uniform layer (at 0.3 s,
+// measured: 0.578 within 18 deg, 0.594 within 37 deg, 0.631 within 60 deg, 0.670 over all).
 TEST(FlumeWalls, CoulombSideWallsPullWithMuTimesTheirPush) {
   const std::string text = R"(
 [run]
@@ -327,11 +328,12 @@ volume = 0.001
       const Vec<3>& xk = P.x[k];
       if (xk[2] < 0.0 || xk[0] < -0.3 || (xk[1] > 0.0 && xk[1] < 0.1)) continue;
       if (!along_x(i) || !along_x(P.ghost_source[k - P.n_owned()])) continue;
-      if ((P.x[i] - xk).norm() >= solver.kernel().support()) continue;
+      const Vec<3> xik = P.x[i] - xk;
+      if (xik.norm() >= solver.kernel().support() || std::abs(xik[1]) < 0.95 * xik.norm()) continue;
       F[xk[1] < 0.0 ? 0 : 1] += stress_force<3>(solver, i, k);
       ++pairs;
     }
-  EXPECT_GT(pairs, 1000);
+  EXPECT_GT(pairs, 200);
   const double mu = std::tan(radians(30.0));
   for (int w = 0; w < 2; ++w) {
     const double push = w == 0 ? F[w][1] : -F[w][1];
@@ -339,7 +341,7 @@ volume = 0.001
     std::printf("wall %d images at 0.3 s: push %.3f N, pull %.3f N along it: %.3f (mu_w %.3f)\n", w, push,
                 pull, pull / push, mu);
     EXPECT_GT(push, 0.0);
-    EXPECT_NEAR(pull / push, mu, 0.05 * mu);
+    EXPECT_NEAR(pull / push, mu, 0.03 * mu);
     EXPECT_LT(F[w][0], 0.0);  // against the downslope slide
   }
 }

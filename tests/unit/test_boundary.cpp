@@ -225,10 +225,10 @@ TEST(BoundaryFaceContact, StopsAFastParticleAtAThinBaffleAndCountsTheLoad) {
 // The wall contact (Solver, omega = c / (2 dx)) in place of Eq. 21: a particle thrown at a
 // free-slip side wall (its mirror images and the contact) at dx = 10 mm and the paper's step
 // comes back slower than it came, never more than dx/2 past the wall, and slides along it
-// untouched. With the paper's Eq. 21 the same leap-frog step returns it faster: 1 m/s in,
-// 1.8 m/s out; 3 m/s in, 8 m/s out; and in the flagship strip at 10 mm one particle went
-// 4.4 m/s in, 42 m/s out, and diverged. Alone (no images), the contact stops it as deep as a
-// critically damped oscillator goes, v0 / (omega e).
+// untouched. With the paper's Eq. 21 in its place this test fails: the step returns the
+// particle faster than it came at 4.4 m/s and diverges at 10 m/s (in the flagship strip at
+// 10 mm one particle went 4.4 m/s in, 42 m/s out, and diverged). Alone (no images), the
+// contact stops it as deep as a critically damped oscillator goes, v0 / (omega e).
 TEST(BoundaryWallContact, AParticleThrownAtAFreeSlipWallComesBackSlower) {
   const SerialRegion serial;
   const double dx = 0.01, vx = 2.0;
