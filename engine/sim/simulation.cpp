@@ -540,16 +540,17 @@ RunResult run_scene(const Scene& scene, const RunOptions& options) {
 
 namespace {
 // The slots across the flume narrower than 3 dx in a row of baffles, between two baffles or a
-// baffle and a side wall, where a particle feels both faces at once. The bound is measured, not
-// derived: on flume-baffles.toml the wall-side slots of rows 1 and 3 (0.0233 m) let the impact on
-// row 1 diverge at dx = 10 mm (2.3 dx) and held at 7 and 5 mm (3.3 and 4.7 dx).
+// baffle and a side wall: fewer than 3 particles across, each inside the kernel support of both
+// faces at once, so the flow through the slot is hardly resolved. (On flume-baffles.toml at
+// 10 mm, 2.3 dx, the wall-side slots fed the runaway of Eq. 21 on the side wall, which the
+// wall contact has replaced.)
 std::vector<std::string> narrow_slots(const Scene& s) {
   std::vector<std::string> out;
   const double dx = s.resolution.dx, W = s.flume.width;
   const auto slot = [&](std::size_t row, double gap, const std::string& a, const std::string& b) {
     if (gap > 1e-9 * dx && gap < 3 * dx)
-      out.push_back(fmt::format("row {}: {:.4g} m ({:.2g} dx) between {} and {}, under 3 dx: the impact on such a "
-                                "slot diverged on flume-baffles.toml at 10 mm (2.3 dx)",
+      out.push_back(fmt::format("row {}: {:.4g} m ({:.2g} dx) between {} and {}, under 3 dx: fewer than 3 "
+                                "particles across, so the flow through it is hardly resolved",
                                 row + 1, gap, gap / dx, a, b));
   };
   for (std::size_t r = 0; r < s.baffles.size(); ++r) {

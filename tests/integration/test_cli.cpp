@@ -399,8 +399,8 @@ TEST(CliCheck, SetChangesTheDerivedQuantities) {
 }
 
 // A slot under 3 dx across a row of baffles is named: on flume-baffles.toml at 10 mm the slot
-// between each side wall and rows 1 and 3's outer baffles is 0.0233 m (2.3 dx), and the impact on
-// row 1 diverged there; the rows' 0.0467 m between baffles, and every slot at 7 mm (3.3 dx), pass.
+// between each side wall and rows 1 and 3's outer baffles is 0.0233 m (2.3 dx); the rows'
+// 0.0467 m between baffles, and every slot at 7 mm (3.3 dx), pass.
 TEST(CliCheck, NamesASlotNarrowerThanThreeParticles) {
   TempDir dir;
   const fs::path scene = fs::path(SPH_SOURCE_DIR) / "designs/scenes/flume-baffles.toml";
