@@ -541,9 +541,7 @@ RunResult run_scene(const Scene& scene, const RunOptions& options) {
 namespace {
 // The slots across the flume narrower than 3 dx in a row of baffles, between two baffles or a
 // baffle and a side wall: fewer than 3 particles across, each inside the kernel support of both
-// faces at once, so the flow through the slot is hardly resolved. (On flume-baffles.toml at
-// 10 mm, 2.3 dx, the wall-side slots fed the runaway of Eq. 21 on the side wall, which the
-// wall contact has replaced.)
+// faces at once, so the flow through the slot is hardly resolved.
 std::vector<std::string> narrow_slots(const Scene& s) {
   std::vector<std::string> out;
   const double dx = s.resolution.dx, W = s.flume.width;

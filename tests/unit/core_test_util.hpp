@@ -10,6 +10,8 @@
 #include <random>
 #include <vector>
 
+#include <omp.h>
+
 #include "core/kernel.hpp"
 #include "core/neighbours.hpp"
 #include "core/pair_loop.hpp"
@@ -19,6 +21,14 @@
 #include "core/types.hpp"
 
 namespace sph::test {
+
+// OpenMP on one thread for the scope: a run of one or a few particles gains nothing from
+// threads but their fork/join cost (large on a loaded machine).
+struct SerialRegion {
+  int threads = omp_get_max_threads();
+  SerialRegion() { omp_set_num_threads(1); }
+  ~SerialRegion() { omp_set_num_threads(threads); }
+};
 
 // n^D lattice points k * dx, k in [0, n)^D, optionally jittered uniformly by +-jitter*dx.
 template <int D>

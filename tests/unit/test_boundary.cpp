@@ -5,15 +5,15 @@
 #include <cmath>
 #include <random>
 
-#include <omp.h>
-
 #include "core/boundary.hpp"
 #include "core/kernel.hpp"
 #include "core/solver.hpp"
+#include "core_test_util.hpp"
 
 namespace {
 
 using namespace sph;
+using sph::test::SerialRegion;
 
 TEST(BoundaryMirror, ReflectsPointsAndVectors) {
   std::mt19937 rng(1);
@@ -170,12 +170,6 @@ SolverParameters paper_step(double dx) {
   par.shifting = false;
   return par;
 }
-struct SerialRegion {
-  int threads = omp_get_max_threads();
-  SerialRegion() { omp_set_num_threads(1); }
-  ~SerialRegion() { omp_set_num_threads(threads); }
-};
-
 TEST(BoundaryFaceContact, StopsAFastParticleAtAThinBaffleAndCountsTheLoad) {
   const double dx = 0.01, v0 = 6.0;
   const Particles<3> P = one_grain(Vec<3>(0.95, 0.01, 0.05), Vec<3>(v0, 0.0, 0.0), dx);

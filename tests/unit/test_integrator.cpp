@@ -9,12 +9,11 @@
 
 #include <cmath>
 
-#include <omp.h>
-
 #include "core/integrator.hpp"
 #include "core/particles.hpp"
 #include "core/rheology.hpp"
 #include "core/solver.hpp"
+#include "core_test_util.hpp"
 
 namespace {
 
@@ -97,12 +96,7 @@ TEST(LeapFrogSolver, FreeFallUsesHalfStepVelocity) {
   sph::Solver<2, sph::Newtonian> solver(P, par, sph::Newtonian{0.0}, g);
   const int steps = 60;
   {
-    // One particle: threads only add fork/join cost (and it is large on a loaded machine).
-    struct SerialRegion {
-      int threads = omp_get_max_threads();
-      SerialRegion() { omp_set_num_threads(1); }
-      ~SerialRegion() { omp_set_num_threads(threads); }
-    } serial;
+    const sph::test::SerialRegion serial;  // one particle
     for (int s = 0; s < steps; ++s) ASSERT_FALSE(solver.step().has_value());
   }
   const double t = steps * par.dt;
