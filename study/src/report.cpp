@@ -369,6 +369,17 @@ std::string label(const CaseData& c, const std::vector<std::string>& axes, const
   return g;
 }
 
+// The keys that choose how a scene is solved, not what it is: the numerics.* keys and h / Δx.
+bool is_numerics_axis(const std::string& a) { return a.starts_with("numerics.") || a == "resolution.h_factor"; }
+
+// The design's axes other than the numerics: cases equal on these solve the same scene.
+std::vector<std::string> scene_axes(const std::vector<std::string>& axes) {
+  std::vector<std::string> out;
+  for (const auto& a : axes)
+    if (!is_numerics_axis(a)) out.push_back(a);
+  return out;
+}
+
 // The finished main cases with a number on `axis`, grouped by their other parameters (the
 // label above), each group in ascending `axis`.
 std::map<std::string, std::vector<const CaseData*>> groups_along(const StudyData& s, const std::string& axis, bool compact) {
@@ -923,6 +934,64 @@ bool is_design_value(const std::string& k) {
   return k.starts_with("flow_plane.") && k.ends_with(".volume_m3");
 }
 
+// A point of the error-against-wall-time plot off the convergence lines: one numerics setting's
+// error in one design value. `colour` is the linetype of that value's line.
+struct ErrorPoint {
+  std::string block;  // the data file's block: "# label\nwall error\n\n\n"
+  int colour = 1, point_type = 4;
+  std::string title;  // empty: no legend entry
+};
+
+// The cases that solve a convergence group's scene at one of its Δx with other numerics, each
+// design value of the error plot (`shown`: metric, Richardson value) as its error against the
+// group's Richardson value, beside the group's own run at that Δx: what a cheaper or dearer
+// setting costs in accuracy, on the same scale as a coarser or finer Δx.
+std::string numerics_points_table(const StudyData& s, const std::vector<const CaseData*>& group,
+                                  const std::vector<const CaseData*>& others,
+                                  const std::vector<std::pair<std::string, double>>& shown,
+                                  const std::vector<int>& colour_of_metric, std::vector<ErrorPoint>& points) {
+  if (others.empty() || shown.empty()) return "";
+  const std::string dx = "resolution.dx";
+  std::vector<std::string> numerics;
+  for (const auto& a : s.axes)
+    if (is_numerics_axis(a)) numerics.push_back(a);
+  auto error = [](const CaseData& c, const std::string& k, double ext) { return (c.metric(k) - ext) / std::abs(ext); };
+  std::string md = "#### Numerics against the Richardson values\n\n"
+                   "The cases that solve this scene at one of its Δx with other numerics: each design value's error "
+                   "against the Richardson value above (drawn as points in the error plot, in the colour of the value's "
+                   "line), beside this group's own run at that Δx. Speed-up: that run's wall time over the case's.\n\n";
+  std::vector<std::string> head{"case", "numerics", "Δx", "wall time (s)", "speed-up (wall)"};
+  for (const auto& [k, ext] : shown) head.push_back("`" + k + "` error");
+  std::vector<std::vector<std::string>> rows;
+  auto row = [&](const CaseData& c, const CaseData& own, const std::string& tag) {
+    std::vector<std::string> r{"`" + c.id + "`" + tag, label(c, numerics, "", false), num(c.values.at(dx)), num(c.wall),
+                               num(own.wall / c.wall)};
+    for (const auto& [k, ext] : shown) r.push_back(c.m.count(k) ? fmt::format("{:+.2g}%", 100 * error(c, k, ext)) : "–");
+    rows.push_back(std::move(r));
+  };
+  static constexpr int point_types[] = {4, 6, 8, 10, 12};
+  std::set<double> levels;
+  for (const auto* c : others) levels.insert(c->values.at(dx));
+  for (const auto* own : group)
+    if (levels.count(own->values.at(dx))) row(*own, *own, " (this group)");
+  for (std::size_t j = 0; j < others.size(); ++j) {
+    const CaseData& c = *others[j];
+    const CaseData& own = **std::find_if(group.begin(), group.end(), [&](auto* g) { return g->values.at(dx) == c.values.at(dx); });
+    row(c, own, "");
+    const std::string setting = label(c, numerics, "", true);
+    bool titled = false;
+    for (std::size_t i = 0; i < shown.size(); ++i) {
+      const auto& [k, ext] = shown[i];
+      if (!c.m.count(k)) continue;
+      points.push_back({fmt::format("# {} {} ({})\n{} {}\n\n\n", c.id, setting, k, c.wall, std::abs(error(c, k, ext))),
+                        colour_of_metric[i], point_types[j % std::size(point_types)],
+                        titled ? "" : fmt::format("{} at dx={}", setting, num(c.values.at(dx)))});
+      titled = true;
+    }
+  }
+  return md + table_md(head, rows) + "\n";
+}
+
 // Richardson extrapolation, the GCI and the asymptotic-range verdict of every result over the
 // three finest Δx of each group, with the replicas' ranges and each level's wall time; and the
 // error against wall time of each design value in the asymptotic range (else of each whose
@@ -933,8 +1002,29 @@ std::string section_convergence(const StudyData& s, Plots& plots) {
   const std::string& name = s.name;
   std::string md = "\n## Convergence in Δx\n\n";
   std::string err_dat, err_plot;
+  std::vector<ErrorPoint> points;
   int index = 0;
-  for (const auto& [g, list] : groups_along(s, dx, false)) {
+  const auto groups = groups_along(s, dx, false);
+  // A case of a group with fewer than 3 resolutions that shares a full group's scene (every axis
+  // but dx and the numerics) and one of its Δx is one of that group's numerics points: its error
+  // is measured against that group's Richardson values.
+  const auto scene = scene_axes(s.axes);
+  auto numerics_points = [&](const std::vector<const CaseData*>& full) {
+    std::vector<const CaseData*> out;
+    for (const auto& [g, list] : groups)
+      if (list.size() < 3)
+        for (const auto* c : list)
+          if (label(*c, scene, dx, false) == label(*full.front(), scene, dx, false) &&
+              std::any_of(full.begin(), full.end(), [&](auto* f) { return f->values.at(dx) == c->values.at(dx); }))
+            out.push_back(c);
+    return out;
+  };
+  std::set<const CaseData*> placed;
+  for (const auto& [g, list] : groups)
+    if (list.size() >= 3)
+      for (const auto* c : numerics_points(list)) placed.insert(c);
+  for (const auto& [g, list] : groups) {
+    if (list.size() < 3 && std::all_of(list.begin(), list.end(), [&](auto* c) { return placed.count(c) > 0; })) continue;
     md += fmt::format("### {}\n\n", g.empty() ? "all cases" : g);
     if (list.size() < 3) {
       md += fmt::format("{} finished resolutions: Richardson extrapolation needs 3.\n\n", list.size());
@@ -1005,14 +1095,23 @@ std::string section_convergence(const StudyData& s, Plots& plots) {
                         duration(list[0]->wall * growth));
     if (shown.empty()) shown = pre_asymptotic;
     if (shown.empty() && !first_metric.empty()) shown.emplace_back(first_metric, first_ext);
+    std::vector<int> line_of_metric;
     for (const auto& [metric, ext] : shown) {
       err_dat += fmt::format("# {} ({})\n", g.empty() ? "all" : g, metric);
       for (const auto* c : list) err_dat += fmt::format("{} {}\n", c->wall, std::abs(c->metric(metric) - ext) / std::abs(ext));
       err_dat += "\n\n";
       err_plot += fmt::format("{}'{}-error.dat' index {} using 1:2 with linespoints title '{}{}{}'", index ? ", " : "", name,
                               index, metric, g.empty() ? "" : " ", g);
-      ++index;
+      line_of_metric.push_back(++index);  // gnuplot's linetype of this line: its colour
     }
+    md += numerics_points_table(s, list, numerics_points(list), shown, line_of_metric, points);
+  }
+  // The numerics points after every line, so that the lines keep gnuplot's automatic colours
+  // and the data file's blocks of the lines keep their indices.
+  for (const auto& p : points) {
+    err_dat += p.block;
+    err_plot += fmt::format(", '{}-error.dat' index {} using 1:2 with points lc {} pt {} ps 1.5 {}", name, index++, p.colour,
+                            p.point_type, p.title.empty() ? std::string("notitle") : "title '" + p.title + "'");
   }
   if (index > 0) {
     write_text(plots.dir / (name + "-error.dat"), err_dat);
@@ -1032,13 +1131,21 @@ std::string section_convergence(const StudyData& s, Plots& plots) {
 // spread when the two cases' replica ranges overlap; a case inside on every value is a free
 // speed-up.
 std::string section_numerics(const StudyData& s) {
-  if (std::none_of(s.axes.begin(), s.axes.end(), [](const std::string& a) { return a.starts_with("numerics."); })) return "";
+  if (std::none_of(s.axes.begin(), s.axes.end(), is_numerics_axis)) return "";
+  // the cases that solve the reference's scene (a design may also sweep Δx or the scene)
+  const auto scene = scene_axes(s.axes);
   std::vector<const CaseData*> done;
+  std::size_t other_scenes = 0;
   for (const auto* c : s.main_cases)
-    if (c->status == "done") done.push_back(c);
+    if (c->status == "done") {
+      if (label(*c, scene, "", false) == label(*s.main_cases.front(), scene, "", false)) done.push_back(c);
+      else ++other_scenes;
+    }
   std::string md = "\n## Numerics against cost\n\n";
   if (done.size() < 2 || done.front() != s.main_cases.front()) {
-    md += "The reference (the design's first case) and at least one other case must be done.\n";
+    md += other_scenes == 0 ? "The reference (the design's first case) and at least one other case must be done.\n"
+                            : fmt::format("The reference (the design's first case) and at least one other case at its {} "
+                                          "must be done.\n", label(*s.main_cases.front(), scene, "", false));
     return md;
   }
   const CaseData& ref = *done.front();
@@ -1054,6 +1161,9 @@ std::string section_numerics(const StudyData& s) {
       "Each case against the reference `{}` ({}): the change of each design value's mean, in % of the reference's. "
       "Speed-up: the reference's steps (and mean wall time) over the case's.",
       ref.id, label(ref, s.axes, "", false));
+  if (other_scenes > 0)
+    md += fmt::format(" Only the cases at the reference's {} are compared; {} other cases are not.", label(ref, scene, "", false),
+                      other_scenes);
   md += spread ? fmt::format(" The spread row gives each value's replica half-range in the reference ({} replicas); a "
                              "change marked * lies outside the spread (the two cases' replica ranges do not overlap).\n\n",
                              s.design.replicas)

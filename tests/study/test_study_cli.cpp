@@ -584,13 +584,14 @@ TEST_F(StudyCli, EveryShippedDesignDryRuns) {
   EXPECT_NE(p.out.find("  618813  "), std::string::npos) << p.out;  // material particles of the baffle strip W/6 at 2.5 mm
   EXPECT_NE(p.out.find("core-hours at sph check's rates"), std::string::npos) << p.out;
   EXPECT_EQ(p.out.find("slots (sph check)"), std::string::npos) << p.out;  // at 2.5 mm no slot is under 3 dx
-  // the flagship at 10 mm: 2.3 dx between each side wall and rows 1 and 3's outer baffles; at 7 and 5 mm no slot
+  // the flagship at 10 mm (five cases: the paper's numerics and four others): 2.3 dx between each
+  // side wall and rows 1 and 3's outer baffles; at 7 and 5 mm no slot
   const Result c = study("run '" SPH_SOURCE_DIR "/designs/convergence.toml' --dry-run");
   ASSERT_EQ(c.code, 0) << c.err;
   EXPECT_NE(c.out.find("slots (sph check):\n- row 1: 0.02333 m (2.3 dx) between the wall at y = 0 and the baffle centred at y = 0.03333 m"),
             std::string::npos) << c.out;
   std::size_t once = 0;
-  for (auto at = c.out.find("(1 case)"); at != std::string::npos; at = c.out.find("(1 case)", at + 1)) ++once;
+  for (auto at = c.out.find("(5 cases)"); at != std::string::npos; at = c.out.find("(5 cases)", at + 1)) ++once;
   EXPECT_EQ(once, 4u) << c.out;
 }
 
@@ -892,6 +893,65 @@ TEST_F(StudyCli, ReplicasRunAggregateAndResume) {
   ASSERT_EQ(study("run rep.toml --db results/results.db --force -j 2").code, 0);
   EXPECT_EQ(count("SELECT COUNT(*) FROM runs WHERE status = 'done'"), 12);
   EXPECT_EQ(count("SELECT COUNT(*) FROM v_rep"), 2);
+}
+
+// A design that refines Δx at the paper's numerics and changes the numerics at one Δx: the
+// convergence section measures each numerics setting's error against the Richardson value of
+// the Δx sweep (the speed-against-error picture: one point per Δx and per setting), checked by
+// hand from the view; numerics against cost compares only the cases at the reference's Δx.
+TEST_F(StudyCli, NumericsSettingsAreMeasuredAgainstTheRichardsonValueOfTheDxSweep) {
+  std::ofstream(dir / "np.toml") << "[study]\nname = \"np\"\nscene = \"" SPH_SOURCE_DIR "/designs/scenes/column-collapse.toml\"\n"
+                                    "[set]\n\"run.end_time\" = 0.2\n\"run.snapshot_interval\" = 0.0\n"
+                                    "[zip]\n\"resolution.dx\" = [0.02, 0.04, 0.01, 0.02, 0.02]\n"
+                                    "\"numerics.cfl\" = [0.2, 0.2, 0.2, 0.4, 0.3]\n";
+  ASSERT_EQ(study("run np.toml --db results/results.db -j 2").code, 0) << slurp(dir / "err.txt");
+  ASSERT_EQ(study("report np --db results/results.db --out reports").code, 0) << slurp(dir / "err.txt");
+  const std::string md = slurp(dir / "reports" / "np.md");
+  const auto view = sql("SELECT case_id, resolution_dx, numerics_cfl, front_position_m, run_wall_s FROM v_np ORDER BY rowid");
+  ASSERT_EQ(view.rows.size(), 5u);
+  // the Richardson value of the front from 40, 20, 10 mm at the paper's C_CFL (Celik et al. 2008, a
+  // constant ratio 2)
+  std::map<double, double> front;
+  for (const auto& r : view.rows)
+    if (r[2].d == 0.2) front[r[1].d] = r[3].d;
+  const double f1 = front.at(0.01), f2 = front.at(0.02), f3 = front.at(0.04);
+  const double p = std::abs(std::log(std::abs((f3 - f2) / (f2 - f1)))) / std::log(2.0), ext = f1 + (f1 - f2) / (std::pow(2.0, p) - 1);
+  ASSERT_TRUE(p > 0.5 && p < 2.5) << "the front is not in the asymptotic range here: p = " << p;
+  const auto at = md.find("#### Numerics against the Richardson values");
+  ASSERT_NE(at, std::string::npos) << md;
+  const std::string table = md.substr(at, md.find("\n\n", md.find("| case |", at)) - at);
+  const std::string dat = slurp(dir / "reports" / "plots" / "np-error.dat");
+  const std::string gp = slurp(dir / "reports" / "plots" / "np-error.gp");
+  for (const auto& r : view.rows) {
+    if (r[2].d == 0.2) continue;
+    const double error = (r[3].d - ext) / std::abs(ext);
+    const auto k = table.find("| `" + r[0].s + "` |");
+    ASSERT_NE(k, std::string::npos) << r[0].s << "\n" << table;
+    const std::string line = table.substr(k, table.find('\n', k) - k);
+    EXPECT_NE(line.find(fmt::format("| {:+.2g}% |", 100 * error)), std::string::npos) << "error " << error << "\n" << line;
+    // its point in the plot's data, in the colour of the front's line (the first: linetype 1)
+    const auto b = dat.find("# " + r[0].s + " numerics.cfl=" + fmt::format("{:g}", r[2].d) + " (front_position_m)\n");
+    ASSERT_NE(b, std::string::npos) << dat;
+    std::istringstream point(dat.substr(dat.find('\n', b) + 1));
+    double wall = 0, err = 0;
+    point >> wall >> err;
+    EXPECT_NEAR(err, std::abs(error), 1e-9 * std::abs(error)) << r[0].s;
+    EXPECT_GT(wall, 0);
+    const auto title = gp.find(fmt::format(" ps 1.5 title 'numerics.cfl={:g} at dx=0.02'", r[2].d));
+    ASSERT_NE(title, std::string::npos) << gp;
+    EXPECT_EQ(gp.rfind("with points lc 1 pt ", title), gp.rfind("with ", title)) << gp;
+  }
+  // the settings are points of the Δx sweep, not groups of one resolution each
+  EXPECT_EQ(md.find("Richardson extrapolation needs 3"), std::string::npos) << md;
+  const auto num = md.find("## Numerics against cost");
+  ASSERT_NE(num, std::string::npos);
+  const std::string section = md.substr(num, md.find("\n## ", num + 3) - num);
+  EXPECT_NE(section.find("Only the cases at the reference's resolution.dx = 0.02 are compared; 2 other cases are not."),
+            std::string::npos)
+      << section;
+  std::size_t rows = 0;
+  for (std::size_t k = section.find("\n| `"); k != std::string::npos; k = section.find("\n| `", k + 1)) ++rows;
+  EXPECT_EQ(rows, 3u) << "the reference and the two settings at its dx\n" << section;
 }
 
 // Numerics against cost: each case's change of every design value against the first case, its
