@@ -138,9 +138,12 @@ CaseRecord record_of(const PlannedCase& c) {
 void record(Store& store, const Design& d, const std::vector<PlannedCase>& cases) {
   std::vector<std::pair<CaseRecord, std::string>> rows;
   for (const auto& c : cases) rows.emplace_back(record_of(c), c.role);
+  // absolute, so that a report names the design and its scenes from their designs/ folder on
+  // whatever folder `study run` was started in
+  auto absolute = [](const std::filesystem::path& p) { return std::filesystem::absolute(p).lexically_normal().string(); };
   std::string scenes;
-  for (const auto& p : d.scene_paths) scenes += (scenes.empty() ? "" : ", ") + p.string();
-  store.record_study(d.name, d.description, d.source, d.text, scenes, axes_json(d), rows);
+  for (const auto& p : d.scene_paths) scenes += (scenes.empty() ? "" : ", ") + absolute(p);
+  store.record_study(d.name, d.description, absolute(d.source), d.text, scenes, axes_json(d), rows);
 }
 
 // sph check's answer for one case: model, particle count and estimated time.

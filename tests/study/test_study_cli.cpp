@@ -718,6 +718,22 @@ TEST_F(StudyCli, DesignsAreFoundInTheProjectAndTheErrorSaysWhere) {
     EXPECT_NE(bad.err.find(where), std::string::npos) << where << "\n" << bad.err;
 }
 
+// A report names the design and its scene from their designs/ folder on, whichever folder the
+// study was run from (here designs/ itself, with paths relative to it).
+TEST_F(StudyCli, TheReportNamesTheDesignFromItsDesignsFolderWhereverItRan) {
+  fs::create_directories(dir / "designs" / "scenes");
+  fs::copy_file(SPH_SOURCE_DIR "/designs/scenes/column-collapse.toml", dir / "designs" / "scenes" / "c.toml");
+  std::ofstream(dir / "designs" / "mine.toml") << "[study]\nname = \"mine\"\nscene = \"scenes/c.toml\"\n"
+                                                  "[set]\n\"resolution.dx\" = 0.02\n\"run.end_time\" = 0.05\n"
+                                                  "\"run.snapshot_interval\" = 0.0\n"
+                                                  "[sweep]\n\"material.friction_angle\" = [26.0]\n";
+  ASSERT_EQ(study_in(dir / "designs", "run mine.toml --db ../results/results.db").code, 0) << slurp(dir / "err.txt");
+  ASSERT_EQ(study("report mine --db results/results.db --out reports").code, 0) << slurp(dir / "err.txt");
+  const std::string md = slurp(dir / "reports" / "mine.md");
+  EXPECT_NE(md.find("Design `designs/mine.toml`, scene `designs/scenes/c.toml`."), std::string::npos)
+      << md.substr(0, md.find("\n\n", 200));
+}
+
 TEST_F(StudyCli, VersionNamesTheEngineTheDatabaseRecords) {
   design("v", "[sweep]\n\"run.end_time\" = [0.1]\n");
   ASSERT_EQ(study("run v.toml --db results/results.db").code, 0);
