@@ -978,7 +978,10 @@ std::string numerics_points_table(const StudyData& s, const std::vector<const Ca
     const CaseData& c = *others[j];
     const CaseData& own = **std::find_if(group.begin(), group.end(), [&](auto* g) { return g->values.at(dx) == c.values.at(dx); });
     row(c, own, "");
-    const std::string setting = label(c, numerics, "", true);
+    std::vector<std::string> changed;
+    for (const auto& a : numerics)
+      if (c.params.count(a) != own.params.count(a) || (c.params.count(a) && c.params.at(a) != own.params.at(a))) changed.push_back(a);
+    const std::string setting = label(c, changed.empty() ? numerics : changed, "", true);
     bool titled = false;
     for (std::size_t i = 0; i < shown.size(); ++i) {
       const auto& [k, ext] = shown[i];
@@ -1020,9 +1023,12 @@ std::string section_convergence(const StudyData& s, Plots& plots) {
     return out;
   };
   std::set<const CaseData*> placed;
+  std::size_t full_groups = 0;
   for (const auto& [g, list] : groups)
-    if (list.size() >= 3)
+    if (list.size() >= 3) {
+      ++full_groups;
       for (const auto* c : numerics_points(list)) placed.insert(c);
+    }
   for (const auto& [g, list] : groups) {
     if (list.size() < 3 && std::all_of(list.begin(), list.end(), [&](auto* c) { return placed.count(c) > 0; })) continue;
     md += fmt::format("### {}\n\n", g.empty() ? "all cases" : g);
@@ -1101,7 +1107,7 @@ std::string section_convergence(const StudyData& s, Plots& plots) {
       for (const auto* c : list) err_dat += fmt::format("{} {}\n", c->wall, std::abs(c->metric(metric) - ext) / std::abs(ext));
       err_dat += "\n\n";
       err_plot += fmt::format("{}'{}-error.dat' index {} using 1:2 with linespoints title '{}{}{}'", index ? ", " : "", name,
-                              index, metric, g.empty() ? "" : " ", g);
+                              index, metric, g.empty() || full_groups < 2 ? "" : " ", full_groups < 2 ? "" : g);
       line_of_metric.push_back(++index);  // gnuplot's linetype of this line: its colour
     }
     md += numerics_points_table(s, list, numerics_points(list), shown, line_of_metric, points);
@@ -1117,7 +1123,7 @@ std::string section_convergence(const StudyData& s, Plots& plots) {
     write_text(plots.dir / (name + "-error.dat"), err_dat);
     write_text(plots.dir / (name + "-error.gp"),
                std::string(png_terminal) +
-                   fmt::format("set output '{}-error.png'\nset logscale xy\nset xlabel 'wall time (s)'\nset ylabel "
+                   fmt::format("set output '{}-error.png'\nset key below horizontal\nset logscale xy\nset xlabel 'wall time (s)'\nset ylabel "
                                "'relative error against the Richardson value (-)'\n"
                                "set title '{}: error against wall time'\nplot {}\n", name, name, err_plot));
     if (run_gnuplot(plots.dir, name + "-error.gp")) plots.images.push_back(fmt::format("error against wall time](plots/{}-error.png)", name));
