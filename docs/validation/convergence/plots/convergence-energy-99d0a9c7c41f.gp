@@ -1,0 +1,12 @@
+set terminal png size 900,500 font ',10' noenhanced
+set grid
+set key outside right top vertical box samplen 2
+set output 'convergence-energy-99d0a9c7c41f.png'
+set xlabel 'time (s)'
+set ylabel 'energy (J)'
+set title 'case 99d0a9c7c41f: energies'
+plot 'convergence-energy-99d0a9c7c41f.dat' using 1:2 with lines title 'E_K', 'convergence-energy-99d0a9c7c41f.dat' using 1:3 with lines title 'E_P', 'convergence-energy-99d0a9c7c41f.dat' using 1:4 with lines title 'E_D'
+set output 'convergence-flow-99d0a9c7c41f.png'
+set ylabel 'flow rate (m3/s)'
+set title 'case 99d0a9c7c41f: flow rate at each plane'
+plot 'convergence-flow-99d0a9c7c41f.dat' index 0 using 1:2 with lines title 'p1', 'convergence-flow-99d0a9c7c41f.dat' index 1 using 1:2 with lines title 'p2'
