@@ -1022,13 +1022,12 @@ std::string section_convergence(const StudyData& s, Plots& plots) {
             out.push_back(c);
     return out;
   };
+  std::map<std::string, std::vector<const CaseData*>> points_of;  // per full group
   std::set<const CaseData*> placed;
-  std::size_t full_groups = 0;
   for (const auto& [g, list] : groups)
-    if (list.size() >= 3) {
-      ++full_groups;
-      for (const auto* c : numerics_points(list)) placed.insert(c);
-    }
+    if (list.size() >= 3)
+      for (const auto* c : points_of[g] = numerics_points(list)) placed.insert(c);
+  const std::size_t full_groups = points_of.size();
   for (const auto& [g, list] : groups) {
     if (list.size() < 3 && std::all_of(list.begin(), list.end(), [&](auto* c) { return placed.count(c) > 0; })) continue;
     md += fmt::format("### {}\n\n", g.empty() ? "all cases" : g);
@@ -1110,7 +1109,7 @@ std::string section_convergence(const StudyData& s, Plots& plots) {
                               index, metric, g.empty() || full_groups < 2 ? "" : " ", full_groups < 2 ? "" : g);
       line_of_metric.push_back(++index);  // gnuplot's linetype of this line: its colour
     }
-    md += numerics_points_table(s, list, numerics_points(list), shown, line_of_metric, points);
+    md += numerics_points_table(s, list, points_of.at(g), shown, line_of_metric, points);
   }
   // The numerics points after every line, so that the lines keep gnuplot's automatic colours
   // and the data file's blocks of the lines keep their indices.
