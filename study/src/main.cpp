@@ -20,6 +20,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   std::string db = "results/results.db";
   std::string design_name, study_name, sql, format = "table", out_dir = "reports";
+  bool partial = false;
   study::RunOptions ro;
   study::Tools tools{STUDY_SPH_BINARY, STUDY_MPIRUN, STUDY_SOURCE_DIR};
 
@@ -69,6 +70,7 @@ int main(int argc, char** argv) {
   auto* report = app.add_subcommand("report", "write reports/STUDY.md, STUDY.csv and plots from the database");
   report->add_option("design", design_name, "design file, a name in designs/ (as for run), or a study name")->required();
   report->add_option("--out", out_dir, "output folder (default reports/)");
+  report->add_flag("--partial", partial, "an interim report: also show cases with replica 0 done but not every replica");
   add_db(report);
 
   try {
@@ -90,7 +92,7 @@ int main(int argc, char** argv) {
     if (collect->parsed()) return study::cmd_collect(db, study_name);
     if (status->parsed()) return study::cmd_status(db, study_name);
     if (query->parsed()) return study::cmd_query(db, sql, format);
-    return study::cmd_report(db, design_name, out_dir, tools.source_dir);
+    return study::cmd_report(db, design_name, out_dir, tools.source_dir, partial);
   } catch (const study::DesignError& e) {
     std::fprintf(stderr, "study: %s\n", e.what());
     return 2;

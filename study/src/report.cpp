@@ -188,6 +188,9 @@ struct CaseData {
   std::map<std::string, double> lo, hi;
   std::map<std::string, double> own;  // replica 0's metrics: the run whose files (series, particles) the report reads
   int replicas = 1, replicas_done = 0;
+  // In the report's tables and plots: every replica done, or (an interim report, --partial)
+  // replica 0 done, whose files the report reads.
+  bool shown = false;
   double metric(const std::string& k) const {
     const auto it = m.find(k);
     return it == m.end() ? NAN : it->second;
@@ -257,7 +260,8 @@ const char* energy_ratio_key = "report.dissipated_fraction";
 // Eq. 34 rows, each metric's mean over the done replicas with its range (the largest load on
 // one structure and each row's load taken per replica first), and the mean wall time. Done
 // when every replica is; a case none of whose replicas is done keeps replica 0's metrics.
-CaseData aggregate(const std::vector<CaseData>& reps) {
+// Shown when done, or with `partial` when replica 0 is.
+CaseData aggregate(const std::vector<CaseData>& reps, bool partial) {
   std::vector<CaseData> rs = reps;
   for (CaseData& r : rs) {
     if (const auto f = single_structure_peak_force(r.m)) r.m[max_force_key] = *f;
@@ -269,6 +273,7 @@ CaseData aggregate(const std::vector<CaseData>& reps) {
   c.own = c.m;
   c.replicas = static_cast<int>(rs.size());
   c.replicas_done = static_cast<int>(std::count_if(rs.begin(), rs.end(), [](const CaseData& r) { return r.status == "done"; }));
+  c.shown = c.replicas_done == c.replicas || (partial && rs.front().status == "done");
   if (c.replicas_done == 0) return c;
   std::map<std::string, std::vector<double>> values;
   double wall = 0;
@@ -351,6 +356,7 @@ struct StudyData {
   // case has material in the run-out region (a tank scene, or a flow that stops on the slope).
   bool runout_reached = false;
   std::string ykey, ylabel;
+  bool partial = false;  // an interim report: cases with replica 0 done are shown (--partial)
 };
 
 // The plot files of a report and the images they give, in the order the report lists them.
@@ -385,7 +391,7 @@ std::vector<std::string> scene_axes(const std::vector<std::string>& axes) {
 std::map<std::string, std::vector<const CaseData*>> groups_along(const StudyData& s, const std::string& axis, bool compact) {
   std::map<std::string, std::vector<const CaseData*>> groups;
   for (const auto* c : s.main_cases)
-    if (c->status == "done" && c->values.count(axis)) groups[label(*c, s.axes, axis, compact)].push_back(c);
+    if (c->shown && c->values.count(axis)) groups[label(*c, s.axes, axis, compact)].push_back(c);
   for (auto& [g, list] : groups)
     std::sort(list.begin(), list.end(), [&](auto* a, auto* b) { return a->values.at(axis) < b->values.at(axis); });
   return groups;
@@ -488,7 +494,7 @@ void load_study(Store& store, const std::filesystem::path& db, const std::string
   }
   add_front_at_fixed_times(replicas);
   add_profile_peaks(replicas);
-  for (const auto& g : order) s.cases.push_back(aggregate(replicas.at(g)));
+  for (const auto& g : order) s.cases.push_back(aggregate(replicas.at(g), s.partial));
   for (const auto& c : s.cases) (c.role == "case" ? s.main_cases : s.companions).push_back(&c);
   for (const auto& c : s.cases)
     for (const auto& [k, v] : c.m)
@@ -518,16 +524,23 @@ std::string section_header(const StudyData& s, const std::filesystem::path& db) 
   };
   std::string md = fmt::format("# Study {}\n\n", s.name);
   if (!d.description.empty()) md += d.description + "\n\n";
-  md += fmt::format("Design `{}`, {} `{}`. {} cases and {} Eq. 34 companions: {} done, {} failed, {} pending. "
+  const auto part = std::count_if(s.cases.begin(), s.cases.end(), [](const CaseData& c) { return c.replicas_done > 0 && c.status != "done"; });
+  md += fmt::format("Design `{}`, {} `{}`. {} cases and {} Eq. 34 companions: {} done, {}{} failed, {} pending. "
                     "Written by `study report` from `{}` alone.\n\n",
                     shown_path(d.source), d.scene_paths.size() > 1 ? "scenes" : "scene", shown_path(s.scene_path),
-                    s.main_cases.size(),
-                    s.companions.size(), count("done"), count("failed"), s.cases.size() - count("done") - count("failed"),
-                    db.filename().string());
+                    s.main_cases.size(), s.companions.size(), count("done"),
+                    part ? fmt::format("{} with some of their replicas done, ", part) : "", count("failed"),
+                    s.cases.size() - count("done") - count("failed") - part, db.filename().string());
   for (const auto& a : d.sweep) md += fmt::format("- sweep `{}` = {}\n", a.key, format_value(a.values));
   for (const auto& a : d.zip) md += fmt::format("- zip `{}` = {}\n", a.key, format_value(a.values));
   for (auto&& [k, v] : d.set) md += fmt::format("- set `{}` = {}\n", k.str(), format_value(v));
   for (auto&& [k, v] : d.rules) md += fmt::format("- rule `{}` = {}\n", k.str(), format_value(v));
+  const auto interim = std::count_if(s.cases.begin(), s.cases.end(), [](const CaseData& c) { return c.shown && c.status != "done"; });
+  if (s.partial)
+    md += fmt::format("\n**Interim report** (`--partial`): a case is shown once its replica 0 is done. {} of those shown "
+                      "{} not all {} replicas done: such a case reads the mean and range over the replicas done (its "
+                      "status says how many), so its range understates the spread, and with replica 0 alone it has none.\n",
+                      interim, interim == 1 ? "has" : "have", s.design.replicas);
   return md + "\n";
 }
 
@@ -567,8 +580,10 @@ std::string section_cases(const StudyData& s) {
     r.push_back(c.cell("front_position_m"));
     for (const auto& row : rows_seen) r.push_back(c.cell(row_force_key(row)));
     if (any_eq34) {
-      r.push_back(c.eq34.size() >= 2 ? fmt::format("{}–{}", num(c.eq34.front()[6]), num(c.eq34.back()[6])) : "–");
-      r.push_back(c.eq34.size() >= 2 ? fmt::format("{}–{}", num(c.eq34.back()[8]), num(c.eq34.front()[8])) : "–");
+      // "a–b", or "–" where either end is missing (the ratio of a case not yet done)
+      const auto band = [](double a, double b) { return std::isfinite(a) && std::isfinite(b) ? fmt::format("{}–{}", num(a), num(b)) : "–"; };
+      r.push_back(c.eq34.size() >= 2 ? band(c.eq34.front()[6], c.eq34.back()[6]) : "–");
+      r.push_back(c.eq34.size() >= 2 ? band(c.eq34.back()[8], c.eq34.front()[8]) : "–");
       // Eq. 34 read backwards: the alpha this structure's peak load implies (ratio x alpha).
       r.push_back(c.eq34.empty() ? "–" : num(c.eq34.front()[8] * c.eq34.front()[0]));
     }
@@ -677,7 +692,7 @@ std::string section_critical_height(const StudyData& s) {
     // The companion's approach depth, over its replicas.
     const CaseData* comp = nullptr;
     for (const auto* c : s.companions)
-      if (c->id == list.front()->companion_id && c->status == "done") comp = c;
+      if (c->id == list.front()->companion_id && c->shown) comp = c;
     const std::string hkey = comp ? "gauge." + list.front()->companion_gauge + ".max_depth_m" : "";
     const double h = comp ? comp->metric(hkey) : NAN;
     const auto k = critical_height(xs, ys, lo, hi, tol);
@@ -736,7 +751,7 @@ std::string section_structures(const StudyData& s) {
   };
   std::vector<std::vector<std::string>> cr;
   for (const auto& c : s.cases) {
-    if (c.status != "done") continue;
+    if (!c.shown) continue;
     const bool baffles = non_empty(c, "baffles"), dams = non_empty(c, "check_dams");
     if (!baffles && !dams && c.role != "companion") continue;
     std::string last_plane;
@@ -1142,7 +1157,7 @@ std::string section_numerics(const StudyData& s) {
   std::vector<const CaseData*> done;
   std::size_t other_scenes = 0;
   for (const auto* c : s.main_cases)
-    if (c->status == "done") {
+    if (c->shown) {
       if (label(*c, scene, "", false) == label(*s.main_cases.front(), scene, "", false)) done.push_back(c);
       else ++other_scenes;
     }
@@ -1234,7 +1249,7 @@ std::string section_pressure(const StudyData& s, Plots& plots) {
   std::vector<std::string> unloaded;
   int index = 0;
   for (const auto& c : s.cases) {
-    if (c.status != "done" || c.series.empty() || !std::filesystem::exists(c.series)) continue;
+    if (!c.shown || c.series.empty() || !std::filesystem::exists(c.series)) continue;
     const std::string structure = profiled_structure(c.series);
     if (structure.empty()) continue;
     const auto prof = pressure_profile(c.series, structure);
@@ -1328,7 +1343,7 @@ struct CaseView {
 };
 
 std::optional<CaseView> case_view(const CaseData& c, const std::vector<std::string>& axes) {
-  if (c.status != "done" || c.series.empty()) return std::nullopt;
+  if (!c.shown || c.series.empty()) return std::nullopt;
   CaseView v;
   v.c = &c;
   v.particles = (std::filesystem::path(c.series).parent_path() / "particles.h5").string();
@@ -1590,13 +1605,14 @@ std::string section_plots(const Plots& plots) {
 }  // namespace
 
 int cmd_report(const std::filesystem::path& db, const std::string& design_arg, const std::filesystem::path& out_dir,
-               const std::filesystem::path& project) {
+               const std::filesystem::path& project, bool partial) {
   if (!std::filesystem::exists(db)) fail("study report", "--db", db.string(), "an existing database (run the study first)");
   Store store(db.string());
   std::string name = design_arg;
   if (store.query("SELECT 1 FROM studies WHERE name = ?1", {design_arg}).rows.empty())
     name = load_design(find_design(design_arg, project)).name;
   StudyData s;
+  s.partial = partial;
   load_study(store, db, name, design_arg, s);
 
   std::string md = section_header(s, db);

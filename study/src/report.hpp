@@ -87,8 +87,9 @@ std::map<std::string, double> profile_peak_metrics(const std::string& series_fil
 std::string profiled_structure(const std::string& series_file);
 
 // `design` is a design file, a name in designs/ (find_design, with `project`), or a study name
-// in the database.
+// in the database. With `partial`, an interim report: it also shows the cases whose replica 0 is
+// done but not every replica, and says so.
 int cmd_report(const std::filesystem::path& db, const std::string& design, const std::filesystem::path& out_dir,
-               const std::filesystem::path& project = {});
+               const std::filesystem::path& project = {}, bool partial = false);
 
 }  // namespace study

@@ -911,6 +911,60 @@ TEST_F(StudyCli, ReplicasRunAggregateAndResume) {
   EXPECT_EQ(count("SELECT COUNT(*) FROM v_rep"), 2);
 }
 
+// An interim report (`study report --partial`) of a study stopped part way: a case whose
+// replica 0 is done but not its other replicas enters the tables and plots with the values of
+// the replicas done, marked, and the report says how many such cases it shows; without
+// --partial it shows only the cases whose replicas are all done.
+TEST_F(StudyCli, APartialReportShowsCasesWithReplicaZeroDoneAndSaysSo) {
+  design("rep", "[sweep]\n\"material.friction_angle\" = [26.0, 34.0]\n\"run.end_time\" = [0.2]\n"
+                "[replicas]\ncount = 2\njitter = 0.05\n");
+  ASSERT_EQ(study("run rep.toml --db results/results.db -j 2").code, 0) << slurp(dir / "err.txt");
+  // the study as a stop leaves it: replica 1 of the 26° case interrupted
+  const auto ids = sql("SELECT id, replica FROM cases WHERE material_friction_angle = 26.0 ORDER BY replica");
+  ASSERT_EQ(ids.rows.size(), 2u);
+  const std::string zero = ids.rows[0][0].s, one = ids.rows[1][0].s;
+  {
+    study::Store s(db().string());
+    s.query("UPDATE runs SET status = 'interrupted' WHERE case_id = '" + one + "'");
+  }
+  const double front0 = sql("SELECT value FROM metrics WHERE key = 'front_position_m' AND run_id = (SELECT MAX(id) FROM "
+                            "runs WHERE case_id = '" + zero + "')").rows.at(0).at(0).d;
+  // the trend plot's data: one line per shown case, "friction_angle run-out ..."
+  const auto trend_rows = [&](const std::string& out) {
+    std::map<double, double> rows;
+    std::istringstream in(slurp(dir / out / "plots" / "rep-trend.dat"));
+    for (std::string line; std::getline(in, line);) {
+      if (line.empty() || line[0] == '#') continue;
+      std::istringstream f(line);
+      double x = 0, y = 0;
+      f >> x >> y;
+      rows[x] = y;
+    }
+    return rows;
+  };
+  ASSERT_EQ(study("report rep.toml --db results/results.db --out full").code, 0);
+  const std::string full = slurp(dir / "full" / "rep.md");
+  EXPECT_EQ(full.find("Interim report"), std::string::npos);
+  const auto full_rows = trend_rows("full");
+  EXPECT_EQ(full_rows.size(), 1u);
+  EXPECT_EQ(full_rows.count(26.0), 0u);
+
+  const Result r = study("report rep.toml --db results/results.db --out partial --partial");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string md = slurp(dir / "partial" / "rep.md");
+  EXPECT_NE(md.find("**Interim report** (`--partial`): a case is shown once its replica 0 is done. 1 of those shown has not "
+                    "all 2 replicas done"), std::string::npos) << md;
+  EXPECT_NE(md.find("1 done, 1 with some of their replicas done, 0 failed, 0 pending."), std::string::npos) << md;
+  const auto at = md.find("\n| `" + zero + "` |");
+  ASSERT_NE(at, std::string::npos) << md;
+  const std::string row = md.substr(at, md.find('\n', at + 1) - at);
+  EXPECT_NE(row.find("| 1 of 2 replicas done |"), std::string::npos) << row;
+  EXPECT_NE(row.find(fmt::format("| {:.4g} |", front0)), std::string::npos) << front0 << "\n" << row;
+  const auto rows = trend_rows("partial");
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows.at(34.0), full_rows.at(34.0));
+}
+
 // A design that refines Δx at the paper's numerics and changes the numerics at one Δx: the
 // convergence section measures each numerics setting's error against the Richardson value of
 // the Δx sweep (the speed-against-error picture: one point per Δx and per setting), checked by
