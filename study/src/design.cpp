@@ -178,20 +178,17 @@ Design parse_design(const std::string& text, const std::string& source,
     }
   }
   if (const toml::table* t = sub(root, "report", source)) {
-    only_keys(*t, "report.", {"critical_tolerance", "overflow_fraction"}, source);
+    if (const toml::node* n = t->get("overflow_fraction"))
+      fail(source, "report.overflow_fraction", format_value(*n),
+           "no such key: the paper's ratio now tests overtopping by the upstream depth (d >= H); delete the key "
+           "(and run `study run DESIGN` once to record the design: finished cases are skipped)");
+    only_keys(*t, "report.", {"critical_tolerance"}, source);
     if (const toml::node* n = t->get("critical_tolerance")) {
       const auto v = as_number(n);
       if (!v || !(*v > 0 && *v < 1))
         fail(source, "report.critical_tolerance", format_value(*n),
              "a number in (0, 1): the relative run-out change counted as still falling");
       d.critical_tolerance = *v;
-    }
-    if (const toml::node* n = t->get("overflow_fraction")) {
-      const auto v = as_number(n);
-      if (!v || !(*v >= 0 && *v < 1))
-        fail(source, "report.overflow_fraction", format_value(*n),
-             "a number in [0, 1): the share of the released volume past the last row that still counts as held back");
-      d.overflow_fraction = *v;
     }
   }
   if (const toml::table* t = sub(root, "replicas", source)) {

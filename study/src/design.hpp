@@ -31,8 +31,6 @@ struct Design {
   int ranks = 1, jobs = 1, threads = 0;
   double timeout_s = 0;            // 0: none
   double critical_tolerance = 0.05;  // [report]: relative run-out change below which it stops falling
-  double overflow_fraction = 0.01;   // [report]: volume past the last row, as a share of the released
-                                     // volume, below which a baffle height does not overflow
   int replicas = 1;                  // [replicas] count: runs of each case
   double replica_jitter = 1e-3;      // [replicas] jitter: replica k > 0 runs with resolution.jitter
                                      // = this and resolution.seed = k

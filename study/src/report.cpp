@@ -50,14 +50,22 @@ std::optional<std::size_t> critical_index(const std::vector<double>& xs, const s
   return critical_height(xs, ys, ys, ys, tol).index;
 }
 
-std::optional<PaperRatio> paper_ratio(const std::vector<double>& volume_past, double threshold,
-                                      const std::vector<double>& depth, const std::vector<double>& depth_lo,
-                                      const std::vector<double>& depth_hi, double h, double h_lo, double h_hi) {
-  if (!(h > 0 && h_lo > 0)) return std::nullopt;
-  for (std::size_t k = volume_past.size(); k-- > 0;)
-    if (volume_past[k] <= threshold && k < depth.size() && std::isfinite(depth[k]))
-      return PaperRatio{k, depth[k] / h, depth_lo[k] / h_hi, depth_hi[k] / h_lo};
-  return std::nullopt;
+Overtopping overtopping(const std::vector<double>& xs, const std::vector<double>& depth) {
+  Overtopping out;
+  const std::size_t n = std::min(xs.size(), depth.size());
+  std::size_t k = n;
+  while (k-- > 0 && !(depth[k] >= xs[k])) {}  // the tallest overtopped case (a missing depth is not)
+  if (k >= n) return out;                      // none
+  if (k + 1 == n) {
+    out.kind = Overtopping::all_overtopped;
+    out.below = k;
+    return out;
+  }
+  const double ga = depth[k] - xs[k], gb = depth[k + 1] - xs[k + 1];  // ga >= 0 > gb
+  out.kind = Overtopping::bracketed;
+  out.below = k;
+  out.height = xs[k] + (xs[k + 1] - xs[k]) * ga / (ga - gb);
+  return out;
 }
 
 std::optional<Richardson> richardson(double h1, double f1, double h2, double f2, double h3, double f3) {
@@ -623,46 +631,32 @@ std::string section_check_dams(const StudyData& s) {
          "the formula gives 0.984 m (0.656 m comes out with H = 0.08 m, the dam's thickness).\n";
 }
 
-// The upstream gauge of a baffle scene: the last gauge before row 1's upstream face; and the
-// last row's flow plane: the first flow plane at or past the last row's upstream face.
-struct BaffleProbes {
-  std::string gauge, plane;
-  double row1 = NAN, last_row = NAN;
-};
-BaffleProbes baffle_probes(const toml::table& scene) {
-  BaffleProbes b;
+// The upstream gauge of a baffle scene: the last gauge before row 1's upstream face; empty
+// when there is none (or no baffles).
+std::string upstream_gauge(const toml::table& scene) {
   const auto rows_of = [&](const char* key) {
     const toml::node* n = scene.get(key);
     return n && n->as_array() ? n->as_array() : nullptr;
   };
   const toml::array* rows = rows_of("baffles");
-  if (!rows || rows->empty()) return b;
+  if (!rows || rows->empty()) return "";
+  double row1 = INFINITY, best = -INFINITY;
   for (const auto& r : *rows)
-    if (const auto d = as_number(r.as_table()->get("distance"))) {
-      b.row1 = std::isfinite(b.row1) ? std::min(b.row1, *d) : *d;
-      b.last_row = std::isfinite(b.last_row) ? std::max(b.last_row, *d) : *d;
-    }
-  double best = -INFINITY;
+    if (const auto d = as_number(r.as_table()->get("distance"))) row1 = std::min(row1, *d);
+  std::string gauge;
   if (const toml::array* g = rows_of("gauges"))
     for (const auto& x : *g)
-      if (const auto d = as_number(x.as_table()->get("distance")); d && *d < b.row1 && *d > best) {
+      if (const auto d = as_number(x.as_table()->get("distance")); d && *d < row1 && *d > best) {
         best = *d;
-        b.gauge = x.as_table()->get("name")->value_or(std::string());
+        gauge = x.as_table()->get("name")->value_or(std::string());
       }
-  best = INFINITY;
-  if (const toml::array* p = rows_of("flow_planes"))
-    for (const auto& x : *p)
-      if (const auto d = as_number(x.as_table()->get("distance")); d && *d >= b.last_row - 1e-9 && *d < best) {
-        best = *d;
-        b.plane = x.as_table()->get("name")->value_or(std::string());
-      }
-  return b;
+  return gauge;
 }
 
 // Two rules for the critical baffle height, per group of the other parameters: the sweep rule
 // (the smallest H beyond which the trend metric stops falling, counting a fall only where it
-// exceeds the replicas' spread) and the paper's ratio (the upstream depth that the tallest
-// non-overflowing baffles hold back over the companion's approach depth).
+// exceeds the replicas' spread) and the paper's ratio (the height H* that the pile-up before row
+// 1 just reaches, d(H*) = H*, over the companion's approach depth; see overtopping()).
 std::string section_critical_height(const StudyData& s) {
   std::string height_axis;
   for (const auto& a : s.axes)
@@ -673,12 +667,15 @@ std::string section_critical_height(const StudyData& s) {
       "\n## Critical baffle height\n\nTwo rules. **Sweep rule**: the smallest swept H beyond which `{}`{} falls by less "
       "than {:.0f}% per step; a step that falls by more counts only where it exceeds the replicas' spread (the ranges "
       "of the two heights do not overlap); where such a fall lies within the spread, the spread swamps the trend and "
-      "no height is named. **The paper's ratio** (Sec. 4): the largest depth at the gauge before row 1 in the tallest "
-      "case that does not overflow (the volume past the last row's flow plane at most {} of the released volume), "
-      "divided by the approach depth h of the companion without baffles at the first row (its gauge's largest depth); "
-      "its range is [depth min / h max, depth max / h min] over the replicas.\n\n",
+      "no height is named. **The paper's ratio** (Sec. 4.2): baffles are overtopped when the largest depth d at the "
+      "gauge before row 1 reaches their height H (d ≥ H; flow between the baffles is not overtopping). The critical "
+      "height H* is where d(H) = H, linear in d − H between the tallest overtopped swept height and the next one, "
+      "and the ratio is H*/h, with h the approach depth of the companion without baffles at the first row (its "
+      "gauge's largest depth); its range is [H* of the depths' minima / h max, H* of their maxima / h min] over the "
+      "replicas. (The paper reads it as the depth its tallest baffles held back over h, 0.21 m / 0.08 m; that "
+      "reading is given too.)\n\n",
       s.ykey, s.runout_reached ? "" : " (no case put material past the toe, so the front's final distance from the gate stands for run-out)",
-      100 * tol, num(s.design.overflow_fraction));
+      100 * tol);
   const auto groups = groups_along(s, height_axis, false);
   if (groups.empty()) md += "No finished cases yet.\n";
   for (const auto& [g, list] : groups) {
@@ -709,37 +706,41 @@ std::string section_critical_height(const StudyData& s) {
                         list[k.step + 1]->cell(s.ykey));
     else md += fmt::format("not reached: {} still falls by more than {:.0f}% at the tallest baffles.\n", s.ylabel, 100 * tol);
 
-    const BaffleProbes probes = baffle_probes(list.front()->scene);
-    const auto released = as_number(list.front()->scene.at_path("container.volume").node());
+    const std::string gauge = upstream_gauge(list.front()->scene);
     md += "  - the paper's ratio: ";
-    if (probes.gauge.empty() || probes.plane.empty() || !released) {
-      md += fmt::format("not available: the scene needs {}.\n",
-                        probes.gauge.empty() ? "a gauge before row 1" : probes.plane.empty() ? "a flow plane at or past the last row" : "[container] volume");
+    if (gauge.empty()) {
+      md += "not available: the scene needs a gauge before row 1.\n";
       continue;
     }
     if (!std::isfinite(h)) {
       md += "not available: no finished companion (an [eq34] table gives one).\n";
       continue;
     }
-    const std::string dkey = "gauge." + probes.gauge + ".max_depth_m", vkey = "flow_plane." + probes.plane + ".volume_m3";
-    std::vector<double> past, depth, depth_lo, depth_hi;
+    const std::string dkey = "gauge." + gauge + ".max_depth_m";
+    std::vector<double> depth, depth_lo, depth_hi;
     for (const auto* c : list) {
-      past.push_back(c->high(vkey));
       depth.push_back(c->metric(dkey));
       depth_lo.push_back(c->low(dkey));
       depth_hi.push_back(c->high(dkey));
     }
-    const double threshold = s.design.overflow_fraction * *released;
-    const auto r = paper_ratio(past, threshold, depth, depth_lo, depth_hi, h, comp->low(hkey), comp->high(hkey));
-    if (!r) {
-      md += fmt::format("every case overflows: more than {} m3 passed `{}` in each.\n", num(threshold), probes.plane);
+    const auto at = [&](std::size_t i) { return fmt::format("H = {} m (d = {} m)", num(xs[i]), list[i]->cell(dkey)); };
+    const std::string reading = fmt::format("; the paper's reading, the tallest case's depth over h: {} / {} = {}",
+                                            list.back()->cell(dkey), comp->cell(hkey), num(depth.back() / h));
+    const Overtopping o = overtopping(xs, depth);
+    if (o.kind == Overtopping::all_overtopped) {
+      md += fmt::format("every swept height is overtopped, up to {}: H* lies above it{}.\n", at(o.below), reading);
       continue;
     }
-    const CaseData& c = *list[r->index];
-    md += fmt::format("H/h = {}{} at H = {} m, the tallest case that does not overflow ({} m3 past `{}`, at most {} m3): "
-                      "gauge `{}` holds back {} m, the companion's approach depth h = {} m.\n",
-                      num(r->ratio), r->lo < r->hi ? fmt::format(" ({}–{})", num(r->lo), num(r->hi)) : "", num(xs[r->index]),
-                      c.cell(vkey), probes.plane, num(threshold), probes.gauge, c.cell(dkey), comp->cell(hkey));
+    if (o.kind == Overtopping::none_overtopped) {
+      md += fmt::format("no swept height is overtopped, from {} on: H* lies below it{}.\n", at(0), reading);
+      continue;
+    }
+    const Overtopping lo_o = overtopping(xs, depth_lo), hi_o = overtopping(xs, depth_hi);
+    const bool ranged = lo_o.kind == Overtopping::bracketed && hi_o.kind == Overtopping::bracketed;
+    const double r_lo = lo_o.height / comp->high(hkey), r_hi = hi_o.height / comp->low(hkey);
+    md += fmt::format("H*/h = {}{}, H* = {} m: overtopped at {}, not at {}; h = {} m{}.\n", num(o.height / h),
+                      !ranged ? " (its range leaves the swept heights)" : r_lo < r_hi ? fmt::format(" ({}–{})", num(r_lo), num(r_hi)) : "",
+                      num(o.height), at(o.below), at(o.below + 1), comp->cell(hkey), reading);
   }
   return md;
 }

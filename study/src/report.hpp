@@ -33,13 +33,17 @@ CriticalHeight critical_height(const std::vector<double>& xs, const std::vector<
 // height: the volume past the last row (its largest over the replicas), the upstream depth's
 // mean and range; h's mean and range. nullopt when every case overflows. The ratio's range
 // is [depth_lo / h_hi, depth_hi / h_lo].
-struct PaperRatio {
-  std::size_t index = 0;  // the case
-  double ratio = 0, lo = 0, hi = 0;
+// The paper's critical height (Sec. 4.2): baffles of height H are overtopped when the largest
+// depth d(H) that they hold back before row 1 reaches their top, d >= H. Over heights `xs`
+// (ascending) with depths `depth`: the tallest overtopped case `below` and the next, `below` + 1,
+// which is not, and between them H* where d(H) = H, linear in g = d - H. `kind` says whether the
+// swept heights bracket H*, or every one is overtopped (H* lies above them), or none is (below).
+struct Overtopping {
+  enum Kind { bracketed, all_overtopped, none_overtopped } kind = none_overtopped;
+  std::size_t below = 0;
+  double height = 0;  // H*, when bracketed
 };
-std::optional<PaperRatio> paper_ratio(const std::vector<double>& volume_past, double threshold,
-                                      const std::vector<double>& depth, const std::vector<double>& depth_lo,
-                                      const std::vector<double>& depth_hi, double h, double h_lo, double h_hi);
+Overtopping overtopping(const std::vector<double>& xs, const std::vector<double>& depth);
 
 // Richardson extrapolation and the grid convergence index (Celik et al. 2008, J Fluids Eng
 // 130): f1, f2, f3 on spacings h1 < h2 < h3. Fails (nullopt) when the differences vanish

@@ -1148,55 +1148,49 @@ distance = 0.25
 )", end_time, snapshots, width, volume, centres);
 }
 
-// The paper's H/h from a tiny baffle-height study: the tallest case whose volume past the
-// last row's flow plane is at most the threshold, its upstream gauge's largest depth over the
-// companion's, each taken by hand from the runs' series.h5.
-TEST_F(StudyCli, ThePapersRatioComesFromTheTallestCaseThatHoldsTheFlow) {
+// The paper's H/h from a tiny baffle-height study: the height H* at which the largest depth
+// before row 1 just reaches the baffles' top, d(H) = H, linear between the tallest overtopped
+// height and the next, over the companion's approach depth h; each depth taken by hand from
+// the runs' series.h5. A design that still sets the volume rule's key is refused.
+TEST_F(StudyCli, ThePapersRatioIsTheHeightThePileUpJustReaches) {
   std::ofstream(dir / "tiny-baffles.toml") << tiny_baffles(0.06, 0.0006, "0.03", 0.45, 0.0);
-  const auto write_design = [&](double fraction) {
-    std::ofstream(dir / "bh.toml") << fmt::format("[study]\nname = \"bh\"\nscene = \"tiny-baffles.toml\"\n"
-                                                  "[sweep]\n\"baffles.height\" = [0.02, 0.1]\n"
-                                                  "[eq34]\nalpha = [0.5, 2.5]\n[report]\noverflow_fraction = {}\n", fraction);
-  };
-  write_design(0.5);
+  const std::string design = "[study]\nname = \"bh\"\nscene = \"tiny-baffles.toml\"\n"
+                             "[sweep]\n\"baffles.height\" = [0.02, 0.1]\n[eq34]\nalpha = [0.5, 2.5]\n";
+  std::ofstream(dir / "bh.toml") << design;
   const Result r = study("run bh.toml --db results/results.db -j 2");
   ASSERT_EQ(r.code, 0) << r.err;
-  const auto rows = sql("SELECT c.baffles_height, r.out_dir, m.value FROM cases c JOIN study_cases sc ON sc.case_id = c.id "
-                        "JOIN runs r ON r.case_id = c.id JOIN metrics m ON m.run_id = r.id AND m.key = 'flow_plane.p1.volume_m3' "
-                        "WHERE sc.role = 'case' ORDER BY c.baffles_height").rows;
+  const auto rows = sql("SELECT c.baffles_height, r.out_dir FROM cases c JOIN study_cases sc ON sc.case_id = c.id "
+                        "JOIN runs r ON r.case_id = c.id WHERE sc.role = 'case' ORDER BY c.baffles_height").rows;
   ASSERT_EQ(rows.size(), 2u);
-  // a threshold between the volumes of the shorter and the taller case (they must differ)
-  const double v_short = rows[0][2].d, v_tall = rows[1][2].d;
-  ASSERT_GT(v_short, v_tall) << "the taller baffles should let less through";
-  const double fraction = (v_short + v_tall) / 2 / 0.0006;
-  write_design(fraction);
-  ASSERT_EQ(study("run bh.toml --db results/results.db").code, 0);  // records the design; nothing runs
-  EXPECT_EQ(count("SELECT COUNT(*) FROM runs"), 3);
-  ASSERT_EQ(study("report bh --db results/results.db --out reports").code, 0);
-  const std::string md = slurp(dir / "reports" / "bh.md");
-  // by hand: the tallest case under the threshold, its g1 depth, the companion's gauge depth
-  std::size_t k = rows.size();
-  while (k-- > 0 && rows[k][2].d > fraction * 0.0006) {}
-  ASSERT_LT(k, rows.size());
-  const auto depth = h5_dataset(fs::path(rows[k][1].s) / "series.h5", "/gauges/g1/depth");
+  const auto largest = [&](const std::string& out, const std::string& gauge) {
+    const auto d = h5_dataset(fs::path(out) / "series.h5", "/gauges/" + gauge + "/depth");
+    EXPECT_GT(d.size(), 10u);
+    return d.empty() ? NAN : *std::max_element(d.begin(), d.end());
+  };
+  const double ha = rows[0][0].d, hb = rows[1][0].d, da = largest(rows[0][1].s, "g1"), db = largest(rows[1][1].s, "g1");
+  // the scene brackets H*: the 20 mm baffles are overtopped, the 0.1 m ones hold the pile-up
+  ASSERT_GE(da, ha);
+  ASSERT_LT(db, hb);
   const auto comp = sql("SELECT r.out_dir, c.companion_gauge FROM cases c JOIN runs r ON r.case_id = c.companion_id "
                         "WHERE c.baffles_height IS NOT NULL LIMIT 1").rows.at(0);
-  const auto approach = h5_dataset(fs::path(comp[0].s) / "series.h5", "/gauges/" + comp[1].s + "/depth");
-  ASSERT_GT(depth.size(), 10u);
-  ASSERT_GT(approach.size(), 10u);
-  const double d = *std::max_element(depth.begin(), depth.end()), h = *std::max_element(approach.begin(), approach.end());
+  const double h = largest(comp[0].s, comp[1].s);
   ASSERT_GT(h, 0.0);
-  const std::string want = fmt::format("H/h = {:.4g} at H = {:.4g} m, the tallest case that does not overflow", d / h, rows[k][0].d);
+  const double star = ha + (hb - ha) * (da - ha) / ((da - ha) - (db - hb));
+  ASSERT_EQ(study("report bh --db results/results.db --out reports").code, 0);
+  const std::string md = slurp(dir / "reports" / "bh.md");
+  const std::string want = fmt::format("H*/h = {:.4g}, H* = {:.4g} m: overtopped at H = {:.4g} m (d = {:.4g} m), not at "
+                                       "H = {:.4g} m (d = {:.4g} m); h = {:.4g} m; the paper's reading, the tallest case's "
+                                       "depth over h: {:.4g} / {:.4g} = {:.4g}.",
+                                       star / h, star, ha, da, hb, db, h, db, h, db / h);
   EXPECT_NE(md.find(want), std::string::npos) << want << "\n" << md;
   EXPECT_NE(md.find("**The paper's ratio**"), std::string::npos);
   EXPECT_NE(md.find("**Sweep rule**"), std::string::npos);
-  // below the taller case's volume, every case overflows: no ratio is named
-  write_design(v_tall / 2 / 0.0006);
-  ASSERT_EQ(study("run bh.toml --db results/results.db").code, 0);
-  ASSERT_EQ(study("report bh --db results/results.db --out reports").code, 0);
-  const std::string none = slurp(dir / "reports" / "bh.md");
-  EXPECT_NE(none.find("every case overflows"), std::string::npos) << none;
-  EXPECT_EQ(none.find(" m, the tallest case that does not overflow"), std::string::npos) << none;
+  // the volume rule's key is gone: exit 2 and one line naming it
+  std::ofstream(dir / "bh.toml") << design << "[report]\noverflow_fraction = 0.01\n";
+  const Result bad = study("run bh.toml --db results/results.db --dry-run");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("report.overflow_fraction = 0.01"), std::string::npos) << bad.err;
+  EXPECT_EQ(std::count(bad.err.begin(), bad.err.end(), '\n'), 1) << bad.err;
 }
 
 namespace {

@@ -299,21 +299,31 @@ TEST(StudyReport, CriticalHeightCountsOnlyFallsBeyondTheSpread) {
   EXPECT_EQ(k.index, std::optional<std::size_t>(1));
 }
 
-// The paper's ratio: the tallest case under the overflow threshold, its depth over h, and the
-// range [depth_lo / h_hi, depth_hi / h_lo].
-TEST(StudyReport, PapersRatioTakesTheTallestCaseThatHoldsTheFlow) {
-  const std::vector<double> past{0.02, 0.004, 0.0, 0.003}, depth{0.1, 0.15, 0.21, 0.2}, lo{0.09, 0.14, 0.2, 0.19},
-      hi{0.11, 0.16, 0.22, 0.21};
-  auto r = paper_ratio(past, 0.001, depth, lo, hi, 0.08, 0.075, 0.085);
-  ASSERT_TRUE(r);
-  EXPECT_EQ(r->index, 2u);  // the tallest (index 3) overflows
-  EXPECT_DOUBLE_EQ(r->ratio, 0.21 / 0.08);
-  EXPECT_DOUBLE_EQ(r->lo, 0.2 / 0.085);
-  EXPECT_DOUBLE_EQ(r->hi, 0.22 / 0.075);
-  r = paper_ratio(past, 0.005, depth, lo, hi, 0.08, 0.075, 0.085);
-  ASSERT_TRUE(r);
-  EXPECT_EQ(r->index, 3u);
-  EXPECT_FALSE(paper_ratio({0.02, 0.01}, 0.001, {0.1, 0.2}, {0.1, 0.2}, {0.1, 0.2}, 0.08, 0.08, 0.08));
+// The paper's critical height: the tallest overtopped height (d >= H) and the next, and H*
+// where d(H) = H, linear in d - H between them; or every height overtopped, or none.
+TEST(StudyReport, OvertoppingFindsTheHeightThePileUpJustReaches) {
+  const std::vector<double> xs{0.08, 0.12, 0.16, 0.20, 0.25};
+  // overtopped up to 0.16 m (0.18 >= 0.16), not at 0.20 m (0.195 < 0.20): d - H = 0.02, -0.005
+  auto o = overtopping(xs, {0.12, 0.16, 0.18, 0.195, 0.207});
+  EXPECT_EQ(o.kind, Overtopping::bracketed);
+  EXPECT_EQ(o.below, 2u);
+  EXPECT_NEAR(o.height, 0.16 + 0.04 * 0.02 / 0.025, 1e-15);  // 0.192 m
+  // d = H counts as overtopped: the crossing is that height itself
+  o = overtopping(xs, {0.12, 0.16, 0.16, 0.195, 0.207});
+  EXPECT_EQ(o.kind, Overtopping::bracketed);
+  EXPECT_EQ(o.below, 2u);
+  EXPECT_NEAR(o.height, 0.16, 1e-15);
+  // the tallest overtopped height rules, below it a case may hold its pile-up
+  o = overtopping(xs, {0.07, 0.13, 0.15, 0.21, 0.2});
+  EXPECT_EQ(o.kind, Overtopping::bracketed);
+  EXPECT_EQ(o.below, 3u);
+  EXPECT_NEAR(o.height, 0.20 + 0.05 * 0.01 / 0.06, 1e-15);
+  o = overtopping(xs, {0.12, 0.16, 0.18, 0.195, 0.26});
+  EXPECT_EQ(o.kind, Overtopping::all_overtopped);
+  EXPECT_EQ(o.below, 4u);
+  EXPECT_EQ(overtopping(xs, {0.07, 0.1, 0.15, 0.19, 0.2}).kind, Overtopping::none_overtopped);
+  // a missing depth (a case without the gauge's value) is not overtopped
+  EXPECT_EQ(overtopping({0.1, 0.2}, {NAN, 0.15}).kind, Overtopping::none_overtopped);
 }
 
 // [replicas] in a design: count and jitter, checked; a design that also sets the jitter's keys is refused.
