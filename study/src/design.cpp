@@ -180,8 +180,8 @@ Design parse_design(const std::string& text, const std::string& source,
   if (const toml::table* t = sub(root, "report", source)) {
     if (const toml::node* n = t->get("overflow_fraction"))
       fail(source, "report.overflow_fraction", format_value(*n),
-           "no such key: the paper's ratio now tests overtopping by the upstream depth (d >= H); delete the key "
-           "(and run `study run DESIGN` once to record the design: finished cases are skipped)");
+           "the key removed (the paper's ratio tests overtopping by the upstream depth, d >= H, since 25 Dec 2026); "
+           "delete it, then run `study run DESIGN` once to record the design (finished cases are skipped)");
     only_keys(*t, "report.", {"critical_tolerance"}, source);
     if (const toml::node* n = t->get("critical_tolerance")) {
       const auto v = as_number(n);

@@ -533,12 +533,14 @@ std::string section_header(const StudyData& s, const std::filesystem::path& db) 
   std::string md = fmt::format("# Study {}\n\n", s.name);
   if (!d.description.empty()) md += d.description + "\n\n";
   const auto part = std::count_if(s.cases.begin(), s.cases.end(), [](const CaseData& c) { return c.replicas_done > 0 && c.status != "done"; });
-  md += fmt::format("Design `{}`, {} `{}`. {} cases and {} Eq. 34 companions: {} done, {}{} failed, {} pending. "
+  const auto running = count("running");
+  md += fmt::format("Design `{}`, {} `{}`. {} cases and {} Eq. 34 companions: {} done, {}{}{} failed, {} pending. "
                     "Written by `study report` from `{}` alone.\n\n",
                     shown_path(d.source), d.scene_paths.size() > 1 ? "scenes" : "scene", shown_path(s.scene_path),
                     s.main_cases.size(), s.companions.size(), count("done"),
-                    part ? fmt::format("{} with some of their replicas done, ", part) : "", count("failed"),
-                    s.cases.size() - count("done") - count("failed") - part, db.filename().string());
+                    part ? fmt::format("{} with some of their replicas done, ", part) : "",
+                    running ? fmt::format("{} running, ", running) : "", count("failed"),
+                    s.cases.size() - count("done") - count("failed") - part - running, db.filename().string());
   for (const auto& a : d.sweep) md += fmt::format("- sweep `{}` = {}\n", a.key, format_value(a.values));
   for (const auto& a : d.zip) md += fmt::format("- zip `{}` = {}\n", a.key, format_value(a.values));
   for (auto&& [k, v] : d.set) md += fmt::format("- set `{}` = {}\n", k.str(), format_value(v));
