@@ -730,7 +730,7 @@ std::string section_critical_height(const StudyData& s) {
                                             list.back()->cell(dkey), comp->cell(hkey), num(depth.back() / h));
     const Overtopping o = overtopping(xs, depth);
     if (o.kind == Overtopping::all_overtopped) {
-      md += fmt::format("every swept height is overtopped, up to {}: H* lies above it{}.\n", at(o.below), reading);
+      md += fmt::format("the tallest swept height is overtopped, {}: H* lies above it{}.\n", at(o.below), reading);
       continue;
     }
     if (o.kind == Overtopping::none_overtopped) {
