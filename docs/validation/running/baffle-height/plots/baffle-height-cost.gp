@@ -6,4 +6,4 @@ set key inside top right
 set xlabel 'simulated time (s)'
 set ylabel 'wall time per step (ms)'
 set title 'baffle-height: wall time per step (at the load of each run)'
-plot 'baffle-height-cost.dat' index 0 using 1:2 with lines title 'baffles.height=0.12 material.friction_angle=27.5', 'baffle-height-cost.dat' index 1 using 1:2 with lines title 'baffles.height=0.25 material.friction_angle=27.5'
+plot 'baffle-height-cost.dat' index 0 using 1:2 with lines title 'baffles.height=0.12 material.friction_angle=27.5', 'baffle-height-cost.dat' index 1 using 1:2 with lines title 'baffles.height=0.25 material.friction_angle=27.5', 'baffle-height-cost.dat' index 2 using 1:2 with lines title 'baffles.height=0.08 material.friction_angle=27.5', 'baffle-height-cost.dat' index 3 using 1:2 with lines title 'baffles.height=0.16 material.friction_angle=27.5'
