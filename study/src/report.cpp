@@ -831,7 +831,12 @@ void plot_trends(const StudyData& s, Plots& plots) {
   }
   write_text(plots.dir / (name + "-trend.dat"), dat);
   // Error bars: the replicas' range (none with one run per case).
-  const std::string spread = s.design.replicas > 1 ? fmt::format(", mean and range of {} replicas", s.design.replicas) : "";
+  // an interim report's cases may have fewer replicas done than the design asks
+  const bool all_done = std::all_of(s.main_cases.begin(), s.main_cases.end(),
+                                    [](const CaseData* c) { return !c->shown || c->status == "done"; });
+  const std::string spread = s.design.replicas <= 1 ? ""
+                             : all_done ? fmt::format(", mean and range of {} replicas", s.design.replicas)
+                                        : fmt::format(", mean and range of the replicas done (of {})", s.design.replicas);
   std::string gp = png_terminal;
   gp += fmt::format("set output '{}-trend.png'\nset xlabel '{}'\nset ylabel '{} (m){}'\n"
                     "set title '{}: {} against {}'\nplot {}\n", name, axis_label(trend_axis), s.ylabel, spread, name, s.ykey,

@@ -963,6 +963,10 @@ TEST_F(StudyCli, APartialReportShowsCasesWithReplicaZeroDoneAndSaysSo) {
   const auto rows = trend_rows("partial");
   ASSERT_EQ(rows.size(), 2u);
   EXPECT_EQ(rows.at(34.0), full_rows.at(34.0));
+  // the plots' axis says whose range it draws
+  EXPECT_NE(slurp(dir / "full" / "plots" / "rep-trend.gp").find("mean and range of 2 replicas"), std::string::npos);
+  EXPECT_NE(slurp(dir / "partial" / "plots" / "rep-trend.gp").find("mean and range of the replicas done (of 2)"),
+            std::string::npos);
 }
 
 // A design that refines Δx at the paper's numerics and changes the numerics at one Δx: the
