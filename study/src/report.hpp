@@ -27,17 +27,11 @@ struct CriticalHeight {
 CriticalHeight critical_height(const std::vector<double>& xs, const std::vector<double>& ys, const std::vector<double>& lo,
                                const std::vector<double>& hi, double tol);
 
-// The paper's critical ratio H/h (Sec. 4): the largest depth at the gauge upstream of row 1 in
-// the tallest case that does not overflow (volume past the last row at most `threshold`),
-// over the approach depth h of the companion without baffles. Inputs per case in ascending
-// height: the volume past the last row (its largest over the replicas), the upstream depth's
-// mean and range; h's mean and range. nullopt when every case overflows. The ratio's range
-// is [depth_lo / h_hi, depth_hi / h_lo].
 // The paper's critical height (Sec. 4.2): baffles of height H are overtopped when the largest
 // depth d(H) that they hold back before row 1 reaches their top, d >= H. Over heights `xs`
 // (ascending) with depths `depth`: the tallest overtopped case `below` and the next, `below` + 1,
 // which is not, and between them H* where d(H) = H, linear in g = d - H. `kind` says whether the
-// swept heights bracket H*, or every one is overtopped (H* lies above them), or none is (below).
+// swept heights bracket H*, or the tallest is overtopped (H* lies above it), or none is (below).
 struct Overtopping {
   enum Kind { bracketed, all_overtopped, none_overtopped } kind = none_overtopped;
   std::size_t below = 0;
