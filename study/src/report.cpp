@@ -68,6 +68,19 @@ Overtopping overtopping(const std::vector<double>& xs, const std::vector<double>
   return out;
 }
 
+CriticalRatio critical_ratio(const std::vector<double>& xs, const Overtopping& o, const std::vector<double>& depth_lo,
+                             const std::vector<double>& depth_hi, double h, double h_lo, double h_hi) {
+  CriticalRatio r;
+  if (o.kind != Overtopping::bracketed) return r;
+  r.ratio = o.height / h;
+  const Overtopping lo = overtopping(xs, depth_lo), hi = overtopping(xs, depth_hi);
+  if (lo.kind == Overtopping::bracketed && hi.kind == Overtopping::bracketed) {
+    r.lo = lo.height / h_hi;
+    r.hi = hi.height / h_lo;
+  }
+  return r;
+}
+
 std::optional<Richardson> richardson(double h1, double f1, double h2, double f2, double h3, double f3) {
   const double r21 = h2 / h1, r32 = h3 / h2;
   const double e21 = f2 - f1, e32 = f3 - f2;
@@ -737,11 +750,11 @@ std::string section_critical_height(const StudyData& s) {
       md += fmt::format("no swept height is overtopped, from {} on: H* lies below it{}.\n", at(0), reading);
       continue;
     }
-    const Overtopping lo_o = overtopping(xs, depth_lo), hi_o = overtopping(xs, depth_hi);
-    const bool ranged = lo_o.kind == Overtopping::bracketed && hi_o.kind == Overtopping::bracketed;
-    const double r_lo = lo_o.height / comp->high(hkey), r_hi = hi_o.height / comp->low(hkey);
-    md += fmt::format("H*/h = {}{}, H* = {} m: overtopped at {}, not at {}; h = {} m{}.\n", num(o.height / h),
-                      !ranged ? " (its range leaves the swept heights)" : r_lo < r_hi ? fmt::format(" ({}–{})", num(r_lo), num(r_hi)) : "",
+    const CriticalRatio r = critical_ratio(xs, o, depth_lo, depth_hi, h, comp->low(hkey), comp->high(hkey));
+    md += fmt::format("H*/h = {}{}, H* = {} m: overtopped at {}, not at {}; h = {} m{}.\n", num(r.ratio),
+                      !std::isfinite(r.lo) ? " (its range leaves the swept heights)"
+                      : r.lo < r.hi        ? fmt::format(" ({}–{})", num(r.lo), num(r.hi))
+                                           : "",
                       num(o.height), at(o.below), at(o.below + 1), comp->cell(hkey), reading);
   }
   return md;

@@ -1,6 +1,7 @@
 #pragma once
 // Reports written from the database alone: reports/STUDY.md, STUDY.csv and plots/*.png.
 // The same database gives the same bytes.
+#include <cmath>
 #include <filesystem>
 #include <map>
 #include <optional>
@@ -38,6 +39,14 @@ struct Overtopping {
   double height = 0;  // H*, when bracketed
 };
 Overtopping overtopping(const std::vector<double>& xs, const std::vector<double>& depth);
+
+// H*/h with its range over the replicas: [H* of the depths' minima / h_hi, H* of their maxima /
+// h_lo]; the range is NaN where the minima or maxima do not bracket H*.
+struct CriticalRatio {
+  double ratio = NAN, lo = NAN, hi = NAN;
+};
+CriticalRatio critical_ratio(const std::vector<double>& xs, const Overtopping& o, const std::vector<double>& depth_lo,
+                             const std::vector<double>& depth_hi, double h, double h_lo, double h_hi);
 
 // Richardson extrapolation and the grid convergence index (Celik et al. 2008, J Fluids Eng
 // 130): f1, f2, f3 on spacings h1 < h2 < h3. Fails (nullopt) when the differences vanish

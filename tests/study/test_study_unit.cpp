@@ -326,6 +326,28 @@ TEST(StudyReport, OvertoppingFindsTheHeightThePileUpJustReaches) {
   EXPECT_EQ(overtopping({0.1, 0.2}, {NAN, 0.15}).kind, Overtopping::none_overtopped);
 }
 
+// H*/h and its range: H* of the depths' minima over h's maximum, H* of their maxima over h's
+// minimum; no range where either does not bracket H*, no ratio where the mean does not.
+TEST(StudyReport, CriticalRatioTakesItsRangeFromTheDepthsAndTheApproachDepth) {
+  const std::vector<double> xs{0.16, 0.20, 0.25}, mean{0.182, 0.206, 0.207}, lo{0.178, 0.198, 0.205},
+      hi{0.186, 0.212, 0.209};
+  const auto o = overtopping(xs, mean);
+  ASSERT_EQ(o.kind, Overtopping::bracketed);
+  const auto r = critical_ratio(xs, o, lo, hi, 0.0872, 0.0870, 0.0875);
+  EXPECT_DOUBLE_EQ(r.ratio, o.height / 0.0872);
+  // the minima cross between 0.16 and 0.20 (0.198 < 0.20), the maxima between 0.20 and 0.25
+  const double star_lo = 0.16 + 0.04 * 0.018 / (0.018 + 0.002), star_hi = 0.20 + 0.05 * 0.012 / (0.012 + 0.041);
+  EXPECT_NEAR(r.lo, star_lo / 0.0875, 1e-12);
+  EXPECT_NEAR(r.hi, star_hi / 0.0870, 1e-12);
+  EXPECT_LT(r.lo, r.ratio);
+  EXPECT_GT(r.hi, r.ratio);
+  // the maxima overtop the tallest: no range
+  const auto open = critical_ratio(xs, o, lo, {0.186, 0.212, 0.26}, 0.0872, 0.0870, 0.0875);
+  EXPECT_DOUBLE_EQ(open.ratio, r.ratio);
+  EXPECT_TRUE(std::isnan(open.lo));
+  EXPECT_TRUE(std::isnan(critical_ratio(xs, overtopping(xs, {0.1, 0.1, 0.1}), lo, hi, 0.0872, 0.087, 0.0875).ratio));
+}
+
 // [replicas] in a design: count and jitter, checked; a design that also sets the jitter's keys is refused.
 TEST(StudyDesign, Replicas) {
   EXPECT_EQ(design("").replicas, 1);
