@@ -24,14 +24,14 @@
 namespace study {
 
 CriticalHeight critical_height(const std::vector<double>& xs, const std::vector<double>& ys, const std::vector<double>& lo,
-                               const std::vector<double>& hi, double tol) {
+                               const std::vector<double>& hi, double tol, double ref) {
   CriticalHeight out;
   const std::size_t n = xs.size();
   if (ys.size() != n || lo.size() != n || hi.size() != n || n < 2) return out;
   std::optional<std::size_t> found;
   for (std::size_t k = n - 1; k-- > 0;) {
-    const double drop = ys[k] - ys[k + 1];
-    if (!(ys[k] > 0 && drop > tol * ys[k])) {
+    const double drop = ys[k] - ys[k + 1], scale = ref > 0 ? ref : ys[k];
+    if (!(scale > 0 && drop > tol * scale)) {
       found = k;
       continue;
     }
@@ -46,8 +46,9 @@ CriticalHeight critical_height(const std::vector<double>& xs, const std::vector<
   return out;
 }
 
-std::optional<std::size_t> critical_index(const std::vector<double>& xs, const std::vector<double>& ys, double tol) {
-  return critical_height(xs, ys, ys, ys, tol).index;
+std::optional<std::size_t> critical_index(const std::vector<double>& xs, const std::vector<double>& ys, double tol,
+                                          double ref) {
+  return critical_height(xs, ys, ys, ys, tol, ref).index;
 }
 
 Overtopping overtopping(const std::vector<double>& xs, const std::vector<double>& depth) {
@@ -680,7 +681,8 @@ std::string section_critical_height(const StudyData& s) {
   const double tol = s.design.critical_tolerance;
   std::string md = fmt::format(
       "\n## Critical baffle height\n\nTwo rules. **Sweep rule**: the smallest swept H beyond which `{}`{} falls by less "
-      "than {:.0f}% per step; a step that falls by more counts only where it exceeds the replicas' spread (the ranges "
+      "than {:.0f}% per step of its value without baffles (the companion's; of its own value where there is no "
+      "companion), so a quantity that tends to zero behind tall baffles can stop falling; a step that falls by more counts only where it exceeds the replicas' spread (the ranges "
       "of the two heights do not overlap); where such a fall lies within the spread, the spread swamps the trend and "
       "no height is named. **The paper's ratio** (Sec. 4.2): baffles are overtopped when the largest depth d at the "
       "gauge before row 1 reaches their height H (d ≥ H; flow between the baffles is not overtopping). The critical "
@@ -707,19 +709,26 @@ std::string section_critical_height(const StudyData& s) {
       if (c->id == list.front()->companion_id && c->shown) comp = c;
     const std::string hkey = comp ? "gauge." + list.front()->companion_gauge + ".max_depth_m" : "";
     const double h = comp ? comp->metric(hkey) : NAN;
-    const auto k = critical_height(xs, ys, lo, hi, tol);
+    const double ref = comp ? comp->metric(s.ykey) : NAN;
+    const auto k = critical_height(xs, ys, lo, hi, tol, ref);
     const bool spread = std::any_of(list.begin(), list.end(), [](auto* c) { return c->replicas_done > 1; });
     md += fmt::format("- {}: sweep rule{}: ", g.empty() ? "all cases" : g, spread ? "" : " (one run per case: no spread measured)");
+    // the scale of a step's fall, as the report prints it
+    const std::string of = ref > 0 ? fmt::format("of its value without baffles, {} m", comp->cell(s.ykey)) : "of its own value";
     if (k.index)
-      md += fmt::format("critical H = {} m{}: {} falls by less than {:.0f}% beyond it.\n", num(xs[*k.index]),
+      md += fmt::format("critical H = {} m{}: {} falls by less than {:.0f}% ({}) per step beyond it.\n", num(xs[*k.index]),
                         std::isfinite(h) ? fmt::format(" (H/h = {}, h = {} m)", num(xs[*k.index] / h), comp->cell(hkey)) : "",
-                        s.ylabel, 100 * tol);
+                        s.ylabel, 100 * tol, of);
     else if (k.swamped)
       md += fmt::format("the replicas' spread swamps the trend: from H = {} to {} m, {} goes from {} to {}, a change within "
                         "the spread; no height is named.\n",
                         num(xs[k.step]), num(xs[k.step + 1]), s.ylabel, list[k.step]->cell(s.ykey),
                         list[k.step + 1]->cell(s.ykey));
-    else md += fmt::format("not reached: {} still falls by more than {:.0f}% at the tallest baffles.\n", s.ylabel, 100 * tol);
+    else if (list.size() < 2)
+      md += "needs two finished heights.\n";
+    else
+      md += fmt::format("not reached: {} still falls by more than {:.0f}% ({}) at the tallest baffles, from {} to {} m.\n",
+                        s.ylabel, 100 * tol, of, list[list.size() - 2]->cell(s.ykey), list.back()->cell(s.ykey));
 
     const std::string gauge = upstream_gauge(list.front()->scene);
     md += "  - the paper's ratio: ";

@@ -10,10 +10,15 @@
 
 namespace study {
 
-// Index of the smallest x (xs ascending) beyond which y stops falling by more than `tol`
-// relative to its value: every later step y_k -> y_{k+1} drops by less than tol * y_k.
-// nullopt when y still falls at the last step (the sweep did not reach the critical value).
-std::optional<std::size_t> critical_index(const std::vector<double>& xs, const std::vector<double>& ys, double tol);
+// Index of the smallest x (xs ascending) beyond which y stops falling: every later step
+// y_k -> y_{k+1} drops by at most tol * scale, where scale is `ref` (the value without the
+// structure, the Eq. 34 companion's) when it is given and positive, else y_k. Against a fixed
+// reference a metric that tends to zero, as run-out past the toe does behind tall baffles,
+// stops falling once a step buys less than tol of the unobstructed value; against itself it
+// would fall by a large share at every step. nullopt when y still falls at the last step (the
+// sweep did not reach the critical value).
+std::optional<std::size_t> critical_index(const std::vector<double>& xs, const std::vector<double>& ys, double tol,
+                                          double ref = NAN);
 
 // The same rule over replicas: y is each case's mean, [lo, hi] its replicas' range. A step
 // that falls by more than tol counts as a fall only where the ranges do not overlap
@@ -26,7 +31,7 @@ struct CriticalHeight {
   std::size_t step = 0;
 };
 CriticalHeight critical_height(const std::vector<double>& xs, const std::vector<double>& ys, const std::vector<double>& lo,
-                               const std::vector<double>& hi, double tol);
+                               const std::vector<double>& hi, double tol, double ref = NAN);
 
 // The paper's critical height (Sec. 4.2): baffles of height H are overtopped when the largest
 // depth d(H) that they hold back before row 1 reaches their top, d >= H. Over heights `xs`

@@ -1189,6 +1189,22 @@ TEST_F(StudyCli, ThePapersRatioIsTheHeightThePileUpJustReaches) {
   EXPECT_NE(md.find(want), std::string::npos) << want << "\n" << md;
   EXPECT_NE(md.find("**The paper's ratio**"), std::string::npos);
   EXPECT_NE(md.find("**Sweep rule**"), std::string::npos);
+  // the sweep rule by hand: a step's fall against tol (5%) of the companion's value of the trend metric
+  const auto metric = [&](const std::string& out, const std::string& key) {
+    return sql("SELECT m.value FROM metrics m JOIN runs r ON r.id = m.run_id WHERE r.out_dir = '" + out + "' AND m.key = '" +
+               key + "'").rows.at(0).at(0).d;
+  };
+  const std::string ykey = metric(rows[0][1].s, "runout_m") > 0 || metric(rows[1][1].s, "runout_m") > 0 ? "runout_m"
+                                                                                                          : "front_position_m";
+  const double ya = metric(rows[0][1].s, ykey), yb = metric(rows[1][1].s, ykey), ref = metric(comp[0].s, ykey);
+  ASSERT_GT(ref, 0.0);
+  const std::string of = fmt::format("of its value without baffles, {:.4g} m", ref);
+  const std::string sweep = ya - yb > 0.05 * ref
+                                ? fmt::format("not reached: {} still falls by more than 5% ({}) at the tallest baffles, from "
+                                              "{:.4g} to {:.4g} m.",
+                                              ykey == "runout_m" ? "run-out" : "front position", of, ya, yb)
+                                : fmt::format("critical H = {:.4g} m (H/h = {:.4g}, h = {:.4g} m): ", ha, ha / h, h);
+  EXPECT_NE(md.find("sweep rule (one run per case: no spread measured): " + sweep), std::string::npos) << sweep << "\n" << md;
   // the volume rule's key is gone: exit 2 and one line naming it
   std::ofstream(dir / "bh.toml") << design << "[report]\noverflow_fraction = 0.01\n";
   const Result bad = study("run bh.toml --db results/results.db --dry-run");

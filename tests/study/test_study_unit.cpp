@@ -277,6 +277,19 @@ TEST(StudyReport, CriticalHeight) {
   EXPECT_EQ(critical_index({0.08, 0.12, 0.16, 0.20, 0.25}, {10.0, 7.0, 5.6, 5.5, 5.45}, 0.05), std::optional<std::size_t>(2));
   // a late fall restarts the search
   EXPECT_EQ(critical_index({1, 2, 3, 4}, {1.0, 0.99, 0.5, 0.49}, 0.05), std::optional<std::size_t>(2));
+  // against the run-out without baffles (0.727 m): a run-out that tends to zero stops falling once a step
+  // buys less than 5% of 0.727 m (36 mm); against itself its last step falls by 50%
+  const std::vector<double> hs{0.08, 0.12, 0.16, 0.20, 0.25};
+  EXPECT_EQ(critical_index(hs, {0.498, 0.340, 0.212, 0.060, 0.030}, 0.05, 0.727), std::optional<std::size_t>(3));
+  EXPECT_EQ(critical_index(hs, {0.498, 0.340, 0.212, 0.060, 0.030}, 0.05), std::nullopt);
+  EXPECT_EQ(critical_index(hs, {0.498, 0.340, 0.212, 0.060, 0.019}, 0.05, 0.727), std::nullopt);  // 41 mm: 5.6%
+  // the bound is tol * ref: a fall of 4.9% of ref does not count, 5.1% does
+  EXPECT_EQ(critical_index({1, 2}, {1.0, 1.0 - 0.049}, 0.05, 1.0), std::optional<std::size_t>(0));
+  EXPECT_EQ(critical_index({1, 2}, {1.0, 1.0 - 0.051}, 0.05, 1.0), std::nullopt);
+  EXPECT_EQ(critical_index({1, 2}, {0.5, 0.5 - 0.049}, 0.05, 1.0), std::optional<std::size_t>(0));  // 9.8% of itself
+  // no reference (NaN or not positive): the fall is measured against the metric's own value
+  EXPECT_EQ(critical_index({1, 2}, {0.5, 0.5 - 0.049}, 0.05, 0.0), std::nullopt);
+  EXPECT_EQ(critical_index({1, 2}, {0.5, 0.5 - 0.049}, 0.05, NAN), std::nullopt);
 }
 
 // Over replicas: a fall counts only where the two heights' ranges do not overlap.
