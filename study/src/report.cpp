@@ -682,9 +682,9 @@ std::string section_critical_height(const StudyData& s) {
   std::string md = fmt::format(
       "\n## Critical baffle height\n\nTwo rules. **Sweep rule**: the smallest swept H beyond which `{}`{} falls by less "
       "than {:.0f}% per step of its value without baffles (the companion's; of its own value where there is no "
-      "companion), so a quantity that tends to zero behind tall baffles can stop falling; a step that falls by more counts only where it exceeds the replicas' spread (the ranges "
-      "of the two heights do not overlap); where such a fall lies within the spread, the spread swamps the trend and "
-      "no height is named. **The paper's ratio** (Sec. 4.2): baffles are overtopped when the largest depth d at the "
+      "companion), so a quantity that tends to zero behind tall baffles can stop falling; a step that falls by more "
+      "counts only where it exceeds the replicas' spread (the ranges of the two heights do not overlap); where such a "
+      "fall lies within the spread, the spread swamps the trend and no height is named. **The paper's ratio** (Sec. 4.2): baffles are overtopped when the largest depth d at the "
       "gauge before row 1 reaches their height H (d ≥ H; flow between the baffles is not overtopping). The critical "
       "height H* is where d(H) = H, linear in d − H between the tallest overtopped swept height and the next one, "
       "and the ratio is H*/h, with h the approach depth of the companion without baffles at the first row (its "
